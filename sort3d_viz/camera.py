@@ -1,0 +1,76 @@
+"""Pinhole camera with a pose: projection, back-projection and per-pixel rays.
+
+Camera coordinates follow Rerun's RDF convention (x right, y down, z forward); depth means the
+camera z coordinate in metres. World coordinates are x right, y forward on the ground, z up.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """Intrinsics ``fx, fy, cx, cy`` (pixels), image size, and the world-to-camera pose."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+    #: world -> camera rotation (rows: camera right, down, forward expressed in world axes)
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    #: camera centre in world coordinates
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @classmethod
+    def looking_at_ground(cls, width: int, height: int, focal: float, height_m: float, pitch_deg: float) -> PinholeCamera:
+        """A camera ``height_m`` above the ground at the world origin, looking along +y, pitched down."""
+        p = math.radians(pitch_deg)
+        right = np.array([1.0, 0.0, 0.0])
+        forward = np.array([0.0, math.cos(p), -math.sin(p)])
+        down = np.cross(forward, right)
+        return cls(
+            fx=focal, fy=focal, cx=width / 2.0, cy=height / 2.0, width=width, height=height,
+            rotation=np.stack([right, down, forward]), centre=np.array([0.0, 0.0, height_m]),
+        )
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def world_to_camera(self, points: np.ndarray) -> np.ndarray:
+        return (np.asarray(points, float) - self.centre) @ self.rotation.T
+
+    def camera_to_world(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(points, float) @ self.rotation + self.centre
+
+    def project(self, points_cam: np.ndarray) -> np.ndarray:
+        """Camera-frame points ``(N, 3)`` -> pixels ``(N, 2)``."""
+        p = np.asarray(points_cam, float)
+        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], axis=1)
+
+    def backproject(self, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """Pixels with depth -> camera-frame points ``(N, 3)``."""
+        u, v, depth = (np.asarray(a, float) for a in (u, v, depth))
+        return np.stack([(u - self.cx) * depth / self.fx, (v - self.cy) * depth / self.fy, depth], axis=-1)
+
+    def backproject_jacobian(self, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """d(X, Y, Z)/d(u, v, depth) at each point, ``(N, 3, 3)``: maps pixel/depth covariances to metres."""
+        n = len(u)
+        J = np.zeros((n, 3, 3))
+        J[:, 0, 0] = depth / self.fx
+        J[:, 0, 2] = (u - self.cx) / self.fx
+        J[:, 1, 1] = depth / self.fy
+        J[:, 1, 2] = (v - self.cy) / self.fy
+        J[:, 2, 2] = 1.0
+        return J
+
+    def pixel_rays_world(self, us: np.ndarray, vs: np.ndarray) -> np.ndarray:
+        """World-frame ray directions (unnormalised, camera-z component 1) through pixels."""
+        d_cam = np.stack([(us - self.cx) / self.fx, (vs - self.cy) / self.fy, np.ones_like(us, dtype=float)], axis=-1)
+        return d_cam @ self.rotation

@@ -1,0 +1,75 @@
+"""Online CLEAR-MOT matching of tracks to ground truth, frame by frame, with identity switches.
+
+Same rule as TrackEval's CLEAR metric: a ground-truth person keeps the track it was matched to
+in the previous frame when IoU still reaches the threshold (a 1000x bonus in the assignment),
+otherwise the Hungarian solver matches by IoU; a switch is counted when a person is matched to
+a different track than the last one it was matched to. Parity is tested against TrackEval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from tracker.costs import iou_2d
+
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True)
+class IdSwitch:
+    frame: int
+    gt_id: int
+    old_track: int
+    new_track: int
+
+
+@dataclass(frozen=True)
+class FrameMatch:
+    """Ground-truth to track pairs of one frame."""
+
+    frame: int
+    gt_ids: np.ndarray
+    track_ids: np.ndarray
+    ious: np.ndarray
+    switches: tuple[IdSwitch, ...]
+
+
+@dataclass
+class IdentityMatcher:
+    """Feeds on (gt, tracks) frame after frame; accumulates matches and identity switches."""
+
+    threshold: float = 0.5
+    switches: list[IdSwitch] = field(default_factory=list)
+    _last_track: dict[int, int] = field(default_factory=dict)  # gt id -> last matched track
+    _prev_frame: dict[int, int] = field(default_factory=dict)  # gt id -> track matched in the previous frame
+    matches: int = 0
+    gt_total: int = 0
+
+    def update(self, frame: int, gt_ids: np.ndarray, gt_boxes: np.ndarray, track_ids: np.ndarray, track_boxes: np.ndarray) -> FrameMatch:
+        gt_ids = np.asarray(gt_ids, np.int64)
+        track_ids = np.asarray(track_ids, np.int64)
+        self.gt_total += len(gt_ids)
+        if len(gt_ids) == 0 or len(track_ids) == 0:
+            self._prev_frame = {}
+            return FrameMatch(frame, np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0), ())
+        sim = iou_2d(np.asarray(gt_boxes, float).reshape(-1, 4), np.asarray(track_boxes, float).reshape(-1, 4))
+        prev = np.array([self._prev_frame.get(int(g), -(10**12)) for g in gt_ids])
+        score = 1000.0 * (track_ids[None, :] == prev[:, None]) + sim
+        score[sim < self.threshold - _EPS] = 0.0
+        rows, cols = linear_sum_assignment(-score)
+        ok = score[rows, cols] > _EPS
+        rows, cols = rows[ok], cols[ok]
+        switches = []
+        for r, c in zip(rows, cols):
+            g, t = int(gt_ids[r]), int(track_ids[c])
+            last = self._last_track.get(g)
+            if last is not None and last != t:
+                switches.append(IdSwitch(frame, g, last, t))
+            self._last_track[g] = t
+        self._prev_frame = {int(gt_ids[r]): int(track_ids[c]) for r, c in zip(rows, cols)}
+        self.switches += switches
+        self.matches += len(rows)
+        return FrameMatch(frame, gt_ids[rows], track_ids[cols], sim[rows, cols], tuple(switches))

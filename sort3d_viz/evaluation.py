@@ -1,0 +1,104 @@
+"""HOTA / CLEAR / Identity scores computed by TrackEval itself on MOTChallenge-layout files.
+
+TrackEval is the standard; we drive its MotChallenge2DBox dataset rather than re-implementing
+it, so the numbers are the official ones. It is an optional dependency (``pip install trackeval``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+#: Scores reported per sequence (TrackEval's names; HOTA-family values are percentages here).
+SCORES = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDF1", "IDSW", "MT", "ML", "Frag")
+
+
+class EvaluationError(RuntimeError):
+    """Evaluation could not run (missing TrackEval, missing files)."""
+
+
+def _trackeval():
+    try:
+        import numpy as np
+
+        # TrackEval 1.3 still refers to aliases that numpy 2 removed.
+        for alias, value in (("float", float), ("int", int), ("bool", bool)):
+            if alias not in np.__dict__:
+                setattr(np, alias, value)
+        import trackeval
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise EvaluationError("evaluation needs TrackEval: pip install 'sort3d-viz[test]' (or pip install trackeval)") from exc
+    return trackeval
+
+
+def evaluate(
+    gt_root: Path,
+    seq_lengths: Mapping[str, int],
+    results: Mapping[str, Mapping[str, Path]],
+    benchmark: str = "MOT17",
+) -> dict[str, dict[str, dict[str, float]]]:
+    """Score ``results[tracker][seq] = path`` against ``gt_root/<seq>/gt/gt.txt``.
+
+    Returns ``scores[tracker][seq][name]`` with HOTA-family and MOTA/IDF1 values in percent and
+    a ``COMBINED_SEQ`` entry over all sequences.
+    """
+    te = _trackeval()
+    with tempfile.TemporaryDirectory(prefix="sort3d-eval-") as tmp:
+        trackers_dir = Path(tmp) / "trackers"
+        for tracker, per_seq in results.items():
+            d = trackers_dir / tracker / "data"
+            d.mkdir(parents=True)
+            for seq, path in per_seq.items():
+                if not Path(path).exists():
+                    raise EvaluationError(f"{path}: results file not found")
+                shutil.copy(path, d / f"{seq}.txt")
+        dataset_config = {
+            "GT_FOLDER": str(gt_root),
+            "TRACKERS_FOLDER": str(trackers_dir),
+            "OUTPUT_FOLDER": str(Path(tmp) / "out"),
+            "TRACKERS_TO_EVAL": list(results),
+            "BENCHMARK": benchmark,
+            "SPLIT_TO_EVAL": "train",
+            "SKIP_SPLIT_FOL": True,
+            "SEQ_INFO": dict(seq_lengths),
+            "PRINT_CONFIG": False,
+            "DO_PREPROC": benchmark != "MOT15",
+        }
+        eval_config = {
+            "USE_PARALLEL": False, "PRINT_RESULTS": False, "PRINT_CONFIG": False, "TIME_PROGRESS": False,
+            "OUTPUT_SUMMARY": False, "OUTPUT_DETAILED": False, "PLOT_CURVES": False, "DISPLAY_LESS_PROGRESS": True,
+            "OUTPUT_EMPTY_CLASSES": False, "RETURN_ON_ERROR": False, "BREAK_ON_ERROR": True,
+        }
+        metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
+        with contextlib.redirect_stdout(io.StringIO()):
+            out, _ = te.Evaluator(eval_config).evaluate([te.datasets.MotChallenge2DBox(dataset_config)], metrics)
+    raw = out["MotChallenge2DBox"]
+    scores: dict[str, dict[str, dict[str, float]]] = {}
+    for tracker, per_seq in raw.items():
+        scores[tracker] = {}
+        for seq, by_class in per_seq.items():
+            r = by_class["pedestrian"]
+            h, c, i = r["HOTA"], r["CLEAR"], r["Identity"]
+            scores[tracker][seq] = {
+                "HOTA": 100 * float(h["HOTA"].mean()), "DetA": 100 * float(h["DetA"].mean()),
+                "AssA": 100 * float(h["AssA"].mean()), "LocA": 100 * float(h["LocA"].mean()),
+                "MOTA": 100 * float(c["MOTA"]), "MOTP": 100 * float(c["MOTP"]), "IDF1": 100 * float(i["IDF1"]),
+                "IDSW": float(c["IDSW"]), "MT": float(c["MT"]), "ML": float(c["ML"]), "Frag": float(c["Frag"]),
+            }
+    return scores
+
+
+def seq_length(folder: Path) -> int:
+    """Sequence length from ``seqinfo.ini``."""
+    from .motchallenge import read_seqinfo
+
+    info = read_seqinfo(folder)
+    if info is None:
+        raise EvaluationError(f"{folder / 'seqinfo.ini'}: not found")
+    return info.length
+
+

@@ -1,0 +1,48 @@
+"""What every source yields: sequence metadata and frames of detections, images, depth, truth."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .camera import PinholeCamera
+
+
+@dataclass(frozen=True)
+class SequenceInfo:
+    name: str
+    fps: float
+    width: int
+    height: int
+    length: int  #: number of frames (frame numbers run 1..length)
+    camera: PinholeCamera | None = None
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Annotated people in one frame; boxes are amodal ``[x1, y1, x2, y2]``."""
+
+    ids: np.ndarray
+    boxes: np.ndarray
+    visibility: np.ndarray
+    centres_cam: np.ndarray | None = None  #: (K, 3) metres in camera frame, when known
+
+
+@dataclass(frozen=True)
+class Frame:
+    index: int  #: 1-based frame number
+    detections: np.ndarray  #: (M, 5) ``[x1, y1, x2, y2, score]``
+    image: np.ndarray | None = None  #: (H, W, 3) uint8 RGB
+    depth: np.ndarray | None = None  #: (H, W) float32 metres, 0 = unknown
+    truth: GroundTruth | None = None
+
+
+class Source(Protocol):
+    """A sequence to track: metadata plus a frame iterator."""
+
+    info: SequenceInfo
+
+    def frames(self) -> Iterator[Frame]: ...

@@ -1,0 +1,182 @@
+"""MOTChallenge text formats and sequence folders: reading det/gt files, writing results and sequences.
+
+Rows are ``frame, id, x, y, w, h, conf, ...`` with 1-based frames and top-left boxes.
+A problem in a file is reported as ``SequenceError`` naming the file and line.
+"""
+
+from __future__ import annotations
+
+import configparser
+import json
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .camera import PinholeCamera
+from .frames import Frame, GroundTruth, SequenceInfo, Source
+
+
+class SequenceError(ValueError):
+    """A user-facing problem with an input file: the message names the file and, where known, the line."""
+
+
+def read_rows(path: Path, min_columns: int) -> np.ndarray:
+    """Numeric CSV rows of a MOT text file as an ``(N, C)`` array; bad lines raise ``SequenceError``."""
+    rows: list[list[float]] = []
+    width = None
+    with open(path, encoding="utf-8") as fh:
+        for lineno, line in enumerate(fh, 1):
+            line = line.strip()
+            if not line:
+                continue
+            try:
+                values = [float(v) for v in line.replace(" ", "").split(",") if v != ""]
+            except ValueError:
+                raise SequenceError(f"{path}:{lineno}: not a row of numbers: {line[:60]!r}") from None
+            if len(values) < min_columns:
+                raise SequenceError(f"{path}:{lineno}: expected at least {min_columns} columns, found {len(values)}")
+            if width is None:
+                width = len(values)
+            values = (values + [-1.0] * width)[:width]
+            rows.append(values)
+    return np.array(rows, float).reshape(-1, width or min_columns)
+
+
+def read_seqinfo(folder: Path) -> SequenceInfo | None:
+    """``seqinfo.ini`` of a sequence folder (None if absent), with its optional ``camera.json``."""
+    ini = folder / "seqinfo.ini"
+    if not ini.exists():
+        return None
+    cp = configparser.ConfigParser()
+    try:
+        cp.read(ini)
+        s = cp["Sequence"]
+        info = SequenceInfo(
+            name=s.get("name", folder.name), fps=float(s.get("frameRate", "30")),
+            width=int(s.get("imWidth", "0")), height=int(s.get("imHeight", "0")), length=int(s["seqLength"]),
+        )
+    except (KeyError, ValueError, configparser.Error) as exc:
+        raise SequenceError(f"{ini}: malformed seqinfo ({exc})") from None
+    cam_file = folder / "camera.json"
+    if cam_file.exists():
+        info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_json(cam_file))
+    return info
+
+
+def camera_to_json(cam: PinholeCamera) -> dict:
+    return {
+        "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "width": cam.width, "height": cam.height,
+        "rotation_world_to_camera": cam.rotation.tolist(), "centre_world": cam.centre.tolist(),
+    }
+
+
+def camera_from_json(path: Path) -> PinholeCamera:
+    try:
+        d = json.loads(path.read_text())
+        return PinholeCamera(
+            d["fx"], d["fy"], d["cx"], d["cy"], int(d["width"]), int(d["height"]),
+            np.array(d["rotation_world_to_camera"], float), np.array(d["centre_world"], float),
+        )
+    except (KeyError, ValueError, TypeError) as exc:
+        raise SequenceError(f"{path}: malformed camera file ({exc})") from None
+
+
+def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray | None = None) -> list[str]:
+    """MOTChallenge result lines for one frame's ``[x1, y1, x2, y2]`` boxes."""
+    lines = []
+    for k, (i, b) in enumerate(zip(ids, boxes)):
+        conf = 1.0 if scores is None else float(scores[k])
+        lines.append(f"{frame},{int(i)},{b[0]:.2f},{b[1]:.2f},{b[2] - b[0]:.2f},{b[3] - b[1]:.2f},{conf:.3f},-1,-1,-1")
+    return lines
+
+
+def write_seqinfo(folder: Path, info: SequenceInfo, im_dir: str = "img1", im_ext: str = ".jpg") -> None:
+    (folder / "seqinfo.ini").write_text(
+        "[Sequence]\n"
+        f"name={info.name}\nimDir={im_dir}\nframeRate={info.fps:g}\nseqLength={info.length}\n"
+        f"imWidth={info.width}\nimHeight={info.height}\nimExt={im_ext}\n"
+    )
+
+
+def write_sequence(source: Source, folder: Path, progress: Iterable | None = None) -> SequenceInfo:
+    """Write a source as a MOTChallenge folder: seqinfo, img1/, depth/ (uint16 mm PNG), det/, gt/."""
+    info = source.info
+    for sub in ("img1", "depth", "det", "gt"):
+        (folder / sub).mkdir(parents=True, exist_ok=True)
+    write_seqinfo(folder, info)
+    if info.camera is not None:
+        (folder / "camera.json").write_text(json.dumps(camera_to_json(info.camera), indent=2))
+    det_lines, gt_lines, world_lines = [], [], []
+    frames = source.frames() if progress is None else progress
+    for fr in frames:
+        name = f"{fr.index:06d}"
+        if fr.image is not None:
+            cv2.imwrite(str(folder / "img1" / f"{name}.jpg"), cv2.cvtColor(fr.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
+        if fr.depth is not None:
+            mm = np.clip(np.round(fr.depth * 1000.0), 0, 65535).astype(np.uint16)
+            cv2.imwrite(str(folder / "depth" / f"{name}.png"), mm)
+        for d in fr.detections:
+            det_lines.append(f"{fr.index},-1,{d[0]:.2f},{d[1]:.2f},{d[2] - d[0]:.2f},{d[3] - d[1]:.2f},{d[4]:.3f},-1,-1,-1")
+        if fr.truth is not None:
+            t = fr.truth
+            for k, (i, b, v) in enumerate(zip(t.ids, t.boxes, t.visibility)):
+                gt_lines.append(f"{fr.index},{int(i)},{b[0]:.2f},{b[1]:.2f},{b[2] - b[0]:.2f},{b[3] - b[1]:.2f},1,1,{v:.3f}")
+                if t.centres_cam is not None:
+                    c = t.centres_cam[k]
+                    world_lines.append(f"{fr.index},{int(i)},{c[0]:.3f},{c[1]:.3f},{c[2]:.3f}")
+    (folder / "det" / "det.txt").write_text("\n".join(det_lines) + "\n")
+    (folder / "gt" / "gt.txt").write_text("\n".join(gt_lines) + "\n")
+    if world_lines:
+        (folder / "gt" / "gt_camera3d.txt").write_text("\n".join(world_lines) + "\n")
+    return info
+
+
+class MOTSequence:
+    """A MOTChallenge sequence folder as a source: ``det/det.txt`` (+ ``gt/gt.txt``, ``img1/``, ``depth/``)."""
+
+    def __init__(self, folder: Path, min_score: float = -np.inf) -> None:
+        self.folder = Path(folder)
+        det_file = self.folder / "det" / "det.txt"
+        if not det_file.exists():
+            raise SequenceError(f"{det_file}: no detections file (the sequence needs det/det.txt)")
+        dets = read_rows(det_file, 7)
+        info = read_seqinfo(self.folder)
+        last = int(dets[:, 0].max()) if len(dets) else 0
+        if info is None:
+            info = SequenceInfo(self.folder.name, 30.0, 0, 0, last)
+        self.info = info
+        self._dets = dets[dets[:, 6] >= min_score]
+        gt_file = self.folder / "gt" / "gt.txt"
+        self._gt = read_rows(gt_file, 6) if gt_file.exists() else None
+
+    def _gt_frame(self, k: int) -> GroundTruth | None:
+        if self._gt is None:
+            return None
+        g = self._gt[self._gt[:, 0] == k]
+        if g.shape[1] >= 8:  # MOT16+ layout: consider flag and class; keep considered pedestrians
+            g = g[(g[:, 6] != 0) & (g[:, 7] == 1)]
+        vis = g[:, 8] if g.shape[1] >= 9 else np.ones(len(g))
+        boxes = np.stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]], axis=1)
+        return GroundTruth(g[:, 1].astype(np.int64), boxes, vis)
+
+    def frames(self) -> Iterator[Frame]:
+        img_dir, depth_dir = self.folder / "img1", self.folder / "depth"
+        for k in range(1, self.info.length + 1):
+            d = self._dets[self._dets[:, 0] == k]
+            boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
+            image = depth = None
+            img_path = img_dir / f"{k:06d}.jpg"
+            if img_path.exists():
+                bgr = cv2.imread(str(img_path))
+                if bgr is None:
+                    raise SequenceError(f"{img_path}: unreadable image (frame {k})")
+                image = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            depth_path = depth_dir / f"{k:06d}.png"
+            if depth_path.exists():
+                mm = cv2.imread(str(depth_path), cv2.IMREAD_UNCHANGED)
+                if mm is None or mm.dtype != np.uint16:
+                    raise SequenceError(f"{depth_path}: not a 16-bit depth PNG (frame {k})")
+                depth = mm.astype(np.float32) / 1000.0
+            yield Frame(index=k, detections=boxes, image=image, depth=depth, truth=self._gt_frame(k))

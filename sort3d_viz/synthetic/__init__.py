@@ -1,0 +1,63 @@
+"""Synthetic occlusion scenes with exact depth: a source like any other (``synthetic:NAME``)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from ..frames import Frame, GroundTruth, SequenceInfo
+from .render import RenderedFrame, Renderer
+from .scenarios import DEFAULT_SCENARIO, SCENARIOS, DetectorNoise, Scenario, scenario
+
+__all__ = ["DEFAULT_SCENARIO", "SCENARIOS", "Scenario", "SyntheticSource", "scenario", "simulate_detections"]
+
+
+def simulate_detections(rendered: RenderedFrame, noise: DetectorNoise, rng: np.random.Generator, width: int, height: int) -> np.ndarray:
+    """Detections from ground truth: missed under occlusion, jittered, plus false positives.
+
+    Detection probability ramps linearly from 0 at ``min_visibility`` to ``detect_prob`` at
+    ``full_visibility``; box edges get Gaussian noise proportional to box height.
+    """
+    ramp = np.clip((rendered.visibility - noise.min_visibility) / (noise.full_visibility - noise.min_visibility), 0, 1)
+    detected = rng.random(len(rendered.ids)) < noise.detect_prob * ramp
+    boxes = rendered.boxes[detected].copy()
+    h = (boxes[:, 3] - boxes[:, 1])[:, None]
+    boxes += rng.normal(0.0, noise.box_noise, boxes.shape) * h
+    scores = np.clip(0.55 + 0.4 * rendered.visibility[detected] + rng.normal(0, 0.05, len(boxes)), 0.05, 1.0)
+    n_fp = rng.poisson(noise.false_positives)
+    fp_h = rng.uniform(0.12, 0.35, n_fp) * height
+    fp_w = fp_h * rng.uniform(0.3, 0.5, n_fp)
+    fp_x = rng.uniform(0, width - fp_w)
+    fp_y = rng.uniform(height * 0.3, height - fp_h)
+    fps = np.stack([fp_x, fp_y, fp_x + fp_w, fp_y + fp_h], axis=1)
+    fp_scores = rng.uniform(0.3, 0.6, n_fp)
+    boxes = np.concatenate([boxes, fps])
+    scores = np.concatenate([scores, fp_scores])
+    # Clip to the image like a real detector, and drop slivers.
+    boxes[:, [0, 2]] = np.clip(boxes[:, [0, 2]], 0, width)
+    boxes[:, [1, 3]] = np.clip(boxes[:, [1, 3]], 0, height)
+    keep = ((boxes[:, 2] - boxes[:, 0]) >= 4) & ((boxes[:, 3] - boxes[:, 1]) >= 8)
+    return np.concatenate([boxes, scores[:, None]], axis=1)[keep]
+
+
+class SyntheticSource:
+    """Frames of a named scenario, rendered on the fly, deterministic for a given seed."""
+
+    def __init__(self, name: str, seed: int = 0) -> None:
+        self.scenario = scenario(name, seed=seed)
+        cam = self.scenario.camera
+        self.info = SequenceInfo(
+            name=f"synthetic-{name}", fps=self.scenario.fps, width=cam.width, height=cam.height,
+            length=self.scenario.length, camera=cam,
+        )
+        self._renderer = Renderer(self.scenario)
+
+    def frames(self) -> Iterator[Frame]:
+        sc = self.scenario
+        for k in range(1, sc.length + 1):
+            r = self._renderer.render(k)
+            rng = np.random.default_rng([sc.seed, k])
+            dets = simulate_detections(r, sc.noise, rng, self.info.width, self.info.height)
+            truth = GroundTruth(ids=r.ids, boxes=r.boxes, visibility=r.visibility, centres_cam=r.centres_cam)
+            yield Frame(index=k, detections=dets, image=r.image, depth=r.depth, truth=truth)

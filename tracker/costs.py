@@ -1,0 +1,56 @@
+"""Vectorised affinities between track predictions and detections (all ``(N tracks, M dets)``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
+
+    Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
+    """
+    a = tracks[:, None, :]
+    b = dets[None, :, :]
+    w = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
+    h = np.maximum(0.0, np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]))
+    inter = w * h
+    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
+    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
+    return inter / (area_a + area_b - inter)
+
+
+def iou_3d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """Volume IoU of axis-aligned ``[x1, y1, z1, x2, y2, z2]`` boxes (the seed's descriptor box).
+
+    A box with no extent along an axis has zero volume; two such boxes have IoU 0, not NaN.
+    """
+    a = tracks[:, None, :]
+    b = dets[None, :, :]
+    inter = np.ones(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]))
+    vol_a = np.ones(a.shape[:-1])
+    vol_b = np.ones(b.shape[:-1])
+    for k in range(3):
+        lo = np.maximum(a[..., k], b[..., k])
+        hi = np.minimum(a[..., k + 3], b[..., k + 3])
+        inter = inter * np.maximum(0.0, hi - lo)
+        vol_a = vol_a * np.maximum(0.0, a[..., k + 3] - a[..., k])
+        vol_b = vol_b * np.maximum(0.0, b[..., k + 3] - b[..., k])
+    union = vol_a + vol_b - inter
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def euclidean(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """Euclidean distance between points ``(N, k)`` and ``(M, k)``."""
+    diff = tracks[:, None, :] - dets[None, :, :]
+    return np.sqrt(np.sum(diff * diff, axis=-1))
+
+
+def depth_consistency(pred_z: np.ndarray, pred_var: np.ndarray, det_z: np.ndarray, det_var: np.ndarray) -> np.ndarray:
+    """Normalised squared depth difference ``(z_t - z_d)^2 / (var_t + var_d)``, ``(N, M)``.
+
+    It is a 1-dof chi-square statistic when both variances are honest, so it can gate directly.
+    """
+    diff = pred_z[:, None] - det_z[None, :]
+    return diff * diff / (pred_var[:, None] + det_var[None, :])

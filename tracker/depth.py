@@ -1,0 +1,198 @@
+"""``depth``: the default tracker — SORT with metric depth as a first-class, honestly-noised state.
+
+Why it beats the seed's variants: pixels and metres are never added together. The image part
+``[u, v, a, h]`` (centre, aspect, height) uses DeepSORT's height-proportional noise; depth ``d``
+(metres) gets its own noise model, proportional to depth as every depth source's error is.
+Association runs in two stages:
+
+1. ``iou+depth`` — cost ``1 - IoU * exp(-q/2)`` where ``q`` is the normalised squared depth
+   difference (a 1-dof chi-square); pairs need IoU above a threshold *and* ``q`` inside the
+   chi-square gate, so a person passing in front of another cannot steal the other's track.
+2. ``mahalanobis`` — tracks that found nothing (typically coasting through an occlusion, whose
+   predicted box has drifted off) compete for the leftover detections by Mahalanobis distance
+   over the whole measurement, gated by the chi-square quantile.
+
+Confirmed tracks survive ``max_age`` missed frames, so an occluded person keeps their id.
+With ``use_depth=False`` it is its own 2D twin: same motion in the image, same lifecycle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+from . import costs, kalman
+from .assignment import gated_assignment
+from .lifecycle import LifecycleConfig
+from .motion import constant_velocity
+from .record import StageRecord
+from .sort2d import with_depth
+from .tracker import Association, Predicted
+
+
+@dataclass(frozen=True)
+class DepthConfig:
+    """Parameters of the depth-aware tracker; defaults tuned on the synthetic scenes."""
+
+    use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
+    iou_threshold: float = 0.2  #: stage 1 rejects pairs with image IoU below this
+    depth_gate_confidence: float = 0.99  #: chi-square (1 dof) confidence of the depth gate
+    mahalanobis_gate_confidence: float = 0.95  #: chi-square confidence of the stage 2 gate
+    max_age: int = 30  #: frames a confirmed track may coast unmatched before deletion
+    min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed
+    std_position: float = 1.0 / 20.0  #: position noise as a fraction of box height
+    std_velocity: float = 1.0 / 160.0  #: velocity noise as a fraction of box height
+    depth_noise_relative: float = 0.05  #: depth measurement std as a fraction of depth
+    depth_noise_absolute: float = 0.10  #: depth measurement std floor, metres
+    depth_process_std: float = 0.05  #: depth random walk per frame, metres
+    depth_velocity_std: float = 0.02  #: depth velocity random walk per frame, metres/frame
+    #: how much the depth spread inside a box (occluder and person mixed) adds to its depth variance
+    depth_spread_weight: float = 1.0
+
+
+class DepthModel:
+    """Track model of the depth-aware tracker (see module docstring)."""
+
+    def __init__(self, config: DepthConfig = DepthConfig()) -> None:
+        self.config = config
+        self.uses_depth = config.use_depth
+        measured = ["u", "v", "a", "h"] + (["d"] if config.use_depth else [])
+        self.position_names = ("u", "v", "d") if config.use_depth else ("u", "v")
+        ones = {name: 1.0 for name in measured + ["v" + m for m in measured]}
+        # Noise here is per track (it scales with box height and depth); the builder's
+        # unit matrices only fix the structure.
+        self.motion = constant_velocity(measured, measured, measurement_var=ones, process_var=ones, initial_var=ones)
+        self.lifecycle = LifecycleConfig(
+            max_age=config.max_age, min_hits=config.min_hits, report_rule="confirmed", max_age_tentative=0
+        )
+        self.dim_z = len(measured)
+        self.depth_gate = float(chi2.ppf(config.depth_gate_confidence, 1))
+        self.mahalanobis_gate = float(chi2.ppf(config.mahalanobis_gate_confidence, self.dim_z))
+
+    # -- noise -----------------------------------------------------------------------------
+    def _depth_std(self, d: np.ndarray) -> np.ndarray:
+        return self.config.depth_noise_relative * np.abs(d) + self.config.depth_noise_absolute
+
+    def _det_depth_var(self, dets: np.ndarray) -> np.ndarray:
+        """Depth variance of detections: the source's noise plus the spread seen inside the box.
+
+        A partly occluded person's box mixes their depth with the occluder's; the wide range
+        that results makes that depth count for little instead of dragging the track forward.
+        """
+        d = (dets[:, 2] + dets[:, 5]) / 2.0
+        spread = (dets[:, 5] - dets[:, 2]) / 2.0
+        return self._depth_std(d) ** 2 + self.config.depth_spread_weight * spread**2
+
+    def _diag(self, stds: list[np.ndarray]) -> np.ndarray:
+        s = np.stack(stds, axis=1) ** 2
+        out = np.zeros(s.shape + (s.shape[1],))
+        idx = np.arange(s.shape[1])
+        out[:, idx, idx] = s
+        return out
+
+    def measurement_noise(self, x: np.ndarray, dets: np.ndarray | None = None) -> np.ndarray:
+        """Per-track R; with ``dets`` the depth part is each detection's own (spread-aware) variance."""
+        c, h = self.config, x[:, 3]
+        p = c.std_position * h
+        stds = [p, p, np.full_like(h, 1e-1), p]
+        if c.use_depth:
+            stds.append(self._depth_std(x[:, 4]) if dets is None else np.sqrt(self._det_depth_var(dets)))
+        return self._diag(stds)
+
+    def process_noise(self, x: np.ndarray) -> np.ndarray:
+        c, h = self.config, x[:, 3]
+        p, v = c.std_position * h, c.std_velocity * h
+        pos = [p, p, np.full_like(h, 1e-2), p]
+        vel = [v, v, np.full_like(h, 1e-5), v]
+        if c.use_depth:
+            pos.append(np.full_like(h, c.depth_process_std))
+            vel.append(np.full_like(h, c.depth_velocity_std))
+        return self._diag(pos + vel)
+
+    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c, h = self.config, z[:, 3]
+        x0 = np.zeros((len(z), self.motion.dim_x))
+        x0[:, : self.dim_z] = z
+        p, v = 2 * c.std_position * h, 10 * c.std_velocity * h
+        pos = [p, p, np.full_like(h, 1e-2), p]
+        vel = [v, v, np.full_like(h, 1e-5), v]
+        if c.use_depth:
+            pos.append(2 * self._depth_std(z[:, 4]))
+            vel.append(np.full_like(h, 10 * c.depth_velocity_std))
+        return x0, self._diag(pos + vel)
+
+    # -- geometry --------------------------------------------------------------------------
+    def measure(self, dets: np.ndarray) -> np.ndarray:
+        w = dets[:, 3] - dets[:, 0]
+        h = dets[:, 4] - dets[:, 1]
+        cols = [(dets[:, 0] + dets[:, 3]) / 2.0, (dets[:, 1] + dets[:, 4]) / 2.0, w / h, h]
+        if self.config.use_depth:
+            cols.append((dets[:, 2] + dets[:, 5]) / 2.0)
+        return np.stack(cols, axis=1) if len(dets) else np.empty((0, self.dim_z))
+
+    def before_predict(self, x: np.ndarray) -> np.ndarray:
+        """Stop a shrinking box from reaching a non-positive height."""
+        x = x.copy()
+        vh = self.dim_z + 3
+        x[x[:, 3] + x[:, vh] <= 1.0, vh] = 0.0
+        return x
+
+    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+        w = x[:, 2] * x[:, 3]
+        b = np.stack([x[:, 0] - w / 2, x[:, 1] - x[:, 3] / 2, x[:, 0] + w / 2, x[:, 1] + x[:, 3] / 2], axis=1)
+        if not self.config.use_depth:
+            nan = np.full(len(x), np.nan)
+            return with_depth(b, nan, nan)
+        half = (last_dets[:, 5] - last_dets[:, 2]) / 2.0
+        half = np.where(np.isfinite(half), half, 0.25)
+        return with_depth(b, x[:, 4] - half, x[:, 4] + half)
+
+    # -- association -----------------------------------------------------------------------
+    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+        m = len(dets)
+        iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
+        allowed = iou >= self.config.iou_threshold
+        sim = iou
+        gate = f"IoU >= {self.config.iou_threshold:g}"
+        label = "1 - IoU"
+        if self.config.use_depth:
+            det_var = self._det_depth_var(dets)
+            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var)
+            allowed &= q <= self.depth_gate
+            sim = iou * np.exp(-0.5 * q)
+            gate += f" and depth chi2 <= {self.depth_gate:.2f}"
+            label = "1 - IoU * exp(-q/2)"
+        cost1 = 1.0 - sim
+        a1 = gated_assignment(cost1, allowed)
+        stage1 = StageRecord(
+            "iou+depth" if self.config.use_depth else "iou", label, pred.ids, np.arange(m), cost1, allowed, gate,
+            pred.ids[a1.track_rows], a1.det_cols, cost1[a1.track_rows, a1.det_cols],
+        )
+
+        # Stage 2: leftover confirmed tracks against leftover detections, by Mahalanobis distance.
+        rows2 = a1.unmatched_tracks[pred.confirmed[a1.unmatched_tracks]]
+        cols2 = a1.unmatched_dets
+        k = 4  # image part of the measurement: u, v, a, h
+        H_img = self.motion.H[:k]
+        R_img = self.measurement_noise(pred.x[rows2])[:, :k, :k]
+        mean_z, S = kalman.project(pred.x[rows2], pred.P[rows2], H_img, R_img)
+        d2 = kalman.mahalanobis_sq(z[cols2, :k], mean_z, S)
+        if self.config.use_depth:
+            # The depth term uses each detection's own variance, so a box whose depth is mixed
+            # with an occluder's weighs little, while a clean depth still separates people.
+            d2 = d2 + costs.depth_consistency(pred.x[rows2, 4], pred.P[rows2, 4, 4], z[cols2, 4], self._det_depth_var(dets[cols2]))
+        allowed2 = d2 <= self.mahalanobis_gate
+        a2 = gated_assignment(d2, allowed2)
+        stage2 = StageRecord(
+            "mahalanobis", "squared Mahalanobis distance", pred.ids[rows2], cols2, d2, allowed2,
+            f"d2 <= {self.mahalanobis_gate:.2f}", pred.ids[rows2[a2.track_rows]], cols2[a2.det_cols],
+            d2[a2.track_rows, a2.det_cols],
+        )
+        track_rows = np.concatenate([a1.track_rows, rows2[a2.track_rows]])
+        det_cols = np.concatenate([a1.det_cols, cols2[a2.det_cols]])
+        matched = np.concatenate([stage1.matched_costs, stage2.matched_costs])
+        stage_of = np.concatenate([np.zeros(len(a1.track_rows), np.int64), np.ones(len(a2.track_rows), np.int64)])
+        unmatched = np.setdiff1d(np.arange(m), det_cols)
+        return Association((stage1, stage2), track_rows, det_cols, matched, stage_of, unmatched)

@@ -1,0 +1,97 @@
+"""Track lifecycle rules as vectorised counters: birth, confirmation, reporting and deletion.
+
+Two reporting rules exist. ``"sort"`` is the original SORT's: a track is reported while it has
+``hit_streak >= min_hits`` consecutive matches (or during the first ``min_hits`` frames), so any
+miss makes it earn ``min_hits`` matches again. ``"confirmed"`` is DeepSORT's: once a track has
+been detected in ``min_hits`` frames (its birth included) it stays confirmed and is reported on
+every frame it is matched, so a person who re-appears after an occlusion keeps being reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+ReportRule = Literal["sort", "confirmed"]
+
+
+@dataclass(frozen=True)
+class LifecycleConfig:
+    """When tracks are born, shown and removed."""
+
+    max_age: int = 1  #: frames a confirmed track may stay unmatched before it is deleted
+    min_hits: int = 3  #: matches needed before a track is reported (see module docstring)
+    report_rule: ReportRule = "sort"
+    #: frames an unconfirmed track may stay unmatched; ``None`` means ``max_age`` (SORT)
+    max_age_tentative: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.max_age < 0 or self.min_hits < 0:
+            raise ValueError("max_age and min_hits must be >= 0")
+        if self.report_rule not in ("sort", "confirmed"):
+            raise ValueError(f"unknown report_rule {self.report_rule!r}")
+
+
+class Counters:
+    """Per-track lifecycle counters stored as parallel arrays, in track (creation) order."""
+
+    def __init__(self) -> None:
+        self.ids = np.empty(0, dtype=np.int64)
+        self.age = np.empty(0, dtype=np.int64)
+        self.hits = np.empty(0, dtype=np.int64)
+        self.hit_streak = np.empty(0, dtype=np.int64)
+        self.time_since_update = np.empty(0, dtype=np.int64)
+        self.confirmed = np.empty(0, dtype=bool)  #: reached ``min_hits`` at least once
+        self.reported_once = np.empty(0, dtype=bool)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def on_predict(self) -> None:
+        """SORT's predict bookkeeping: age, streak reset after a miss, time since update."""
+        self.age += 1
+        self.hit_streak[self.time_since_update > 0] = 0
+        self.time_since_update += 1
+
+    def on_update(self, rows: np.ndarray) -> None:
+        self.time_since_update[rows] = 0
+        self.hits[rows] += 1
+        self.hit_streak[rows] += 1
+
+    def add(self, new_ids: np.ndarray) -> None:
+        k = len(new_ids)
+        zeros = np.zeros(k, dtype=np.int64)
+        self.ids = np.concatenate([self.ids, new_ids.astype(np.int64)])
+        self.age = np.concatenate([self.age, zeros])
+        self.hits = np.concatenate([self.hits, zeros])
+        self.hit_streak = np.concatenate([self.hit_streak, zeros])
+        self.time_since_update = np.concatenate([self.time_since_update, zeros])
+        self.confirmed = np.concatenate([self.confirmed, np.zeros(k, dtype=bool)])
+        self.reported_once = np.concatenate([self.reported_once, np.zeros(k, dtype=bool)])
+
+    def keep(self, mask: np.ndarray) -> None:
+        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "confirmed", "reported_once"):
+            setattr(self, name, getattr(self, name)[mask])
+
+    def refresh_confirmed(self, config: LifecycleConfig) -> None:
+        """Mark tracks that have now been seen often enough (births count as a detection)."""
+        if config.report_rule == "sort":
+            self.confirmed |= self.hit_streak >= config.min_hits
+        else:
+            self.confirmed |= self.hits + 1 >= config.min_hits
+
+    def reported(self, config: LifecycleConfig, frame_count: int) -> np.ndarray:
+        """Which tracks are output this frame."""
+        fresh = self.time_since_update < 1
+        if config.report_rule == "sort":
+            return fresh & ((self.hit_streak >= config.min_hits) | (frame_count <= config.min_hits))
+        return fresh & self.confirmed
+
+    def expired(self, config: LifecycleConfig) -> tuple[np.ndarray, np.ndarray]:
+        """Tracks to delete now: (too old while confirmed, missed while still tentative)."""
+        tentative_limit = config.max_age if config.max_age_tentative is None else config.max_age_tentative
+        too_old = (self.time_since_update > config.max_age) & self.confirmed
+        tentative = ~self.confirmed & (self.time_since_update > tentative_limit)
+        return too_old, tentative

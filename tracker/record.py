@@ -1,0 +1,74 @@
+"""Plain records of what a tracker decided in one frame, for debuggers and sinks.
+
+Nothing here refers back to tracker internals: arrays are copies and ids are the reported ids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class StageRecord:
+    """One association pass: its cost matrix (tracks x detections), gate and chosen pairs."""
+
+    name: str
+    cost_label: str  #: what a cost value means, e.g. ``"1 - IoU"``
+    track_ids: np.ndarray  #: (N,) row ids
+    det_indices: np.ndarray  #: (M,) column indices into the frame's detections
+    cost: np.ndarray  #: (N, M)
+    allowed: np.ndarray  #: (N, M) bool, pairs inside the gate
+    gate: str  #: human-readable gate, e.g. ``"IoU >= 0.3"``
+    matched_track_ids: np.ndarray  #: (K,)
+    matched_det_indices: np.ndarray  #: (K,)
+    matched_costs: np.ndarray  #: (K,)
+
+
+@dataclass(frozen=True)
+class Death:
+    """A track removed this frame and why (``"max_age"``, ``"tentative_miss"``, ``"invalid_prediction"``)."""
+
+    track_id: int
+    reason: str
+    age: int
+    hits: int
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """Everything one ``Tracker.step`` decided. Boxes are ``[x1, y1, z1, x2, y2, z2]`` (z NaN without depth)."""
+
+    frame: int
+    state_names: tuple[str, ...]
+    position_axes: tuple[int, ...]  #: state indices of image x, image y and (if tracked) depth
+    predicted_ids: np.ndarray  #: (N,) tracks alive before this frame's update
+    predicted_means: np.ndarray  #: (N, n) prior means
+    predicted_covariances: np.ndarray  #: (N, n, n) prior covariances
+    predicted_boxes: np.ndarray  #: (N, 6)
+    stages: tuple[StageRecord, ...]
+    matched_track_ids: np.ndarray  #: (K,) all stages together
+    matched_det_indices: np.ndarray  #: (K,)
+    matched_costs: np.ndarray  #: (K,) cost in the stage that matched the pair
+    matched_stage: np.ndarray  #: (K,) index into ``stages``
+    unmatched_det_indices: np.ndarray
+    unmatched_track_ids: np.ndarray
+    births: np.ndarray  #: ids created this frame
+    birth_det_indices: np.ndarray  #: detection each new track started from
+    confirmations: np.ndarray  #: ids reported for the first time this frame
+    deaths: tuple[Death, ...]
+    output_ids: np.ndarray  #: (R,) tracks reported this frame
+    output_boxes: np.ndarray  #: (R, 6) reported boxes
+    output_scores: np.ndarray = field(default_factory=lambda: np.empty(0))  #: (R,) confidence of the matched detection
+
+    def prediction(self, track_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """Prior mean and covariance of one track, by its id."""
+        rows = np.flatnonzero(self.predicted_ids == track_id)
+        if rows.size == 0:
+            raise KeyError(f"track {track_id} was not predicted in frame {self.frame}")
+        return self.predicted_means[rows[0]], self.predicted_covariances[rows[0]]
+
+    @property
+    def death_ids(self) -> np.ndarray:
+        return np.array([d.track_id for d in self.deaths], dtype=np.int64)

@@ -1,0 +1,39 @@
+"""Trackers by name, each with its typed config: ``make_tracker("depth", max_age=20)``."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+from .depth import DepthConfig, DepthModel
+from .seed3d import Euclid3DConfig, Euclid3DModel, IoU3DConfig, IoU3DModel
+from .sort2d import Sort2DConfig, Sort2DModel
+from .tracker import Tracker
+
+#: name -> (config class, model class, one-line description)
+TRACKERS: dict[str, tuple[type, Callable[[Any], Any], str]] = {
+    "depth": (DepthConfig, DepthModel, "depth-aware SORT: metric depth state, IoU x depth gate, Mahalanobis recovery (default)"),
+    "sort2d": (Sort2DConfig, Sort2DModel, "the original SORT, output identical to it"),
+    "iou3d": (IoU3DConfig, IoU3DModel, "the seed's 3D-IoU variant"),
+    "euclid3d": (Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant"),
+}
+DEFAULT_TRACKER = "depth"
+
+
+def make_config(name: str, **overrides: Any) -> Any:
+    """The config of tracker ``name`` with the given fields changed; unknown names raise ValueError."""
+    if name not in TRACKERS:
+        raise ValueError(f"unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
+    config_cls = TRACKERS[name][0]
+    fields = {f.name for f in dataclasses.fields(config_cls)}
+    unknown = set(overrides) - fields
+    if unknown:
+        raise ValueError(f"tracker {name!r} has no setting {', '.join(sorted(unknown))}; it has {', '.join(sorted(fields))}")
+    return config_cls(**overrides)
+
+
+def make_tracker(name: str, **overrides: Any) -> Tracker:
+    """A fresh tracker by name (ids start at 1)."""
+    config = make_config(name, **overrides)
+    return Tracker(TRACKERS[name][1](config), name=name)

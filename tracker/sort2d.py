@@ -1,0 +1,114 @@
+"""``sort2d``: the original SORT (Bewley et al., 2016), reproduced decision for decision.
+
+State ``[u, v, s, r, du, dv, ds]`` (box centre, area, aspect ratio w/h), measurement
+``[u, v, s, r]``, constant velocity with dt = 1, IoU association, SORT's noise and lifecycle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import costs
+from .assignment import sort_assignment
+from .lifecycle import LifecycleConfig
+from .motion import constant_velocity
+from .record import StageRecord
+from .tracker import Association, Predicted
+
+
+@dataclass(frozen=True)
+class Sort2DConfig:
+    """Parameters of the original SORT; the defaults are the paper's and its code's."""
+
+    iou_threshold: float = 0.3  #: matched pairs with IoU below this are rejected
+    max_age: int = 1  #: frames a track may go unmatched before it is deleted
+    min_hits: int = 3  #: consecutive matches before a track is reported
+
+
+def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` -> ``[u, v, s, r]`` exactly as SORT's ``convert_bbox_to_z``."""
+    w = boxes[:, 2] - boxes[:, 0]
+    h = boxes[:, 3] - boxes[:, 1]
+    return np.stack([boxes[:, 0] + w / 2.0, boxes[:, 1] + h / 2.0, w * h, w / h], axis=1)
+
+
+def area_aspect_to_box(u: np.ndarray, v: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``u, v, s, r`` -> ``[x1, y1, x2, y2]`` as SORT's ``convert_x_to_bbox`` (NaN when s*r < 0)."""
+    with np.errstate(invalid="ignore"):
+        w = np.sqrt(s * r)
+    h = s / w
+    return np.stack([u - w / 2.0, v - h / 2.0, u + w / 2.0, v + h / 2.0], axis=1)
+
+
+def with_depth(boxes2d: np.ndarray, z_lo: np.ndarray, z_hi: np.ndarray) -> np.ndarray:
+    """Assemble ``[x1, y1, z1, x2, y2, z2]`` from a 2D box and a depth range."""
+    return np.stack([boxes2d[:, 0], boxes2d[:, 1], z_lo, boxes2d[:, 2], boxes2d[:, 3], z_hi], axis=1)
+
+
+def iou_stage(pred: Predicted, dets: np.ndarray, iou: np.ndarray, threshold: float, label: str) -> Association:
+    """SORT's one-stage IoU association wrapped as a record (cost = 1 - IoU)."""
+    a = sort_assignment(iou, threshold)
+    cost = 1.0 - iou
+    matched_costs = cost[a.track_rows, a.det_cols]
+    stage = StageRecord(
+        name="iou",
+        cost_label=f"1 - {label}",
+        track_ids=pred.ids,
+        det_indices=np.arange(len(dets)),
+        cost=cost,
+        allowed=iou >= threshold,
+        gate=f"{label} >= {threshold:g}",
+        matched_track_ids=pred.ids[a.track_rows],
+        matched_det_indices=a.det_cols,
+        matched_costs=matched_costs,
+    )
+    return Association((stage,), a.track_rows, a.det_cols, matched_costs, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
+
+
+class Sort2DModel:
+    """Track model of the original SORT."""
+
+    uses_depth = False
+    position_names = ("u", "v")
+
+    def __init__(self, config: Sort2DConfig = Sort2DConfig()) -> None:
+        self.config = config
+        self.lifecycle = LifecycleConfig(max_age=config.max_age, min_hits=config.min_hits, report_rule="sort")
+        self.motion = constant_velocity(
+            ["u", "v", "s", "r"],
+            ["u", "v", "s"],
+            measurement_var={"u": 1.0, "v": 1.0, "s": 10.0, "r": 10.0},
+            process_var={"u": 1.0, "v": 1.0, "s": 1.0, "r": 1.0, "vu": 0.01, "vv": 0.01, "vs": 1e-4},
+            initial_var={"u": 10.0, "v": 10.0, "s": 10.0, "r": 10.0, "vu": 1e4, "vv": 1e4, "vs": 1e4},
+        )
+
+    def measure(self, dets: np.ndarray) -> np.ndarray:
+        return box_to_area_aspect(dets[:, [0, 1, 3, 4]])
+
+    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x0 = np.zeros((len(z), self.motion.dim_x))
+        x0[:, :4] = z
+        return x0, np.repeat(self.motion.P0[None], len(z), axis=0)
+
+    def process_noise(self, x: np.ndarray) -> np.ndarray:
+        return self.motion.Q
+
+    def measurement_noise(self, x: np.ndarray, dets: np.ndarray) -> np.ndarray:
+        return self.motion.R
+
+    def before_predict(self, x: np.ndarray) -> np.ndarray:
+        """SORT stops a shrinking box from reaching a negative area by zeroing its area velocity."""
+        x = x.copy()
+        x[x[:, 6] + x[:, 2] <= 0, 6] = 0.0
+        return x
+
+    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+        b = area_aspect_to_box(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
+        nan = np.full(len(x), np.nan)
+        return with_depth(b, nan, nan)
+
+    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+        iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
+        return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU")
