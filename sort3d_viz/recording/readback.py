@@ -1,0 +1,39 @@
+"""Reading a recording back: one component of one entity, by frame (tests and ``events`` use it)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rerun.chunk import RrdReader
+
+
+def component_rows(path: Path, entity: str, component: str) -> list[tuple[int, Any]]:
+    """Every ``(frame, value)`` row of ``component`` (e.g. ``"Ellipsoids3D:half_sizes"``) at ``entity``.
+
+    Values are plain Python lists (one entry per instance); static rows have frame -1.
+    """
+    entity = entity if entity.startswith("/") else "/" + entity
+    out: list[tuple[int, Any]] = []
+    for chunk in RrdReader(Path(path)).stream().filter(content=entity):
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        if component not in batch.schema.names:
+            continue
+        values = batch.column(component).to_pylist()
+        frames = batch.column("frame").to_pylist() if "frame" in batch.schema.names else [-1] * len(values)
+        for f, v in zip(frames, values):
+            if v is not None:
+                out.append((int(f), v))
+    return sorted(out, key=lambda row: row[0])
+
+
+def component_by_frame(path: Path, entity: str, component: str) -> dict[int, Any]:
+    """``{frame: value}``: the last value of ``component`` logged at ``entity`` in each frame."""
+    return dict(component_rows(path, entity, component))
+
+
+def entity_paths(path: Path) -> set[str]:
+    """All entity paths that hold data in the recording."""
+    return {chunk.entity_path for chunk in RrdReader(Path(path)).stream()}
