@@ -1,0 +1,73 @@
+"""The command line through typer's runner: the default run, exports, and user mistakes."""
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.motchallenge import MOTSequence, read_rows
+from sort3d_viz.recording.readback import component_by_frame
+
+runner = CliRunner()
+
+
+def test_run_default_writes_a_recording_and_results(tmp_path):
+    out, res = tmp_path / "run.rrd", tmp_path / "res.txt"
+    r = runner.invoke(app, ["run", "--out", str(out), "--results", str(res)])
+    assert r.exit_code == 0, r.output
+    assert "ID switches" in r.output and "sort3d-viz view" in r.output
+    frames = component_by_frame(out, "world/camera/image/tracks", "Boxes2D:labels")
+    assert max(frames) == 90
+    rows = read_rows(res, 10)
+    assert len(rows) > 100 and set(rows[:, 0]) <= set(range(1, 91))
+
+
+def test_run_writes_to_recordings_by_default(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "recordings" / "crossing-sort2d.rrd").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["run", "synthetic:nowhere"], "unknown scenario"),
+        (["run", "-t", "kalmanzilla"], "unknown tracker"),
+        (["run", "--set", "max_age=soon"], "not a valid int"),
+        (["run", "--set", "nonsense=1"], "expected NAME=VALUE"),
+        (["run", "/no/such/sequence"], "no such file"),
+        (["synth", "atlantis", "x"], "unknown scenario"),
+        (["view", "missing.rrd"], "no such recording"),
+    ],
+)
+def test_user_mistakes_give_one_line_and_exit_2(args, needle):
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2
+    assert needle in r.output
+    assert "Traceback" not in r.output
+    assert len([line for line in r.output.splitlines() if line.startswith("error:")]) == 1
+
+
+def test_unwritable_output_path_is_a_user_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    r = runner.invoke(app, ["run", "--out", str(blocker / "sub" / "x.rrd")])
+    assert r.exit_code == 2 and "cannot write" in r.output
+
+
+def test_synth_writes_a_sequence_that_runs_like_any_other(tmp_path):
+    seq = tmp_path / "crossing"
+    r = runner.invoke(app, ["synth", "crossing", str(seq)])
+    assert r.exit_code == 0, r.output
+    for sub in ("seqinfo.ini", "camera.json", "img1/000001.jpg", "depth/000090.png", "det/det.txt", "gt/gt.txt"):
+        assert (seq / sub).exists(), sub
+    src = MOTSequence(seq)
+    assert src.info.length == 90 and src.info.camera is not None
+    first = next(iter(src.frames()))
+    assert first.depth is not None and first.depth.max() > 5 and first.truth is not None
+    out = tmp_path / "seq.rrd"
+    r = runner.invoke(app, ["run", str(seq), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "ID switches" in r.output

@@ -1,0 +1,76 @@
+"""The batched filter must give filterpy's numbers, track for track."""
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from tracker import kalman
+from tracker.depth import DepthModel
+from tracker.sort2d import Sort2DModel
+
+
+def _filterpy(model, x0, P0):
+    kf = KalmanFilter(dim_x=model.motion.dim_x, dim_z=model.motion.dim_z)
+    kf.F, kf.H = model.motion.F.copy(), model.motion.H.copy()
+    kf.x = x0.reshape(-1, 1).copy()
+    kf.P = P0.copy()
+    return kf
+
+
+def test_batched_filter_equals_filterpy_over_long_sequences():
+    rng = np.random.default_rng(7)
+    model = Sort2DModel()
+    n_tracks, steps = 12, 300
+    z0 = np.column_stack([rng.uniform(0, 700, n_tracks), rng.uniform(0, 500, n_tracks), rng.uniform(800, 9000, n_tracks), rng.uniform(0.3, 0.6, n_tracks)])
+    x, P = model.initiate(z0)
+    refs = [_filterpy(model, x[i], P[i]) for i in range(n_tracks)]
+    for ref in refs:
+        ref.Q, ref.R = model.motion.Q.copy(), model.motion.R.copy()
+    for step in range(steps):
+        x, P = kalman.predict(x, P, model.motion.F, model.motion.Q)
+        for ref in refs:
+            ref.predict()
+        observed = rng.random(n_tracks) < 0.7  # some tracks coast
+        rows = np.flatnonzero(observed)
+        z = x[rows, :4] + rng.normal(0, [2, 2, 50, 0.02], (len(rows), 4))
+        x[rows], P[rows] = kalman.update(x[rows], P[rows], z, model.motion.H, model.motion.R)
+        for k, i in enumerate(rows):
+            refs[i].update(z[k].reshape(-1, 1))
+        for i, ref in enumerate(refs):
+            np.testing.assert_allclose(x[i], ref.x[:, 0], rtol=0, atol=1e-9 * max(1.0, np.abs(ref.x).max()))
+            np.testing.assert_allclose(P[i], ref.P, rtol=0, atol=1e-9 * max(1.0, np.abs(ref.P).max()))
+
+
+def test_per_track_noise_matches_filterpy():
+    """The depth model's noise differs per track (height- and depth-scaled); still filterpy's numbers."""
+    rng = np.random.default_rng(3)
+    model = DepthModel()
+    n = 6
+    z0 = np.column_stack([rng.uniform(100, 600, n), rng.uniform(100, 400, n), rng.uniform(0.3, 0.5, n), rng.uniform(60, 250, n), rng.uniform(3, 20, n)])
+    x, P = model.initiate(z0)
+    refs = [_filterpy(model, x[i], P[i]) for i in range(n)]
+    for _ in range(100):
+        Q = model.process_noise(x)
+        x, P = kalman.predict(x, P, model.motion.F, Q)
+        for i, ref in enumerate(refs):
+            ref.predict(Q=Q[i])
+        z = x[:, :5] + rng.normal(0, [3, 3, 0.01, 3, 0.3], (n, 5))
+        R = model.measurement_noise(x)
+        x, P = kalman.update(x, P, z, model.motion.H, R)
+        for i, ref in enumerate(refs):
+            ref.update(z[i].reshape(-1, 1), R=R[i])
+    for i, ref in enumerate(refs):
+        np.testing.assert_allclose(x[i], ref.x[:, 0], atol=1e-9 * max(1.0, np.abs(ref.x).max()), rtol=0)
+        np.testing.assert_allclose(P[i], ref.P, atol=1e-9 * max(1.0, np.abs(ref.P).max()), rtol=0)
+
+
+def test_mahalanobis_matches_direct_formula():
+    rng = np.random.default_rng(1)
+    mean = rng.normal(size=(4, 3))
+    A = rng.normal(size=(4, 3, 3))
+    S = A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(3)
+    z = rng.normal(size=(5, 3))
+    d2 = kalman.mahalanobis_sq(z, mean, S)
+    for i in range(4):
+        for j in range(5):
+            diff = z[j] - mean[i]
+            assert abs(d2[i, j] - diff @ np.linalg.inv(S[i]) @ diff) < 1e-9

@@ -1,0 +1,93 @@
+"""Track lifecycle rules: birth, confirmation, reporting, coasting and deletion."""
+
+import numpy as np
+
+from tracker import make_tracker
+
+
+def _det(x, y=100.0, z=8.0, w=40.0, h=100.0, conf=0.9):
+    return [x, y, z - 0.2, x + w, y + h, z + 0.2, conf]
+
+
+def test_sort2d_reports_after_min_hits_and_ids_start_at_one():
+    t = make_tracker("sort2d")
+    frames = [[_det(100), _det(400)]] * 3 + [[]] * 2 + [[_det(100), _det(400)]] * 6
+    reported = []
+    for dets in frames:
+        rec = t.step(np.array(dets))
+        reported.append(sorted(rec.output_ids.tolist()))
+    # Warm-up frames (frame_count <= min_hits) report at once; ids start at 1.
+    assert reported[0] == [1, 2]
+    assert reported[2] == [1, 2]
+    # Two missed frames with max_age=1: the first tracks die, nothing is reported while missing.
+    assert reported[3] == [] and reported[4] == []
+    # New tracks get new ids, and are shown only after min_hits=3 consecutive matches.
+    assert reported[5] == [] and reported[6] == [] and reported[7] == []
+    assert reported[8] == [3, 4]
+
+
+def test_sort2d_deletes_after_max_age_and_records_deaths():
+    t = make_tracker("sort2d", max_age=2)
+    t.step(np.array([_det(100)]))
+    deaths = []
+    for _ in range(4):
+        rec = t.step(np.empty((0, 7)))
+        deaths.append([(d.track_id, d.reason) for d in rec.deaths])
+    # time_since_update reaches 3 > max_age=2 on the third empty frame.
+    assert deaths == [[], [], [(1, "tentative_miss")], []]
+
+
+def test_depth_tracker_coasts_through_an_occlusion_and_keeps_the_id():
+    t = make_tracker("depth", max_age=10)
+    seq = [[_det(100 + 5 * k)] for k in range(8)] + [[] for _ in range(6)] + [[_det(100 + 5 * k)] for k in range(14, 20)]
+    ids = []
+    for k, dets in enumerate(seq):
+        rec = t.step(np.array(dets).reshape(-1, 7))
+        ids.append(rec.output_ids.tolist())
+    assert ids[1] == [] and ids[2] == [1]  # confirmed on its third detection
+    assert all(i == [] for i in ids[8:14])  # coasting tracks are not reported
+    assert ids[14] == [1]  # recovered after 6 missed frames, same id, reported at once
+
+
+def test_depth_tracker_drops_unconfirmed_tracks_on_first_miss():
+    t = make_tracker("depth")
+    t.step(np.array([_det(100)]))
+    rec = t.step(np.empty((0, 7)))
+    assert [(d.track_id, d.reason) for d in rec.deaths] == [(1, "tentative_miss")]
+
+
+def test_depth_gate_keeps_a_track_from_jumping_to_a_person_at_another_depth():
+    """Two people overlap in the image; the depth tracker follows depth, sort2d cannot tell."""
+    t = make_tracker("depth")
+    for k in range(6):
+        t.step(np.array([_det(100 + 2 * k, z=6.0)]))
+    # The near person vanishes; a far person appears at the same image place.
+    rec = t.step(np.array([_det(112, z=12.0)]))
+    assert rec.matched_track_ids.tolist() == []
+    assert rec.births.tolist() == [2]
+    stage = rec.stages[0]
+    assert not stage.allowed[0, 0]
+
+
+def test_step_record_describes_the_decision():
+    t = make_tracker("depth")
+    for k in range(4):
+        rec = t.step(np.array([_det(100 + 3 * k), _det(400 - 3 * k, z=12.0)]))
+    assert rec.predicted_ids.tolist() == [1, 2]
+    mean, cov = rec.prediction(2)
+    assert mean.shape == (10,) and cov.shape == (10, 10)
+    assert rec.stages[0].cost.shape == (2, 2)
+    assert sorted(zip(rec.matched_track_ids.tolist(), rec.matched_det_indices.tolist())) == [(1, 0), (2, 1)]
+    assert rec.state_names[rec.position_axes[2]] == "d"
+
+
+def test_bad_descriptors_raise_a_clear_error():
+    t = make_tracker("depth")
+    try:
+        t.step(np.array([[0, 0, np.nan, 10, 10, np.nan, 1.0]]), frame=7)
+    except ValueError as exc:
+        assert "frame 7" in str(exc) and "row 0" in str(exc)
+    else:
+        raise AssertionError("NaN depth must be rejected by a depth tracker")
+    # A 2D tracker does not need depth.
+    make_tracker("sort2d").step(np.array([[0, 0, np.nan, 10, 10, np.nan, 1.0]]))
