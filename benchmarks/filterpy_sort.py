@@ -59,14 +59,12 @@ class FilterpyTrack:
 
 
 def _iou(dets: np.ndarray, trks: np.ndarray) -> np.ndarray:
-    out = np.zeros((len(dets), len(trks)))
-    for i, d in enumerate(dets):
-        for j, t in enumerate(trks):
-            w = max(0.0, min(d[2], t[2]) - max(d[0], t[0]))
-            h = max(0.0, min(d[3], t[3]) - max(d[1], t[1]))
-            inter = w * h
-            out[i, j] = inter / ((d[2] - d[0]) * (d[3] - d[1]) + (t[2] - t[0]) * (t[3] - t[1]) - inter)
-    return out
+    """Vectorised IoU, detections x tracks, as the original SORT computes it."""
+    d, t = dets[:, None, :4], trks[None, :, :4]
+    w = np.maximum(0.0, np.minimum(d[..., 2], t[..., 2]) - np.maximum(d[..., 0], t[..., 0]))
+    h = np.maximum(0.0, np.minimum(d[..., 3], t[..., 3]) - np.maximum(d[..., 1], t[..., 1]))
+    inter = w * h
+    return inter / ((d[..., 2] - d[..., 0]) * (d[..., 3] - d[..., 1]) + (t[..., 2] - t[..., 0]) * (t[..., 3] - t[..., 1]) - inter)
 
 
 class FilterpySort:

@@ -2,15 +2,18 @@
 
 Why it beats the seed's variants: pixels and metres are never added together. The image part
 ``[u, v, a, h]`` (centre, aspect, height) uses DeepSORT's height-proportional noise; depth ``d``
-(metres) gets its own noise model, proportional to depth as every depth source's error is.
-Association runs in two stages:
+(metres) gets its own noise model, proportional to depth as every depth source's error is, plus
+the depth spread seen inside the box (a partly hidden person's box mixes in the occluder).
+A detection's depth is read at the far end of its robust range, since what hides a person
+stands in front of them. Association runs in stages:
 
 1. ``iou+depth`` — cost ``1 - IoU * exp(-q/2)`` where ``q`` is the normalised squared depth
    difference (a 1-dof chi-square); pairs need IoU above a threshold *and* ``q`` inside the
    chi-square gate, so a person passing in front of another cannot steal the other's track.
-2. ``mahalanobis`` — tracks that found nothing (typically coasting through an occlusion, whose
-   predicted box has drifted off) compete for the leftover detections by Mahalanobis distance
-   over the whole measurement, gated by the chi-square quantile.
+   Tracks matched in the previous frame choose first, then the coasting ones (DeepSORT's cascade).
+2. ``mahalanobis`` — confirmed tracks that found nothing (typically coasting through an
+   occlusion, their predicted box drifted off) compete for the leftover confident detections by
+   Mahalanobis distance over the image measurement plus the depth term, chi-square gated.
 
 Confirmed tracks survive ``max_age`` missed frames, so an occluded person keeps their id.
 With ``use_depth=False`` it is its own 2D twin: same motion in the image, same lifecycle.
@@ -37,9 +40,15 @@ class DepthConfig:
     """Parameters of the depth-aware tracker; defaults tuned on the synthetic scenes."""
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
+    #: tracks matched last frame choose first (DeepSORT's cascade), so a coasting track cannot
+    #: take the detection of a person who is still in view
+    prioritise_recent: bool = True
     iou_threshold: float = 0.2  #: stage 1 rejects pairs with image IoU below this
     depth_gate_confidence: float = 0.99  #: chi-square (1 dof) confidence of the depth gate
-    mahalanobis_gate_confidence: float = 0.95  #: chi-square confidence of the stage 2 gate
+    mahalanobis_gate_confidence: float = 0.90  #: chi-square confidence of the stage 2 gate
+    #: only detections this confident may re-acquire a coasting track in the Mahalanobis stage
+    #: (ByteTrack's high-score threshold): a stray low-score box must not capture a lost identity
+    recovery_min_score: float = 0.6
     max_age: int = 30  #: frames a confirmed track may coast unmatched before deletion
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed
     std_position: float = 1.0 / 20.0  #: position noise as a fraction of box height
@@ -48,6 +57,9 @@ class DepthConfig:
     depth_noise_absolute: float = 0.10  #: depth measurement std floor, metres
     depth_process_std: float = 0.05  #: depth random walk per frame, metres
     depth_velocity_std: float = 0.02  #: depth velocity random walk per frame, metres/frame
+    #: where in a detection's depth range [z_min, z_max] the person is taken to be: 0.5 is the
+    #: centre; towards 1 favours the far side, since what hides part of a person stands in front
+    depth_reference: float = 1.0
     #: how much the depth spread inside a box (occluder and person mixed) adds to its depth variance
     depth_spread_weight: float = 1.0
 
@@ -75,13 +87,18 @@ class DepthModel:
     def _depth_std(self, d: np.ndarray) -> np.ndarray:
         return self.config.depth_noise_relative * np.abs(d) + self.config.depth_noise_absolute
 
+    def _det_depth(self, dets: np.ndarray) -> np.ndarray:
+        """Depth of a detection from its descriptor range (see ``DepthConfig.depth_reference``)."""
+        w = self.config.depth_reference
+        return (1.0 - w) * dets[:, 2] + w * dets[:, 5]
+
     def _det_depth_var(self, dets: np.ndarray) -> np.ndarray:
         """Depth variance of detections: the source's noise plus the spread seen inside the box.
 
         A partly occluded person's box mixes their depth with the occluder's; the wide range
         that results makes that depth count for little instead of dragging the track forward.
         """
-        d = (dets[:, 2] + dets[:, 5]) / 2.0
+        d = self._det_depth(dets)
         spread = (dets[:, 5] - dets[:, 2]) / 2.0
         return self._depth_std(d) ** 2 + self.config.depth_spread_weight * spread**2
 
@@ -129,7 +146,7 @@ class DepthModel:
         h = dets[:, 4] - dets[:, 1]
         cols = [(dets[:, 0] + dets[:, 3]) / 2.0, (dets[:, 1] + dets[:, 4]) / 2.0, w / h, h]
         if self.config.use_depth:
-            cols.append((dets[:, 2] + dets[:, 5]) / 2.0)
+            cols.append(self._det_depth(dets))
         return np.stack(cols, axis=1) if len(dets) else np.empty((0, self.dim_z))
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
@@ -150,49 +167,64 @@ class DepthModel:
         return with_depth(b, x[:, 4] - half, x[:, 4] + half)
 
     # -- association -----------------------------------------------------------------------
+    def _stage(self, name: str, label: str, gate: str, pred: Predicted, rows: np.ndarray, cols: np.ndarray,
+               cost: np.ndarray, allowed: np.ndarray) -> tuple[StageRecord, np.ndarray, np.ndarray]:
+        """Assign ``rows`` (tracks) to ``cols`` (detections) on the given sub-matrices; returns the record and pairs."""
+        a = gated_assignment(cost, allowed)
+        record = StageRecord(name, label, pred.ids[rows], cols, cost, allowed, gate,
+                             pred.ids[rows[a.track_rows]], cols[a.det_cols], cost[a.track_rows, a.det_cols])
+        return record, rows[a.track_rows], cols[a.det_cols]
+
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
-        m = len(dets)
+        c = self.config
+        n, m = len(pred.ids), len(dets)
         iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
-        allowed = iou >= self.config.iou_threshold
-        sim = iou
-        gate = f"IoU >= {self.config.iou_threshold:g}"
-        label = "1 - IoU"
-        if self.config.use_depth:
-            det_var = self._det_depth_var(dets)
-            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var)
+        allowed = iou >= c.iou_threshold
+        sim, gate, label, name = iou, f"IoU >= {c.iou_threshold:g}", "1 - IoU", "iou"
+        if c.use_depth:
+            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets))
             allowed &= q <= self.depth_gate
             sim = iou * np.exp(-0.5 * q)
             gate += f" and depth chi2 <= {self.depth_gate:.2f}"
-            label = "1 - IoU * exp(-q/2)"
-        cost1 = 1.0 - sim
-        a1 = gated_assignment(cost1, allowed)
-        stage1 = StageRecord(
-            "iou+depth" if self.config.use_depth else "iou", label, pred.ids, np.arange(m), cost1, allowed, gate,
-            pred.ids[a1.track_rows], a1.det_cols, cost1[a1.track_rows, a1.det_cols],
-        )
+            label, name = "1 - IoU * exp(-q/2)", "iou+depth"
+        cost = 1.0 - sim
 
-        # Stage 2: leftover confirmed tracks against leftover detections, by Mahalanobis distance.
-        rows2 = a1.unmatched_tracks[pred.confirmed[a1.unmatched_tracks]]
-        cols2 = a1.unmatched_dets
+        groups = [(name, np.arange(n))]
+        if c.prioritise_recent:
+            recent = pred.time_since_update <= 1
+            groups = [(f"{name} recent", np.flatnonzero(recent)), (f"{name} coasting", np.flatnonzero(~recent))]
+        stages, rows_out, cols_out, costs_out, stage_of = [], [], [], [], []
+        free = np.ones(m, dtype=bool)
+        taken = np.zeros(n, dtype=bool)
+
+        def keep(record: StageRecord, r: np.ndarray, k: np.ndarray) -> None:
+            stage_of.append(np.full(len(r), len(stages), np.int64))
+            stages.append(record)
+            rows_out.append(r)
+            cols_out.append(k)
+            costs_out.append(record.matched_costs)
+            free[k] = False
+            taken[r] = True
+
+        for group_name, rows in groups:
+            cols = np.flatnonzero(free)
+            keep(*self._stage(group_name, label, gate, pred, rows, cols, cost[np.ix_(rows, cols)], allowed[np.ix_(rows, cols)]))
+
+        # Last stage: confirmed tracks still unmatched (their predicted box has usually drifted
+        # during an occlusion) against what is left, by Mahalanobis distance.
+        rows = np.flatnonzero(~taken & pred.confirmed)
+        cols = np.flatnonzero(free & (dets[:, 6] >= c.recovery_min_score))
         k = 4  # image part of the measurement: u, v, a, h
-        H_img = self.motion.H[:k]
-        R_img = self.measurement_noise(pred.x[rows2])[:, :k, :k]
-        mean_z, S = kalman.project(pred.x[rows2], pred.P[rows2], H_img, R_img)
-        d2 = kalman.mahalanobis_sq(z[cols2, :k], mean_z, S)
-        if self.config.use_depth:
+        R_img = self.measurement_noise(pred.x[rows])[:, :k, :k]
+        mean_z, S = kalman.project(pred.x[rows], pred.P[rows], self.motion.H[:k], R_img)
+        d2 = kalman.mahalanobis_sq(z[cols, :k], mean_z, S)
+        if c.use_depth:
             # The depth term uses each detection's own variance, so a box whose depth is mixed
             # with an occluder's weighs little, while a clean depth still separates people.
-            d2 = d2 + costs.depth_consistency(pred.x[rows2, 4], pred.P[rows2, 4, 4], z[cols2, 4], self._det_depth_var(dets[cols2]))
-        allowed2 = d2 <= self.mahalanobis_gate
-        a2 = gated_assignment(d2, allowed2)
-        stage2 = StageRecord(
-            "mahalanobis", "squared Mahalanobis distance", pred.ids[rows2], cols2, d2, allowed2,
-            f"d2 <= {self.mahalanobis_gate:.2f}", pred.ids[rows2[a2.track_rows]], cols2[a2.det_cols],
-            d2[a2.track_rows, a2.det_cols],
+            d2 = d2 + costs.depth_consistency(pred.x[rows, 4], pred.P[rows, 4, 4], z[cols, 4], self._det_depth_var(dets[cols]))
+        keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
+                          pred, rows, cols, d2, d2 <= self.mahalanobis_gate))
+        return Association(
+            tuple(stages), np.concatenate(rows_out), np.concatenate(cols_out), np.concatenate(costs_out),
+            np.concatenate(stage_of), np.flatnonzero(free),
         )
-        track_rows = np.concatenate([a1.track_rows, rows2[a2.track_rows]])
-        det_cols = np.concatenate([a1.det_cols, cols2[a2.det_cols]])
-        matched = np.concatenate([stage1.matched_costs, stage2.matched_costs])
-        stage_of = np.concatenate([np.zeros(len(a1.track_rows), np.int64), np.ones(len(a2.track_rows), np.int64)])
-        unmatched = np.setdiff1d(np.arange(m), det_cols)
-        return Association((stage1, stage2), track_rows, det_cols, matched, stage_of, unmatched)

@@ -6,7 +6,6 @@ with their covariances, the cost matrices with the chosen assignment, births and
 
 from __future__ import annotations
 
-import colorsys
 import uuid
 from collections import deque
 from dataclasses import dataclass
@@ -25,11 +24,18 @@ from .cost_table import cost_markdown
 from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes
 
 
+#: Twenty well-separated colours; consecutive ids never share one.
+_PALETTE = (
+    (230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200), (245, 130, 48), (145, 30, 180),
+    (70, 240, 240), (240, 50, 230), (210, 245, 60), (250, 190, 212), (0, 128, 128), (220, 190, 255),
+    (170, 110, 40), (255, 250, 200), (128, 0, 0), (170, 255, 195), (128, 128, 0), (255, 215, 180),
+    (0, 0, 128), (128, 128, 128),
+)
+
+
 def track_colour(track_id: int) -> tuple[int, int, int]:
-    """A stable, well-spread colour per id (golden-ratio hue steps)."""
-    h = (int(track_id) * 0.618033988749895) % 1.0
-    r, g, b = colorsys.hsv_to_rgb(h, 0.75, 0.95)
-    return int(r * 255), int(g * 255), int(b * 255)
+    """A stable colour per id: ids differing by less than 20 never share a colour."""
+    return _PALETTE[int(track_id) % len(_PALETTE)]
 
 
 def nominal_camera(info: SequenceInfo) -> PinholeCamera:
@@ -45,7 +51,6 @@ class RecordingOptions:
     jpeg_quality: int = 85
     log_images: bool = True
     log_depth: bool = True
-    depth_scale: int = 2  #: depth maps are stored downsampled by this factor
 
 
 class RecordingSink:
@@ -58,8 +63,9 @@ class RecordingSink:
         self.tracker = tracker
         self.options = options
         self.camera = info.camera or nominal_camera(info)
+        self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()))
-        self.rec.save(self.path, default_blueprint=L.blueprint(tracker))
+        self.rec.save(self.path, default_blueprint=L.blueprint(tracker, z_up=self.posed))
         self.rec.send_recording_name(f"{info.name} / {tracker}")
         self._trail_2d: dict[int, deque] = {}
         self._trail_3d: dict[int, deque] = {}
@@ -67,8 +73,7 @@ class RecordingSink:
 
     def _log_static(self) -> None:
         rec, cam = self.rec, self.camera
-        posed = self.info.camera is not None and not np.allclose(cam.rotation, np.eye(3))
-        rec.log(L.WORLD, rr.ViewCoordinates.RFU if posed else rr.ViewCoordinates.RDF, static=True)
+        rec.log(L.WORLD, rr.ViewCoordinates.RFU if self.posed else rr.ViewCoordinates.RDF, static=True)
         rec.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
         rec.log(
             L.IMAGE,
@@ -88,10 +93,11 @@ class RecordingSink:
             if ok:
                 rec.log(L.RGB, rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
         if opt.log_depth and frame.depth is not None:
-            s = max(1, opt.depth_scale)
-            d = frame.depth[::s, ::s]
-            mm = np.clip(np.round(d * 1000.0), 0, 65535).astype(np.uint16)
-            rec.log(L.DEPTH, rr.DepthImage(mm, meter=1000.0 / s, colormap="turbo"))
+            # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
+            mm = np.clip(np.round(np.nan_to_num(frame.depth) * 1000.0), 0, 65535).astype(np.uint16)
+            ok, png = cv2.imencode(".png", mm)
+            if ok:
+                rec.log(L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
         self._log_detections(descriptors)
         self._log_truth(frame)
         self._log_predictions(record)

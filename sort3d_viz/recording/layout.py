@@ -35,15 +35,22 @@ EVENTS = "events"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
 
 
-def blueprint(tracker: str) -> rrb.Blueprint:
-    """Camera and depth views on the left, 3D in the middle, decisions and statistics on the right."""
+def blueprint(tracker: str, z_up: bool = True) -> rrb.Blueprint:
+    """Camera and depth views on the left, 3D in the middle, decisions and statistics on the right.
+
+    The 3D eye starts behind and above the camera, looking over the scene it sees.
+    """
+    if z_up:
+        eye = rrb.EyeControls3D(position=(0.0, -6.0, 6.0), look_target=(0.0, 10.0, 0.0), eye_up=(0.0, 0.0, 1.0))
+    else:
+        eye = rrb.EyeControls3D(position=(0.0, -6.0, -6.0), look_target=(0.0, 0.0, 10.0), eye_up=(0.0, -1.0, 0.0))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
                 rrb.Spatial2DView(name="Camera", origin=IMAGE, contents=["$origin/**", f"- {DEPTH}"]),
                 rrb.Spatial2DView(name="Depth (m)", origin=IMAGE, contents=[DEPTH, TRACKS_2D, DETECTIONS_2D]),
             ),
-            rrb.Spatial3DView(name=f"3D ({tracker})", origin=WORLD, contents=["$origin/**", f"- {DEPTH}", f"- {RGB}"]),
+            rrb.Spatial3DView(name=f"3D ({tracker})", origin=WORLD, contents=["$origin/**", f"- {DEPTH}", f"- {RGB}"], eye_controls=eye),
             rrb.Vertical(
                 rrb.TextDocumentView(name="Cost matrix", origin=COST_TABLE),
                 rrb.TimeSeriesView(name="Tracks", origin=STATS),
