@@ -14,6 +14,7 @@ import numpy as np
 
 from . import costs
 from .assignment import gated_assignment
+from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
@@ -43,7 +44,7 @@ def _centres(dets: np.ndarray) -> np.ndarray:
     return (dets[:, :3] + dets[:, 3:6]) / 2.0
 
 
-class _SeedModel:
+class _SeedModel(FixedNoiseModel):
     """Shared parts: SORT-style constant noise, fixed initial covariance, SORT lifecycle."""
 
     uses_depth = True
@@ -51,20 +52,6 @@ class _SeedModel:
 
     def __init__(self, max_age: int, min_hits: int) -> None:
         self.lifecycle = LifecycleConfig(max_age=max_age, min_hits=min_hits, report_rule="sort")
-
-    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x0 = np.zeros((len(z), self.motion.dim_x))
-        x0[:, : z.shape[1]] = z
-        return x0, np.repeat(self.motion.P0[None], len(z), axis=0)
-
-    def process_noise(self, x: np.ndarray) -> np.ndarray:
-        return self.motion.Q
-
-    def measurement_noise(self, x: np.ndarray, dets: np.ndarray) -> np.ndarray:
-        return self.motion.R
-
-    def before_predict(self, x: np.ndarray) -> np.ndarray:
-        return x
 
 
 class IoU3DModel(_SeedModel):

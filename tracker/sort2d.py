@@ -12,6 +12,7 @@ import numpy as np
 
 from . import costs
 from .assignment import sort_assignment
+from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
@@ -67,7 +68,7 @@ def iou_stage(pred: Predicted, dets: np.ndarray, iou: np.ndarray, threshold: flo
     return Association((stage,), a.track_rows, a.det_cols, matched_costs, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
 
 
-class Sort2DModel:
+class Sort2DModel(FixedNoiseModel):
     """Track model of the original SORT."""
 
     uses_depth = False
@@ -86,17 +87,6 @@ class Sort2DModel:
 
     def measure(self, dets: np.ndarray) -> np.ndarray:
         return box_to_area_aspect(dets[:, [0, 1, 3, 4]])
-
-    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x0 = np.zeros((len(z), self.motion.dim_x))
-        x0[:, :4] = z
-        return x0, np.repeat(self.motion.P0[None], len(z), axis=0)
-
-    def process_noise(self, x: np.ndarray) -> np.ndarray:
-        return self.motion.Q
-
-    def measurement_noise(self, x: np.ndarray, dets: np.ndarray) -> np.ndarray:
-        return self.motion.R
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
         """SORT stops a shrinking box from reaching a negative area by zeroing its area velocity."""
