@@ -29,6 +29,7 @@ class IoU3DConfig:
     iou_threshold: float = 0.1  #: 3D IoU below this rejects a match (3D IoU runs lower than 2D)
     max_age: int = 1  #: frames a track may go unmatched before it is deleted
     min_hits: int = 3  #: consecutive matches before a track is reported
+    use_depth: bool = True  #: False gives the 2D twin: state [x, y, s, r], 2D IoU, same threshold
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,7 @@ class Euclid3DConfig:
     max_distance: float = 40.0  #: centroid distance (pixels and depth units mixed) above which pairs never match
     max_age: int = 1  #: frames a track may go unmatched before it is deleted
     min_hits: int = 3  #: consecutive matches before a track is reported
+    use_depth: bool = True  #: False gives the 2D twin: state [x, y], image distance
 
 
 def _centres(dets: np.ndarray) -> np.ndarray:
@@ -47,75 +49,91 @@ def _centres(dets: np.ndarray) -> np.ndarray:
 class _SeedModel(FixedNoiseModel):
     """Shared parts: SORT-style constant noise, fixed initial covariance, SORT lifecycle."""
 
-    uses_depth = True
-    position_names = ("x", "y", "z")
-
-    def __init__(self, max_age: int, min_hits: int) -> None:
+    def __init__(self, max_age: int, min_hits: int, use_depth: bool) -> None:
         self.lifecycle = LifecycleConfig(max_age=max_age, min_hits=min_hits, report_rule="sort")
+        self.uses_depth = use_depth
+        self.position_names = ("x", "y", "z") if use_depth else ("x", "y")
+
+    def _build(self, measured: list[str], moving: list[str], measurement_var: dict[str, float], slow: str | None) -> None:
+        """SORT's recipe: unit process noise, velocities 0.01 (``slow``'s 1e-4), initial velocities 1e4."""
+        process = {m: 1.0 for m in measured} | {"v" + m: 0.01 for m in moving}
+        if slow is not None:
+            process["v" + slow] = 1e-4
+        self.motion = constant_velocity(
+            measured, moving, measurement_var={m: measurement_var[m] for m in measured}, process_var=process,
+            initial_var={m: 10.0 for m in measured} | {"v" + m: 1e4 for m in moving},
+        )
 
 
 class IoU3DModel(_SeedModel):
-    """Track model of the seed's 3D IoU variant."""
+    """Track model of the seed's 3D IoU variant (or its 2D twin)."""
 
     def __init__(self, config: IoU3DConfig = IoU3DConfig()) -> None:
-        super().__init__(config.max_age, config.min_hits)
+        super().__init__(config.max_age, config.min_hits, config.use_depth)
         self.config = config
-        meas = ["x", "y", "z", "s", "r", "d"]
-        moving = ["x", "y", "z", "s", "d"]
-        self.motion = constant_velocity(
-            meas,
-            moving,
-            measurement_var={"x": 1.0, "y": 1.0, "z": 10.0, "s": 10.0, "r": 10.0, "d": 10.0},
-            process_var={**{m: 1.0 for m in meas}, "vx": 0.01, "vy": 0.01, "vz": 0.01, "vs": 0.01, "vd": 1e-4},
-            initial_var={**{m: 10.0 for m in meas}, **{"v" + m: 1e4 for m in moving}},
-        )
+        if config.use_depth:
+            measured, moving, slow = ["x", "y", "z", "s", "r", "d"], ["x", "y", "z", "s", "d"], "d"
+        else:
+            measured, moving, slow = ["x", "y", "s", "r"], ["x", "y", "s"], "s"
+        self._build(measured, moving, {"x": 1.0, "y": 1.0, "z": 10.0, "s": 10.0, "r": 10.0, "d": 10.0}, slow)
+        self._i = {name: self.motion.index(name) for name in self.motion.state_names}
 
     def measure(self, dets: np.ndarray) -> np.ndarray:
         c = _centres(dets)
         w = dets[:, 3] - dets[:, 0]
         h = dets[:, 4] - dets[:, 1]
+        if not self.config.use_depth:
+            return np.stack([c[:, 0], c[:, 1], w * h, w / h], axis=1)
         return np.stack([c[:, 0], c[:, 1], c[:, 2], w * h, w / h, dets[:, 5] - dets[:, 2]], axis=1)
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
         """Keep area and depth range from being driven negative by their velocities (as SORT does for area)."""
         x = x.copy()
-        x[x[:, 9] + x[:, 3] <= 0, 9] = 0.0
-        x[x[:, 10] + x[:, 5] <= 0, 10] = 0.0
+        for q in ("s", "d") if self.config.use_depth else ("s",):
+            i, v = self._i[q], self._i["v" + q]
+            x[x[:, v] + x[:, i] <= 0, v] = 0.0
         return x
 
     def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
-        b = area_aspect_to_box(x[:, 0], x[:, 1], x[:, 3], x[:, 4])
-        half = np.abs(x[:, 5]) / 2.0
-        return with_depth(b, x[:, 2] - half, x[:, 2] + half)
+        i = self._i
+        b = area_aspect_to_box(x[:, i["x"]], x[:, i["y"]], x[:, i["s"]], x[:, i["r"]])
+        if not self.config.use_depth:
+            nan = np.full(len(x), np.nan)
+            return with_depth(b, nan, nan)
+        half = np.abs(x[:, i["d"]]) / 2.0
+        return with_depth(b, x[:, i["z"]] - half, x[:, i["z"]] + half)
 
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+        if not self.config.use_depth:
+            iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
+            return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU")
         iou = costs.iou_3d(pred.boxes, dets[:, :6])
         return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU3D")
 
 
 class Euclid3DModel(_SeedModel):
-    """Track model of the seed's centroid variant; box size is the last matched detection's."""
+    """Track model of the seed's centroid variant (or its 2D twin); box size is the last matched detection's."""
 
     def __init__(self, config: Euclid3DConfig = Euclid3DConfig()) -> None:
-        super().__init__(config.max_age, config.min_hits)
+        super().__init__(config.max_age, config.min_hits, config.use_depth)
         self.config = config
-        self.motion = constant_velocity(
-            ["x", "y", "z"],
-            ["x", "y", "z"],
-            measurement_var={"x": 1.0, "y": 1.0, "z": 10.0},
-            process_var={"x": 1.0, "y": 1.0, "z": 1.0, "vx": 0.01, "vy": 0.01, "vz": 0.01},
-            initial_var={"x": 10.0, "y": 10.0, "z": 10.0, "vx": 1e4, "vy": 1e4, "vz": 1e4},
-        )
+        axes = ["x", "y", "z"] if config.use_depth else ["x", "y"]
+        self._k = len(axes)
+        self._build(axes, axes, {"x": 1.0, "y": 1.0, "z": 10.0}, None)
 
     def measure(self, dets: np.ndarray) -> np.ndarray:
-        return _centres(dets)
+        return _centres(dets)[:, : self._k]
 
     def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
         half = (last_dets[:, 3:6] - last_dets[:, 0:3]) / 2.0
-        return np.concatenate([x[:, :3] - half, x[:, :3] + half], axis=1)
+        centre = _centres(last_dets)
+        centre[:, : self._k] = x[:, : self._k]
+        if not self.config.use_depth:
+            centre[:, 2] = np.nan
+        return np.concatenate([centre - half, centre + half], axis=1)
 
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
-        centres = (pred.boxes[:, :3] + pred.boxes[:, 3:6]) / 2.0
+        centres = _centres(pred.boxes)[:, : self._k]
         dist = costs.euclidean(centres, z)
         allowed = dist <= self.config.max_distance
         a = gated_assignment(dist, allowed)
