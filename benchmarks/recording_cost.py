@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from benchmarks.common import machine_line
+from sort3d_viz.depth import MapDepth
 from sort3d_viz.descriptors import build_descriptors
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.synthetic import SyntheticSource
@@ -32,7 +33,7 @@ def main() -> None:
     t0 = time.perf_counter()
     items = []
     for f in frames:
-        d = build_descriptors(f.detections, f.depth)
+        d = build_descriptors(f.detections, MapDepth("gt").estimate(f, f.detections).z_range)
         items.append((f, d, tracker.step(d, frame=f.index)))
     track_ms = (time.perf_counter() - t0) / len(frames) * 1e3
     print(machine_line())

@@ -13,12 +13,15 @@ import typer
 
 from tracker import DEFAULT_TRACKER, TRACKERS, make_config, make_tracker
 
+from .depth import DepthError
 from .descriptors import DescriptorConfig
+from .detectors import DetectorError
 from .frames import Frame
 from .motchallenge import SequenceError, write_sequence
-from .pipeline import ResultsWriter, run_tracker
+from .pipeline import DetectionError, ResultsWriter, run_tracker
 from .recording import RecordingOptions, RecordingSink
-from .sources import DEFAULT_SOURCE, open_source, source_slug
+from .runner import PlanError, plan
+from .sources import DEFAULT_SOURCE, open_sources, source_slug
 from .synthetic import SCENARIOS, SyntheticSource
 
 app = typer.Typer(
@@ -79,14 +82,16 @@ def _progress(label: str, length: int):
 
 @app.command()
 def run(
-    source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + ") or a MOTChallenge sequence folder."),
+    source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
     tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker: " + "; ".join(f"{k} = {v[2]}" for k, v in TRACKERS.items()) + "."),
-    out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd)."),
-    results: Path = typer.Option(None, "--results", help="Also write the tracks as MOTChallenge rows to this file."),
+    detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
+    depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
+    out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
+    results: Path = typer.Option(None, "--results", help="Also write tracks (MOTChallenge rows, KITTI rows for KITTI); a folder when SOURCE holds several sequences."),
     settings: list[str] = typer.Option([], "--set", help="Tracker setting NAME=VALUE, repeatable (e.g. --set max_age=20)."),
     seed: int = typer.Option(0, help="Seed of a synthetic scenario (same seed, same scene)."),
-    min_score: float = typer.Option(float("-inf"), help="Drop detections scoring below this."),
-    depth_statistic: str = typer.Option("robust", help="Descriptor depth range: robust (central-region percentiles) or minmax (the seed's)."),
+    min_score: float = typer.Option(None, help="Drop detections scoring below this (public detections), or the detector's score threshold."),
+    depth_statistic: str = typer.Option("robust", help="Depth range inside a box from a depth map: robust (central-region percentiles) or minmax (the seed's)."),
     no_images: bool = typer.Option(False, "--no-images", help="Leave video frames out of the recording."),
     no_depth: bool = typer.Option(False, "--no-depth", help="Leave depth maps out of the recording."),
     confidence: float = typer.Option(0.95, help="Probability inside the drawn covariance ellipsoids."),
@@ -98,37 +103,41 @@ def run(
     if not 0.0 < confidence < 1.0:
         fail("--confidence must lie strictly between 0 and 1")
     try:
-        src = open_source(source, seed=seed, min_score=min_score)
-        trk = make_tracker(tracker, **overrides)
-    except (SequenceError, ValueError) as exc:
+        sources = open_sources(source, seed=seed, min_score=min_score if min_score is not None else float("-inf"))
+    except SequenceError as exc:
         fail(str(exc))
-    out = out or RECORDINGS_DIR / f"{source_slug(source)}-{tracker}.rrd"
-    _check_writable(out)
-    if results is not None:
-        _check_writable(results)
-    sinks: list[Any] = [RecordingSink(out, src.info, tracker, RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth))]
-    if results is not None:
-        sinks.append(ResultsWriter(results))
-    try:
-        summary = run_tracker(
-            src, trk, sinks, DescriptorConfig(statistic=depth_statistic),  # type: ignore[arg-type]
-            progress=_progress(f"{src.info.name} / {tracker}", src.info.length),
-        )
-    except (SequenceError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        typer.echo(f"the recording {out} holds the frames tracked before the error", err=True)
-        raise typer.Exit(2)
-    except KeyboardInterrupt:
-        typer.echo(f"\ninterrupted; {out} holds the frames tracked so far", err=True)
-        raise typer.Exit(130)
-    line = f"{src.info.name} / {tracker}: {summary.frames} frames, {summary.tracks} tracks"
-    if summary.id_switches is not None:
-        line += f", {summary.id_switches} ID switches against ground truth"
-    typer.echo(line)
-    size = out.stat().st_size / 1e6
-    typer.echo(f"recording: {out} ({size:.1f} MB); open it with: sort3d-viz view {out}")
-    if results is not None:
-        typer.echo(f"results: {results}")
+    many = len(sources) > 1
+    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
+    for src in sources:
+        try:
+            p = plan(src, tracker, overrides, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
+        except (PlanError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+            fail(str(exc))
+        slug = source_slug(src)
+        rec_path = (out / f"{slug}-{tracker}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{slug}-{tracker}.rrd"
+        _check_writable(rec_path)
+        sinks: list[Any] = [RecordingSink(rec_path, src.info, tracker, options)]
+        res_path = None
+        if results is not None:
+            res_path = results / f"{src.info.name if p.results_format == 'mot' else getattr(src, 'seq', slug)}.txt" if many else results
+            _check_writable(res_path)
+            sinks.append(ResultsWriter(res_path, p.results_format))
+        try:
+            summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector, progress=_progress(f"{src.info.name} / {tracker}", src.info.length))
+        except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
+            typer.echo(f"error: {exc}", err=True)
+            typer.echo(f"the recording {rec_path} holds the frames tracked before the error", err=True)
+            raise typer.Exit(2)
+        except KeyboardInterrupt:
+            typer.echo(f"\ninterrupted; {rec_path} holds the frames tracked so far", err=True)
+            raise typer.Exit(130)
+        line = f"{src.info.name} / {tracker} ({p.detector_name} detections, {p.depth.name} depth): {summary.frames} frames, {summary.tracks} tracks"
+        if summary.id_switches is not None:
+            line += f", {summary.id_switches} ID switches against ground truth"
+        typer.echo(line)
+        typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB); open it with: sort3d-viz view {rec_path}")
+        if res_path is not None:
+            typer.echo(f"results: {res_path}")
 
 
 @app.command()

@@ -44,12 +44,11 @@ def depth_range(depth: np.ndarray, box: np.ndarray, config: DescriptorConfig) ->
     return float(lo), float(hi)
 
 
-def build_descriptors(dets: np.ndarray, depth: np.ndarray | None, config: DescriptorConfig = DescriptorConfig()) -> np.ndarray:
-    """``(M, 5)`` ``[x1, y1, x2, y2, score]`` -> ``(M, 7)`` descriptors; z is NaN without a depth map."""
+def build_descriptors(dets: np.ndarray, z_range: np.ndarray | None) -> np.ndarray:
+    """``(M, 5)`` ``[x1, y1, x2, y2, score]`` + ``(M, 2)`` depth ranges -> ``(M, 7)`` descriptors (z NaN if None)."""
     dets = np.asarray(dets, float).reshape(-1, 5)
     out = np.full((len(dets), 7), np.nan)
     out[:, [0, 1, 3, 4, 6]] = dets
-    if depth is not None:
-        for i, box in enumerate(dets[:, :4]):
-            out[i, 2], out[i, 5] = depth_range(depth, box, config)
+    if z_range is not None:
+        out[:, [2, 5]] = np.asarray(z_range, float).reshape(-1, 2)
     return out

@@ -35,6 +35,67 @@ def _trackeval():
     return trackeval
 
 
+def _run(te, dataset) -> dict:
+    eval_config = {
+        "USE_PARALLEL": False, "PRINT_RESULTS": False, "PRINT_CONFIG": False, "TIME_PROGRESS": False,
+        "OUTPUT_SUMMARY": False, "OUTPUT_DETAILED": False, "PLOT_CURVES": False, "DISPLAY_LESS_PROGRESS": True,
+        "OUTPUT_EMPTY_CLASSES": False, "RETURN_ON_ERROR": False, "BREAK_ON_ERROR": True,
+    }
+    metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
+    with contextlib.redirect_stdout(io.StringIO()):
+        out, _ = te.Evaluator(eval_config).evaluate([dataset], metrics)
+    return next(iter(out.values()))
+
+
+def _stage_results(results: Mapping[str, Mapping[str, Path]], trackers_dir: Path) -> None:
+    for tracker, per_seq in results.items():
+        d = trackers_dir / tracker / "data"
+        d.mkdir(parents=True)
+        for seq, path in per_seq.items():
+            if not Path(path).exists():
+                raise EvaluationError(f"{path}: results file not found")
+            shutil.copy(path, d / f"{seq}.txt")
+
+
+def _scores(raw: dict) -> dict[str, dict[str, dict[str, float]]]:
+    scores: dict[str, dict[str, dict[str, float]]] = {}
+    for tracker, per_seq in raw.items():
+        scores[tracker] = {}
+        for seq, by_class in per_seq.items():
+            r = by_class["pedestrian"]
+            h, c, i = r["HOTA"], r["CLEAR"], r["Identity"]
+            scores[tracker][seq] = {
+                "HOTA": 100 * float(h["HOTA"].mean()), "DetA": 100 * float(h["DetA"].mean()),
+                "AssA": 100 * float(h["AssA"].mean()), "LocA": 100 * float(h["LocA"].mean()),
+                "MOTA": 100 * float(c["MOTA"]), "MOTP": 100 * float(c["MOTP"]), "IDF1": 100 * float(i["IDF1"]),
+                "IDSW": float(c["IDSW"]), "MT": float(c["MT"]), "ML": float(c["ML"]), "Frag": float(c["Frag"]),
+            }
+    return scores
+
+
+def evaluate_kitti(
+    kitti_root: Path, seq_lengths: Mapping[str, int], results: Mapping[str, Mapping[str, Path]]
+) -> dict[str, dict[str, dict[str, float]]]:
+    """KITTI pedestrians (2D boxes, DontCare regions ignored) with TrackEval's Kitti2DBox."""
+    te = _trackeval()
+    with tempfile.TemporaryDirectory(prefix="sort3d-eval-") as tmp:
+        gt = Path(tmp) / "gt"
+        (gt / "label_02").mkdir(parents=True)
+        for seq in seq_lengths:
+            shutil.copy(Path(kitti_root) / "label_02" / f"{seq}.txt", gt / "label_02" / f"{seq}.txt")
+        (gt / "evaluate_tracking.seqmap.training").write_text(
+            "".join(f"{seq} empty 000000 {n:06d}\n" for seq, n in seq_lengths.items())
+        )
+        trackers_dir = Path(tmp) / "trackers"
+        _stage_results(results, trackers_dir)
+        dataset = te.datasets.Kitti2DBox({
+            "GT_FOLDER": str(gt), "TRACKERS_FOLDER": str(trackers_dir), "OUTPUT_FOLDER": str(Path(tmp) / "out"),
+            "TRACKERS_TO_EVAL": list(results), "CLASSES_TO_EVAL": ["pedestrian"], "SPLIT_TO_EVAL": "training",
+            "PRINT_CONFIG": False,
+        })
+        return _scores(_run(te, dataset))
+
+
 def evaluate(
     gt_root: Path,
     seq_lengths: Mapping[str, int],
@@ -49,14 +110,8 @@ def evaluate(
     te = _trackeval()
     with tempfile.TemporaryDirectory(prefix="sort3d-eval-") as tmp:
         trackers_dir = Path(tmp) / "trackers"
-        for tracker, per_seq in results.items():
-            d = trackers_dir / tracker / "data"
-            d.mkdir(parents=True)
-            for seq, path in per_seq.items():
-                if not Path(path).exists():
-                    raise EvaluationError(f"{path}: results file not found")
-                shutil.copy(path, d / f"{seq}.txt")
-        dataset_config = {
+        _stage_results(results, trackers_dir)
+        dataset = te.datasets.MotChallenge2DBox({
             "GT_FOLDER": str(gt_root),
             "TRACKERS_FOLDER": str(trackers_dir),
             "OUTPUT_FOLDER": str(Path(tmp) / "out"),
@@ -67,29 +122,8 @@ def evaluate(
             "SEQ_INFO": dict(seq_lengths),
             "PRINT_CONFIG": False,
             "DO_PREPROC": benchmark != "MOT15",
-        }
-        eval_config = {
-            "USE_PARALLEL": False, "PRINT_RESULTS": False, "PRINT_CONFIG": False, "TIME_PROGRESS": False,
-            "OUTPUT_SUMMARY": False, "OUTPUT_DETAILED": False, "PLOT_CURVES": False, "DISPLAY_LESS_PROGRESS": True,
-            "OUTPUT_EMPTY_CLASSES": False, "RETURN_ON_ERROR": False, "BREAK_ON_ERROR": True,
-        }
-        metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
-        with contextlib.redirect_stdout(io.StringIO()):
-            out, _ = te.Evaluator(eval_config).evaluate([te.datasets.MotChallenge2DBox(dataset_config)], metrics)
-    raw = out["MotChallenge2DBox"]
-    scores: dict[str, dict[str, dict[str, float]]] = {}
-    for tracker, per_seq in raw.items():
-        scores[tracker] = {}
-        for seq, by_class in per_seq.items():
-            r = by_class["pedestrian"]
-            h, c, i = r["HOTA"], r["CLEAR"], r["Identity"]
-            scores[tracker][seq] = {
-                "HOTA": 100 * float(h["HOTA"].mean()), "DetA": 100 * float(h["DetA"].mean()),
-                "AssA": 100 * float(h["AssA"].mean()), "LocA": 100 * float(h["LocA"].mean()),
-                "MOTA": 100 * float(c["MOTA"]), "MOTP": 100 * float(c["MOTP"]), "IDF1": 100 * float(i["IDF1"]),
-                "IDSW": float(c["IDSW"]), "MT": float(c["MT"]), "ML": float(c["ML"]), "Frag": float(c["Frag"]),
-            }
-    return scores
+        })
+        return _scores(_run(te, dataset))
 
 
 def seq_length(folder: Path) -> int:

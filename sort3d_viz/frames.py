@@ -19,6 +19,7 @@ class SequenceInfo:
     height: int
     length: int  #: number of frames (frame numbers run 1..length)
     camera: PinholeCamera | None = None
+    first_frame: int = 1  #: number of the first frame (MOTChallenge 1, KITTI 0)
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,10 @@ class Frame:
     image: np.ndarray | None = None  #: (H, W, 3) uint8 RGB
     depth: np.ndarray | None = None  #: (H, W) float32 metres, 0 = unknown
     truth: GroundTruth | None = None
+    #: (M, 2) ``[z_min, z_max]`` per detection when the detections carry depth (KITTI 3D boxes)
+    detection_depth: np.ndarray | None = None
+    #: set when the frame could not be read and is a gap (the run goes on without it)
+    warning: str | None = None
 
 
 class Source(Protocol):

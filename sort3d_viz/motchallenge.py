@@ -37,6 +37,8 @@ def read_rows(path: Path, min_columns: int) -> np.ndarray:
                 raise SequenceError(f"{path}:{lineno}: not a row of numbers: {line[:60]!r}") from None
             if len(values) < min_columns:
                 raise SequenceError(f"{path}:{lineno}: expected at least {min_columns} columns, found {len(values)}")
+            if not all(np.isfinite(values[:min_columns])):
+                raise SequenceError(f"{path}:{lineno}: NaN or infinite value: {line[:60]!r}")
             if width is None:
                 width = len(values)
             values = (values + [-1.0] * width)[:width]
@@ -134,18 +136,30 @@ def write_sequence(source: Source, folder: Path, progress: Iterable | None = Non
 
 
 class MOTSequence:
-    """A MOTChallenge sequence folder as a source: ``det/det.txt`` (+ ``gt/gt.txt``, ``img1/``, ``depth/``)."""
+    """A MOTChallenge sequence folder as a source: ``det/det.txt`` and/or ``img1/``, optional ``gt/``, ``depth/``."""
 
     def __init__(self, folder: Path, min_score: float = -np.inf) -> None:
         self.folder = Path(folder)
         det_file = self.folder / "det" / "det.txt"
-        if not det_file.exists():
-            raise SequenceError(f"{det_file}: no detections file (the sequence needs det/det.txt)")
-        dets = read_rows(det_file, 7)
+        self.img_dir, self.depth_dir = self.folder / "img1", self.folder / "depth"
+        self.has_detections = det_file.exists()
+        self.has_images = self.img_dir.is_dir() and any(self.img_dir.iterdir())
+        if not self.has_detections and not self.has_images:
+            raise SequenceError(f"{self.folder}: neither det/det.txt nor img1/ frames (a MOTChallenge sequence needs one)")
+        dets = read_rows(det_file, 7) if self.has_detections else np.empty((0, 10))
+        if self.has_detections:
+            bad = (dets[:, 4] <= 0) | (dets[:, 5] <= 0)
+            if bad.any():
+                raise SequenceError(f"{det_file}: row {int(np.flatnonzero(bad)[0]) + 1} has zero or negative width/height")
         info = read_seqinfo(self.folder)
         last = int(dets[:, 0].max()) if len(dets) else 0
         if info is None:
-            info = SequenceInfo(self.folder.name, 30.0, 0, 0, last)
+            n_img = len(list(self.img_dir.glob("*.jpg"))) if self.has_images else 0
+            w = h = 0
+            if self.has_images:
+                first = cv2.imread(str(sorted(self.img_dir.glob("*.jpg"))[0]))
+                h, w = first.shape[:2] if first is not None else (0, 0)
+            info = SequenceInfo(self.folder.name, 30.0, w, h, max(last, n_img))
         self.info = info
         self._dets = dets[dets[:, 6] >= min_score]
         gt_file = self.folder / "gt" / "gt.txt"
@@ -155,28 +169,51 @@ class MOTSequence:
         if self._gt is None:
             return None
         g = self._gt[self._gt[:, 0] == k]
-        if g.shape[1] >= 8:  # MOT16+ layout: consider flag and class; keep considered pedestrians
+        mot16 = g.shape[1] == 9  # MOT16+ rows: ..., consider flag, class, visibility (MOT15: ..., conf, X, Y, Z)
+        if mot16:
             g = g[(g[:, 6] != 0) & (g[:, 7] == 1)]
-        vis = g[:, 8] if g.shape[1] >= 9 else np.ones(len(g))
+        vis = g[:, 8] if mot16 else np.ones(len(g))
         boxes = np.stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]], axis=1)
         return GroundTruth(g[:, 1].astype(np.int64), boxes, vis)
 
+    def _image(self, k: int) -> np.ndarray | None:
+        if not self.has_images:
+            return None
+        path = self.img_dir / f"{k:06d}.jpg"
+        if not path.exists():
+            raise SequenceError(f"{path}: frame {k} is missing from img1/")
+        bgr = cv2.imread(str(path))
+        if bgr is None:
+            raise SequenceError(f"{path}: unreadable image (frame {k})")
+        if self.info.width and (bgr.shape[1], bgr.shape[0]) != (self.info.width, self.info.height):
+            raise SequenceError(
+                f"{path}: image is {bgr.shape[1]}x{bgr.shape[0]} but seqinfo.ini says {self.info.width}x{self.info.height} (frame {k})"
+            )
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+    def _depth(self, k: int) -> np.ndarray | None:
+        png, npy = self.depth_dir / f"{k:06d}.png", self.depth_dir / f"{k:06d}.npy"
+        if png.exists():
+            mm = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
+            if mm is None or mm.dtype != np.uint16 or mm.ndim != 2:
+                raise SequenceError(f"{png}: not a single-channel 16-bit depth PNG in millimetres (frame {k})")
+            return mm.astype(np.float32) / 1000.0
+        if npy.exists():
+            try:
+                d = np.load(npy)
+            except ValueError as exc:
+                raise SequenceError(f"{npy}: unreadable depth array ({exc}) (frame {k})") from None
+            if d.ndim != 2:
+                raise SequenceError(f"{npy}: depth must be a 2D array in metres, got shape {d.shape} (frame {k})")
+            return d.astype(np.float32)
+        return None
+
     def frames(self) -> Iterator[Frame]:
-        img_dir, depth_dir = self.folder / "img1", self.folder / "depth"
         for k in range(1, self.info.length + 1):
             d = self._dets[self._dets[:, 0] == k]
             boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
-            image = depth = None
-            img_path = img_dir / f"{k:06d}.jpg"
-            if img_path.exists():
-                bgr = cv2.imread(str(img_path))
-                if bgr is None:
-                    raise SequenceError(f"{img_path}: unreadable image (frame {k})")
-                image = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-            depth_path = depth_dir / f"{k:06d}.png"
-            if depth_path.exists():
-                mm = cv2.imread(str(depth_path), cv2.IMREAD_UNCHANGED)
-                if mm is None or mm.dtype != np.uint16:
-                    raise SequenceError(f"{depth_path}: not a 16-bit depth PNG (frame {k})")
-                depth = mm.astype(np.float32) / 1000.0
-            yield Frame(index=k, detections=boxes, image=image, depth=depth, truth=self._gt_frame(k))
+            yield Frame(index=k, detections=boxes, image=self._image(k), depth=self._depth(k), truth=self._gt_frame(k))
+
+
+def is_sequence_folder(path: Path) -> bool:
+    return path.is_dir() and ((path / "det" / "det.txt").exists() or (path / "img1").is_dir() or (path / "seqinfo.ini").exists())

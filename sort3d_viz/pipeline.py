@@ -6,6 +6,8 @@ the run fails or is interrupted, so a recording always holds what was done.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,8 +18,11 @@ import numpy as np
 from tracker import StepRecord, Tracker
 
 from .clear_mot import IdentityMatcher
-from .descriptors import DescriptorConfig, build_descriptors
+from .depth import DepthSource, MapDepth, NoDepth
+from .descriptors import build_descriptors
+from .detectors import Detector
 from .frames import Frame, SequenceInfo, Source
+from .kitti import kitti_result_rows
 from .motchallenge import result_rows
 
 
@@ -30,16 +35,18 @@ class Sink(Protocol):
 
 @dataclass
 class ResultsWriter:
-    """MOTChallenge result rows, one file per run, written as frames arrive."""
+    """Result rows, one file per run, written as frames arrive: MOTChallenge (``mot``) or KITTI (``kitti``)."""
 
     path: Path
+    fmt: str = "mot"
 
     def __post_init__(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", encoding="utf-8")
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        rows = result_rows(frame.index, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]], record.output_scores)
+        writer = kitti_result_rows if self.fmt == "kitti" else result_rows
+        rows = writer(frame.index, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]], record.output_scores)
         if rows:
             self._fh.write("\n".join(rows) + "\n")
 
@@ -64,6 +71,10 @@ class TruthScorer:
         pass
 
 
+#: Pipeline stages timed per run (seconds in total).
+STAGES = ("read", "detect", "depth", "descriptors", "track", "sinks")
+
+
 @dataclass
 class RunSummary:
     sequence: SequenceInfo
@@ -72,31 +83,70 @@ class RunSummary:
     tracks: int
     id_switches: int | None
     completed: bool
+    timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES)
+
+    def ms_per_frame(self, stage: str) -> float:
+        return 1000.0 * self.timings.get(stage, 0.0) / max(self.frames, 1)
+
+
+class DetectionError(ValueError):
+    """A frame that the detector cannot run on (the message names the frame)."""
 
 
 def run_tracker(
     source: Source,
     tracker: Tracker,
     sinks: Sequence[Sink] = (),
-    descriptor_config: DescriptorConfig = DescriptorConfig(),
-    use_depth_maps: bool = True,
+    depth: DepthSource | None = None,
+    detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
 ) -> RunSummary:
-    """Track every frame of ``source``; always closes the sinks."""
+    """Track every frame of ``source``; always closes the sinks.
+
+    ``depth`` defaults to the frame's own depth map when it has one (else none); ``detector``
+    replaces the source's detections by running on its frames.
+    """
     scorer = TruthScorer()
     all_sinks = [*sinks, scorer]
     frames = 0
     ids: set[int] = set()
     completed = False
+    timings = dict.fromkeys(STAGES, 0.0)
     iterator: Iterable[Frame] = source.frames()
     if progress is not None:
         iterator = progress(iterator)
+    clock = time.perf_counter
     try:
-        for frame in iterator:
-            desc = build_descriptors(frame.detections, frame.depth if use_depth_maps else None, descriptor_config)
+        it = iter(iterator)
+        while True:
+            t0 = clock()
+            frame = next(it, None)
+            t1 = clock()
+            timings["read"] += t1 - t0
+            if frame is None:
+                break
+            dets = frame.detections
+            if detector is not None:
+                if frame.image is not None:
+                    dets = detector.detect(frame.image)
+                elif frame.warning is not None:
+                    dets = np.empty((0, 5))  # a gap in the footage: the tracks coast through it
+                else:
+                    raise DetectionError(f"frame {frame.index}: no image to run the detector on")
+            t2 = clock()
+            source_depth = depth if depth is not None else _default_depth(frame)
+            estimate = source_depth.estimate(dataclasses.replace(frame, detections=dets), dets)
+            t3 = clock()
+            desc = build_descriptors(dets, estimate.z_range)
+            t4 = clock()
             record = tracker.step(desc, frame=frame.index)
+            t5 = clock()
+            shown = dataclasses.replace(frame, detections=dets, depth=estimate.depth_map if estimate.depth_map is not None else frame.depth)
             for sink in all_sinks:
-                sink.on_frame(frame, desc, record)
+                sink.on_frame(shown, desc, record)
+            t6 = clock()
+            for stage, dt in zip(STAGES[1:], (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
+                timings[stage] += dt
             frames += 1
             ids.update(int(i) for i in record.output_ids)
         completed = True
@@ -110,4 +160,13 @@ def run_tracker(
         tracks=len(ids),
         id_switches=len(scorer.matcher.switches) if scorer.frames_with_truth else None,
         completed=completed,
+        timings=timings,
     )
+
+
+def _default_depth(frame: Frame) -> DepthSource:
+    return _MAP_DEPTH if frame.depth is not None else _NO_DEPTH
+
+
+_MAP_DEPTH = MapDepth("gt")
+_NO_DEPTH = NoDepth()

@@ -1,34 +1,57 @@
-"""Turn what the user typed (``synthetic:NAME`` or a path) into a source."""
+"""Turn what the user typed into sources: ``synthetic:NAME``, a MOTChallenge sequence or folder of
+sequences, a KITTI training root or one of its sequence files, a video file or a folder of images."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from .frames import Source
-from .motchallenge import MOTSequence, SequenceError
+from .kitti import DETECTIONS_DIR, KittiSequence, kitti_sequences
+from .motchallenge import MOTSequence, SequenceError, is_sequence_folder
 from .synthetic import DEFAULT_SCENARIO, SCENARIOS, SyntheticSource
+from .video import IMAGE_SUFFIXES, VIDEO_SUFFIXES, ImageFolderSource, VideoSource
 
 SYNTHETIC_PREFIX = "synthetic:"
 DEFAULT_SOURCE = SYNTHETIC_PREFIX + DEFAULT_SCENARIO
 
 
-def open_source(spec: str, seed: int = 0, min_score: float = float("-inf")) -> Source:
-    """``synthetic:NAME`` or a MOTChallenge sequence folder; raises SequenceError with a clear message."""
+def _is_kitti_root(path: Path) -> bool:
+    return path.is_dir() and (path / "calib").is_dir() and (path / DETECTIONS_DIR).is_dir()
+
+
+def _kitti_score(min_score: float) -> dict[str, float]:
+    return {} if min_score == float("-inf") else {"min_score": min_score}
+
+
+def open_sources(spec: str, seed: int = 0, min_score: float = float("-inf")) -> list[Source]:
+    """Every sequence ``spec`` names; raises SequenceError with a clear message."""
     if spec.startswith(SYNTHETIC_PREFIX):
         name = spec[len(SYNTHETIC_PREFIX):]
         if name not in SCENARIOS:
             raise SequenceError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
-        return SyntheticSource(name, seed=seed)
+        return [SyntheticSource(name, seed=seed)]
     path = Path(spec)
     if not path.exists():
-        raise SequenceError(f"{spec}: no such file or folder (a source is synthetic:NAME or a sequence folder)")
-    if path.is_dir() and (path / "det" / "det.txt").exists():
-        return MOTSequence(path, min_score=min_score)
-    raise SequenceError(f"{spec}: not a sequence this version can read (expected a MOTChallenge folder with det/det.txt)")
+        raise SequenceError(f"{spec}: no such file or folder (a source is synthetic:NAME, a sequence folder, a video or images)")
+    if path.is_file():
+        if path.suffix.lower() in VIDEO_SUFFIXES:
+            return [VideoSource(path)]
+        if path.suffix == ".txt" and _is_kitti_root(path.parent.parent):
+            return [KittiSequence(path.parent.parent, path.stem, **_kitti_score(min_score))]
+        raise SequenceError(f"{spec}: not a video ({', '.join(VIDEO_SUFFIXES)}) or a KITTI sequence file")
+    if _is_kitti_root(path):
+        return [KittiSequence(path, seq, **_kitti_score(min_score)) for seq in kitti_sequences(path)]
+    if is_sequence_folder(path):
+        return [MOTSequence(path, min_score=min_score)]
+    subs = sorted(p for p in path.iterdir() if is_sequence_folder(p))
+    if subs:
+        return [MOTSequence(p, min_score=min_score) for p in subs]
+    if any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir()):
+        return [ImageFolderSource(path)]
+    raise SequenceError(f"{spec}: no sequence found (expected det/det.txt or img1/, sequence folders, a KITTI root, or images)")
 
 
-def source_slug(spec: str) -> str:
-    """A file-name-safe name for a source spec, used in default output paths."""
-    if spec.startswith(SYNTHETIC_PREFIX):
-        return spec[len(SYNTHETIC_PREFIX):]
-    return Path(spec).resolve().name or "source"
+def source_slug(source: Source) -> str:
+    """A file-name-safe name for a source, used in default output paths."""
+    name = source.info.name
+    return name[len("synthetic-"):] if name.startswith("synthetic-") else name

@@ -87,7 +87,9 @@ class RecordingSink:
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
         rec, cam, opt = self.rec, self.camera, self.options
         rec.set_time("frame", sequence=frame.index)
-        rec.set_time("time", duration=(frame.index - 1) / self.info.fps)
+        rec.set_time("time", duration=(frame.index - self.info.first_frame) / self.info.fps)
+        if frame.warning:
+            rec.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
         if opt.log_images and frame.image is not None:
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
             if ok:

@@ -1,0 +1,131 @@
+"""Depth sources: where each detection's depth range comes from (``--depth``).
+
+``gt`` / ``sensor``: a depth map that comes with the frame (synthetic ground truth, or ``depth/``
+images); ``geometry``: the ground-plane model; ``model:PATH.onnx``: a relative-depth network
+aligned to geometry; ``detections``: depth carried by the detections (KITTI 3D boxes); ``none``.
+Each source also states how noisy its depth is, which sets the depth tracker's noise model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from ..descriptors import DescriptorConfig, depth_range
+from ..frames import Frame, SequenceInfo
+from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
+
+#: half the front-to-back extent given to a person when depth is known only at one point
+BODY_HALF_DEPTH_M = 0.2
+
+
+class DepthError(ValueError):
+    """Depth that cannot be had or used; the message names the frame or file."""
+
+
+@dataclass(frozen=True)
+class DepthEstimate:
+    z_range: np.ndarray  #: (M, 2) ``[z_min, z_max]`` per detection, NaN when unknown
+    depth_map: np.ndarray | None = None  #: (H, W) metres, for display
+
+
+class DepthSource(Protocol):
+    name: str
+    #: relative depth error of this source (std / depth), handed to the depth tracker's noise model
+    noise_relative: float
+
+    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate: ...
+
+
+def _check_finite(frame: Frame, z: np.ndarray, what: str) -> np.ndarray:
+    bad = ~np.isfinite(z).all(axis=1) | (z[:, 0] <= 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise DepthError(f"frame {frame.index}: {what} gives no valid depth for detection {i} (NaN, zero or negative)")
+    return z
+
+
+class NoDepth:
+    """No depth at all: depth-aware trackers run as their 2D twins."""
+
+    name = "none"
+    noise_relative = 0.0
+
+    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
+        return DepthEstimate(np.full((len(dets), 2), np.nan))
+
+
+class MapDepth:
+    """A metric depth map that comes with each frame (``gt`` for synthetic scenes, ``sensor`` otherwise)."""
+
+    def __init__(self, name: str, config: DescriptorConfig = DescriptorConfig(), noise_relative: float = 0.05) -> None:
+        self.name, self.config, self.noise_relative = name, config, noise_relative
+
+    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
+        if frame.depth is None:
+            raise DepthError(f"frame {frame.index}: no depth map ({self.name} depth needs depth/{frame.index:06d}.png or .npy)")
+        z = np.array([depth_range(frame.depth, b, self.config) for b in dets[:, :4]]).reshape(-1, 2)
+        return DepthEstimate(_check_finite(frame, z, f"the {self.name} depth map"), frame.depth)
+
+
+class DetectionDepth:
+    """Depth carried by the detections themselves (KITTI's 3D detections)."""
+
+    name = "detections"
+    noise_relative = 0.02
+
+    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
+        if frame.detection_depth is None:
+            raise DepthError(f"frame {frame.index}: these detections carry no depth; choose another --depth")
+        return DepthEstimate(_check_finite(frame, frame.detection_depth, "the detections' own depth"))
+
+
+class GeometryDepth:
+    """Ground-plane depth: exact with a calibrated camera, else self-calibrated from the boxes (see geometry.py)."""
+
+    name = "geometry"
+    #: self-calibrated ground-plane depth errs by ~20% (box bottoms jitter, the ground is not flat)
+    noise_relative = 0.20
+
+    def __init__(self, info: SequenceInfo, min_score: float = 0.5, focal: float | None = None) -> None:
+        self.camera = info.camera
+        width = info.width or 1920
+        self.fit = GroundPlaneFit(focal=focal or (info.camera.fy if info.camera else float(width)))
+        self.min_score = min_score
+        self.info = info
+        self._map = calibrated_depth_map(info.camera) if info.camera is not None else None
+
+    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
+        if self.camera is not None:
+            z = calibrated_foot_depth(self.camera, dets[:, :4])
+            depth_map = self._map
+        else:
+            self.fit.add(dets[dets[:, 4] >= self.min_score, :4])
+            z = self.fit.depth(dets[:, :4])
+            h = frame.image.shape[0] if frame.image is not None else self.info.height
+            w = frame.image.shape[1] if frame.image is not None else self.info.width
+            depth_map = self.fit.depth_map(w, h) if w and h else None
+        # Feet above the horizon (a bad box) get the depth their height implies instead.
+        by_height = self.fit.focal * self.fit.person_height / np.maximum(dets[:, 3] - dets[:, 1], 1.0)
+        z = np.where(np.isfinite(z) & (z > 0), z, by_height)
+        return DepthEstimate(np.column_stack([z - BODY_HALF_DEPTH_M, z + BODY_HALF_DEPTH_M]), depth_map)
+
+
+def make_depth_source(spec: str, info: SequenceInfo, config: DescriptorConfig = DescriptorConfig()) -> DepthSource:
+    """A depth source by name: gt, sensor, geometry, detections, none or model:PATH.onnx."""
+    if spec in ("gt", "sensor"):
+        return MapDepth(spec, config)
+    if spec == "geometry":
+        return GeometryDepth(info)
+    if spec == "detections":
+        return DetectionDepth()
+    if spec == "none":
+        return NoDepth()
+    if spec.startswith("model:"):
+        from .model import ModelDepth
+
+        return ModelDepth(Path(spec[len("model:"):]), GeometryDepth(info), config)
+    raise DepthError(f"unknown depth source {spec!r}: use gt, sensor, geometry, detections, none or model:PATH.onnx")

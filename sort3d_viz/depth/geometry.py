@@ -1,0 +1,94 @@
+"""Metric depth from geometry: people stand on a ground plane seen by a pinhole camera.
+
+With a calibration (``camera.json``) the foot point's ray is intersected with the ground exactly.
+Without one the plane is self-calibrated from the detections themselves: a person of height
+``H_p`` whose feet are at image row ``v_f`` appears ``h = (v_f - v_h) * H_p / H_c`` pixels tall
+(``v_h`` the horizon row, ``H_c`` the camera height), so a robust line fit of box height against
+foot row gives the horizon and the camera height; depth is then ``f * H_c / (v_f - v_h)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..camera import PinholeCamera
+
+PERSON_HEIGHT_M = 1.7
+
+
+@dataclass
+class GroundPlaneFit:
+    """Running robust fit of box height against foot row (Huber-weighted least squares)."""
+
+    focal: float
+    person_height: float = PERSON_HEIGHT_M
+    max_points: int = 5000
+    _rows: list[np.ndarray] = field(default_factory=list)
+    slope: float = float("nan")  #: H_p / H_c
+    horizon: float = float("nan")  #: v_h in pixels
+    count: int = 0
+
+    def add(self, boxes: np.ndarray) -> None:
+        """Take this frame's confident boxes into the fit."""
+        if len(boxes) == 0:
+            return
+        self._rows.append(np.column_stack([boxes[:, 3], boxes[:, 3] - boxes[:, 1]]))
+        pts = np.concatenate(self._rows)[-self.max_points:]
+        self._rows = [pts]
+        self.count = len(pts)
+        if len(pts) < 8 or np.ptp(pts[:, 0]) < 10:
+            return
+        foot, h = pts[:, 0], pts[:, 1]
+        w = np.ones(len(pts))
+        for _ in range(5):  # iteratively reweighted: occluded or merged boxes are outliers
+            A = np.column_stack([foot, np.ones_like(foot)]) * w[:, None]
+            a, b = np.linalg.lstsq(A, h * w, rcond=None)[0]
+            r = h - (a * foot + b)
+            s = 1.4826 * np.median(np.abs(r)) + 1e-6
+            w = np.sqrt(np.minimum(1.0, 1.5 * s / np.maximum(np.abs(r), 1e-9)))
+        if a > 1e-3:
+            self.slope, self.horizon = float(a), float(-b / a)
+
+    @property
+    def ready(self) -> bool:
+        return np.isfinite(self.slope)
+
+    @property
+    def camera_height(self) -> float:
+        return self.person_height / self.slope
+
+    def depth(self, boxes: np.ndarray) -> np.ndarray:
+        """Depth of each box's foot point; before the fit is ready, from box height alone."""
+        if not self.ready:
+            return self.focal * self.person_height / np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
+        below = np.maximum(boxes[:, 3] - self.horizon, 1.0)
+        return self.focal * self.camera_height / below
+
+    def depth_map(self, width: int, height: int) -> np.ndarray | None:
+        """Planar depth of the ground below the horizon (0 above it), for display."""
+        if not self.ready:
+            return None
+        rows = np.arange(height, dtype=np.float32) + 0.5
+        col = np.where(rows > self.horizon + 1, self.focal * self.camera_height / np.maximum(rows - self.horizon, 1e-3), 0.0)
+        return np.repeat(col[:, None], width, axis=1).astype(np.float32)
+
+
+def calibrated_foot_depth(camera: PinholeCamera, boxes: np.ndarray) -> np.ndarray:
+    """Camera depth where each box's bottom-centre ray meets the ground plane z = 0 (NaN above the horizon)."""
+    u = (boxes[:, 0] + boxes[:, 2]) / 2.0
+    v = boxes[:, 3]
+    rays = camera.pixel_rays_world(u, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -camera.centre[2] / rays[:, 2]
+    return np.where((rays[:, 2] < 0) & np.isfinite(t), t, np.nan)
+
+
+def calibrated_depth_map(camera: PinholeCamera) -> np.ndarray:
+    """Exact depth of the ground plane for every pixel of a calibrated camera (0 above the horizon)."""
+    us, vs = np.meshgrid(np.arange(camera.width) + 0.5, np.arange(camera.height) + 0.5)
+    rays = camera.pixel_rays_world(us, vs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(rays[..., 2] < 0, -camera.centre[2] / rays[..., 2], 0.0)
+    return np.clip(t, 0, 200).astype(np.float32)

@@ -1,0 +1,114 @@
+"""Learned relative depth (MiDaS / Depth-Anything style ONNX), made metric and steady.
+
+Such networks output relative *inverse* depth known only up to an affine map, and that map
+drifts from frame to frame: the seed's main failure. Each frame we fit ``disparity = a / Z + b``
+afresh to the geometry depth of the detections and invert, which removes the drift; what noise
+is left is smoothed over time per person by the tracker's filter. Smoothing ``(a, b)`` itself
+(``smoothing > 0``) suits only networks whose affine is steady across frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import onnxruntime as ort
+
+from ..descriptors import DescriptorConfig, depth_range
+from ..frames import Frame
+
+#: MiDaS preprocessing: RGB/255 normalised with ImageNet statistics.
+_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
+_STD = np.array([0.229, 0.224, 0.225], np.float32)
+
+
+@dataclass
+class DisparityAlignment:
+    """Per-frame least-squares fit of ``disparity ~ a / Z + b``, exponentially smoothed."""
+
+    smoothing: float = 0.0  #: weight of the previous frames' fit (0: a fresh fit every frame)
+    a: float = float("nan")
+    b: float = float("nan")
+
+    def update(self, disparity: np.ndarray, z_reference: np.ndarray) -> None:
+        ok = np.isfinite(disparity) & np.isfinite(z_reference) & (z_reference > 0)
+        if ok.sum() < 2 or np.ptp(1.0 / z_reference[ok]) < 1e-6:
+            return
+        A = np.column_stack([1.0 / z_reference[ok], np.ones(ok.sum())])
+        a, b = np.linalg.lstsq(A, disparity[ok], rcond=None)[0]
+        if a <= 0:
+            return
+        if np.isfinite(self.a):
+            s = self.smoothing
+            a, b = s * self.a + (1 - s) * a, s * self.b + (1 - s) * b
+        self.a, self.b = float(a), float(b)
+
+    @property
+    def ready(self) -> bool:
+        return np.isfinite(self.a)
+
+    def metric(self, disparity: np.ndarray) -> np.ndarray:
+        """Metric depth from disparity (0 where the fit says the point is at or beyond infinity)."""
+        denom = disparity - self.b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(denom > 1e-6, self.a / denom, 0.0)
+        return np.clip(z, 0, 200).astype(np.float32)
+
+
+class ModelDepth:
+    """``model:PATH.onnx``: input ``[1, 3, H, W]``, output relative inverse depth ``[1, H', W']`` or ``[1, 1, H', W']``."""
+
+    name = "model"
+    noise_relative = 0.10
+
+    def __init__(self, path: Path, reference, config: DescriptorConfig = DescriptorConfig(), input_size: int = 384) -> None:
+        from ..depth import DepthError
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise DepthError(f"{self.path}: no such depth model")
+        try:
+            opts = ort.SessionOptions()
+            opts.log_severity_level = 3
+            self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:
+            raise DepthError(f"{self.path}: not a loadable ONNX model ({str(exc).splitlines()[0][:120]})") from None
+        inp, out = self.session.get_inputs(), self.session.get_outputs()
+        if len(inp) != 1 or len(inp[0].shape) != 4 or inp[0].shape[1] not in (3, "3"):
+            raise DepthError(f"{self.path}: expected one image input [1, 3, H, W], got {[i.shape for i in inp]}")
+        if len(out[0].shape) not in (3, 4):
+            raise DepthError(f"{self.path}: expected a depth output [1, H, W] or [1, 1, H, W], got {out[0].shape}")
+        h, w = inp[0].shape[2], inp[0].shape[3]
+        self.input_hw = (h if isinstance(h, int) else input_size, w if isinstance(w, int) else input_size)
+        self.input_name = inp[0].name
+        self.reference = reference
+        self.config = config
+        self.alignment = DisparityAlignment()
+
+    def disparity(self, image: np.ndarray) -> np.ndarray:
+        """The network's relative inverse depth, resized to the image."""
+        h, w = image.shape[:2]
+        x = cv2.resize(image, (self.input_hw[1], self.input_hw[0])).astype(np.float32) / 255.0
+        x = ((x - _MEAN) / _STD).transpose(2, 0, 1)[None]
+        out = np.asarray(self.session.run(None, {self.input_name: x})[0], np.float32)
+        out = out.reshape(out.shape[-2], out.shape[-1])
+        return cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
+
+    def estimate(self, frame: Frame, dets: np.ndarray):
+        from ..depth import DepthError, DepthEstimate
+
+        if frame.image is None:
+            raise DepthError(f"frame {frame.index}: model depth needs the video frame")
+        disp = self.disparity(frame.image)
+        ref = self.reference.estimate(frame, dets).z_range.mean(axis=1)
+        sampled = np.array([np.mean(depth_range(disp, b, self.config)) for b in dets[:, :4]])
+        self.alignment.update(sampled, ref)
+        if not self.alignment.ready:
+            return DepthEstimate(np.column_stack([ref, ref]) + [-0.2, 0.2])
+        metric = self.alignment.metric(disp)
+        z = np.array([depth_range(metric, b, self.config) for b in dets[:, :4]]).reshape(-1, 2)
+        bad = ~np.isfinite(z).all(axis=1)
+        z[bad] = np.column_stack([ref, ref])[bad] + [-0.2, 0.2]
+        return DepthEstimate(z, metric)

@@ -1,0 +1,132 @@
+"""KITTI tracking sequences: labels, calibration and PointRCNN/AB3DMOT 3D detections; KITTI result rows.
+
+Frames are numbered from 0 as in KITTI. Detection rows are
+``frame, type(1=Pedestrian), x1, y1, x2, y2, score, h, w, l, x, y, z, rot_y, alpha`` with 3D boxes in
+camera coordinates; their scores are logits and are mapped through a sigmoid so that score
+thresholds mean the same as for image detectors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .camera import PinholeCamera
+from .frames import Frame, GroundTruth, SequenceInfo
+from .motchallenge import SequenceError, read_rows
+
+DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
+DEFAULT_SIZE = (1242, 375)
+KITTI_FPS = 10.0
+
+
+def read_calibration(path: Path) -> np.ndarray:
+    """The left colour camera's 3x4 projection ``P2``."""
+    if not path.exists():
+        raise SequenceError(f"{path}: no calibration file")
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        if line.startswith("P2:"):
+            try:
+                values = [float(v) for v in line.split()[1:]]
+            except ValueError:
+                raise SequenceError(f"{path}:{lineno}: P2 is not numeric") from None
+            if len(values) != 12:
+                raise SequenceError(f"{path}:{lineno}: P2 needs 12 numbers, found {len(values)}")
+            return np.array(values).reshape(3, 4)
+    raise SequenceError(f"{path}: no P2 line")
+
+
+def read_labels(path: Path) -> list[tuple[int, int, str, np.ndarray, np.ndarray]]:
+    """Label rows ``(frame, id, type, box[4], location_xyz[3])``; bad lines raise SequenceError."""
+    rows = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        parts = line.split()
+        if not parts:
+            continue
+        if len(parts) < 17:
+            raise SequenceError(f"{path}:{lineno}: a KITTI label row has 17 fields, found {len(parts)}")
+        try:
+            nums = [float(v) for v in parts[3:17]]
+            frame, tid = int(parts[0]), int(parts[1])
+        except ValueError:
+            raise SequenceError(f"{path}:{lineno}: non-numeric field") from None
+        rows.append((frame, tid, parts[2], np.array(nums[3:7]), np.array(nums[10:13])))
+    return rows
+
+
+@dataclass
+class KittiSequence:
+    """One KITTI tracking sequence under a ``training`` root, pedestrians only."""
+
+    root: Path
+    seq: str
+    min_score: float = 0.5  #: after the sigmoid; PointRCNN emits many low-score boxes
+
+    def __post_init__(self) -> None:
+        self.root = Path(self.root)
+        P2 = read_calibration(self.root / "calib" / f"{self.seq}.txt")
+        det_file = self.root / DETECTIONS_DIR / f"{self.seq}.txt"
+        if not det_file.exists():
+            raise SequenceError(f"{det_file}: no 3D detections for sequence {self.seq}")
+        dets = read_rows(det_file, 15)
+        dets[:, 6] = 1.0 / (1.0 + np.exp(-dets[:, 6]))
+        self._dets = dets[(dets[:, 1] == 1) & (dets[:, 6] >= self.min_score)]
+        label_file = self.root / "label_02" / f"{self.seq}.txt"
+        self._labels = read_labels(label_file) if label_file.exists() else None
+        last = int(dets[:, 0].max()) if len(dets) else 0
+        if self._labels:
+            last = max(last, max(r[0] for r in self._labels))
+        img_dir = self.root / "image_02" / self.seq
+        self._img_dir = img_dir
+        width, height = DEFAULT_SIZE
+        first_img = next(iter(sorted(img_dir.glob("*.png"))), None) if img_dir.is_dir() else None
+        if first_img is not None:
+            im = cv2.imread(str(first_img))
+            if im is not None:
+                height, width = im.shape[:2]
+        K = P2[:, :3]
+        camera = PinholeCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], width=width, height=height)
+        self.info = SequenceInfo(f"kitti-{self.seq}", KITTI_FPS, width, height, last + 1, camera, first_frame=0)
+
+    def _truth(self, k: int) -> GroundTruth | None:
+        if self._labels is None:
+            return None
+        rows = [r for r in self._labels if r[0] == k and r[2] == "Pedestrian"]
+        if not rows:
+            return GroundTruth(np.empty(0, np.int64), np.empty((0, 4)), np.empty(0), np.empty((0, 3)))
+        return GroundTruth(
+            np.array([r[1] for r in rows], np.int64), np.array([r[3] for r in rows]), np.ones(len(rows)),
+            np.array([r[4] for r in rows]),
+        )
+
+    def frames(self) -> Iterator[Frame]:
+        for k in range(self.info.length):
+            d = self._dets[self._dets[:, 0] == k]
+            boxes = d[:, 2:7]
+            half = np.maximum(d[:, 8], d[:, 9]) / 2.0  # half of max(w, l) of the 3D box
+            z = d[:, 12]
+            image = None
+            img_path = self._img_dir / f"{k:06d}.png"
+            if img_path.exists():
+                bgr = cv2.imread(str(img_path))
+                if bgr is None:
+                    raise SequenceError(f"{img_path}: unreadable image (frame {k})")
+                image = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            yield Frame(index=k, detections=boxes, image=image, truth=self._truth(k), detection_depth=np.column_stack([z - half, z + half]))
+
+
+def kitti_result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray) -> list[str]:
+    """KITTI tracking result lines (2D boxes; 3D fields unknown are -1 / -1000 / -10)."""
+    return [
+        f"{frame} {int(i)} Pedestrian -1 -1 -10 {b[0]:.2f} {b[1]:.2f} {b[2]:.2f} {b[3]:.2f} -1 -1 -1 -1000 -1000 -1000 -10 {s:.4f}"
+        for i, b, s in zip(ids, boxes, scores)
+    ]
+
+
+def kitti_sequences(root: Path) -> list[str]:
+    """Sequence names that have 3D detections under a KITTI training root."""
+    return sorted(p.stem for p in (Path(root) / DETECTIONS_DIR).glob("*.txt"))
