@@ -11,7 +11,7 @@ from typing import Any, NoReturn
 
 import typer
 
-from tracker import DEFAULT_TRACKER, TRACKERS, make_config, make_tracker
+from tracker import DEFAULT_TRACKER, TRACKERS, make_config
 
 from .depth import DepthError
 from .descriptors import DescriptorConfig
@@ -181,6 +181,40 @@ def synth(
     with typer.progressbar(src.frames(), length=src.info.length, label=f"writing {name}", file=sys.stderr) as bar:
         write_sequence(src, outdir, progress=bar)
     typer.echo(f"{outdir}: {src.info.length} frames of {name} (seed {seed}) with exact depth in depth/ (16-bit mm PNG)")
+
+
+@app.command()
+def bench(
+    sources: list[str] = typer.Argument(None, help="Sources as for run (default: the synthetic scenarios)."),
+    trackers: str = typer.Option("sort2d,iou3d,euclid3d,depth", help="Comma-separated trackers."),
+    out: Path = typer.Option(Path("bench"), "--out", "-o", help="Folder for bench.md, bench.csv, radar.png and the results files."),
+    detector: str = typer.Option("auto", help="As for run."),
+    ablation: bool = typer.Option(True, help="Also run each depth-aware tracker with --depth none (its 2D twin)."),
+    seed: int = typer.Option(0, help="Seed of synthetic scenarios."),
+) -> None:
+    """Score trackers on sequences with TrackEval: one table (Markdown, CSV) and a radar chart."""
+    from .bench import radar_chart, run_bench, variants_with_ablation, write_tables
+
+    names = [t.strip() for t in trackers.split(",") if t.strip()]
+    for t in names:
+        if t not in TRACKERS:
+            fail(f"unknown tracker {t!r}; choose from {', '.join(TRACKERS)}")
+    specs = sources or [f"synthetic:{name}" for name in SCENARIOS]
+    try:
+        srcs = [s for spec in specs for s in open_sources(spec, seed=seed)]
+    except SequenceError as exc:
+        fail(str(exc))
+    _check_writable(out / "bench.md")
+    variants = variants_with_ablation(names, ablation)
+    typer.echo(f"{len(srcs)} sequences x {len(variants)} trackers", err=True)
+    try:
+        result = run_bench(srcs, variants, out, detector, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True))
+    except (PlanError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+        fail(str(exc))
+    md, csv_path = write_tables(result, variants, out)
+    png = radar_chart(result, variants, out / "radar.png")
+    typer.echo(md.read_text())
+    typer.echo(f"tables: {md}, {csv_path}; chart: {png}")
 
 
 @app.command("trackers")

@@ -93,6 +93,14 @@ class DetectionError(ValueError):
     """A frame that the detector cannot run on (the message names the frame)."""
 
 
+@dataclass
+class Lane:
+    """One tracker and the sinks that receive its decisions; several lanes share one pass over a source."""
+
+    tracker: Tracker
+    sinks: Sequence[Sink] = ()
+
+
 def run_tracker(
     source: Source,
     tracker: Tracker,
@@ -101,17 +109,29 @@ def run_tracker(
     detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
 ) -> RunSummary:
-    """Track every frame of ``source``; always closes the sinks.
+    """Track every frame of ``source`` with one tracker; always closes the sinks."""
+    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress)[0]
+
+
+def run_lanes(
+    source: Source,
+    lanes: Sequence[Lane],
+    depth: DepthSource | None = None,
+    detector: Detector | None = None,
+    progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
+) -> list[RunSummary]:
+    """Track every frame of ``source`` with each lane's tracker on the same detections and depth.
 
     ``depth`` defaults to the frame's own depth map when it has one (else none); ``detector``
-    replaces the source's detections by running on its frames.
+    replaces the source's detections by running on its frames. Sinks are always closed.
     """
-    scorer = TruthScorer()
-    all_sinks = [*sinks, scorer]
+    scorers = [TruthScorer() for _ in lanes]
+    lane_sinks = [[*lane.sinks, scorer] for lane, scorer in zip(lanes, scorers)]
     frames = 0
-    ids: set[int] = set()
+    ids: list[set[int]] = [set() for _ in lanes]
     completed = False
-    timings = dict.fromkeys(STAGES, 0.0)
+    timings = [dict.fromkeys(STAGES, 0.0) for _ in lanes]
+    shared = dict.fromkeys(STAGES[:4], 0.0)
     iterator: Iterable[Frame] = source.frames()
     if progress is not None:
         iterator = progress(iterator)
@@ -122,7 +142,7 @@ def run_tracker(
             t0 = clock()
             frame = next(it, None)
             t1 = clock()
-            timings["read"] += t1 - t0
+            shared["read"] += t1 - t0
             if frame is None:
                 break
             dets = frame.detections
@@ -139,29 +159,37 @@ def run_tracker(
             t3 = clock()
             desc = build_descriptors(dets, estimate.z_range)
             t4 = clock()
-            record = tracker.step(desc, frame=frame.index)
-            t5 = clock()
+            shared["detect"] += t2 - t1
+            shared["depth"] += t3 - t2
+            shared["descriptors"] += t4 - t3
             shown = dataclasses.replace(frame, detections=dets, depth=estimate.depth_map if estimate.depth_map is not None else frame.depth)
-            for sink in all_sinks:
-                sink.on_frame(shown, desc, record)
-            t6 = clock()
-            for stage, dt in zip(STAGES[1:], (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
-                timings[stage] += dt
+            for k, lane in enumerate(lanes):
+                t5 = clock()
+                record = lane.tracker.step(desc, frame=frame.index)
+                t6 = clock()
+                for sink in lane_sinks[k]:
+                    sink.on_frame(shown, desc, record)
+                timings[k]["track"] += t6 - t5
+                timings[k]["sinks"] += clock() - t6
+                ids[k].update(int(i) for i in record.output_ids)
             frames += 1
-            ids.update(int(i) for i in record.output_ids)
         completed = True
     finally:
-        for sink in all_sinks:
-            sink.close()
-    return RunSummary(
-        sequence=source.info,
-        tracker=tracker.name,
-        frames=frames,
-        tracks=len(ids),
-        id_switches=len(scorer.matcher.switches) if scorer.frames_with_truth else None,
-        completed=completed,
-        timings=timings,
-    )
+        for sinks in lane_sinks:
+            for sink in sinks:
+                sink.close()
+    return [
+        RunSummary(
+            sequence=source.info,
+            tracker=lane.tracker.name,
+            frames=frames,
+            tracks=len(ids[k]),
+            id_switches=len(scorers[k].matcher.switches) if scorers[k].frames_with_truth else None,
+            completed=completed,
+            timings={**timings[k], **shared},
+        )
+        for k, lane in enumerate(lanes)
+    ]
 
 
 def _default_depth(frame: Frame) -> DepthSource:

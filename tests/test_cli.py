@@ -1,7 +1,5 @@
 """The command line through typer's runner: the default run, exports, and user mistakes."""
 
-from pathlib import Path
-
 import pytest
 from typer.testing import CliRunner
 

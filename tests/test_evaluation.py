@@ -1,8 +1,6 @@
 """Scores are TrackEval's: the official oracle, online ID-switch parity, and depth's gain on the scenes."""
 
 import csv
-from pathlib import Path
-
 import pytest
 
 pytest.importorskip("trackeval", reason="evaluation tests need TrackEval (pip install -e '.[test]')")

@@ -1,8 +1,6 @@
 """A real run written by the real Rerun SDK, read back with RrdReader and checked against the tracker."""
 
 from dataclasses import dataclass, field
-from pathlib import Path
-
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
@@ -44,7 +42,7 @@ def test_recording_has_one_recording_and_an_embedded_blueprint(crossing_run):
     assert len(reader.recordings()) == 1
     assert len(reader.blueprints()) == 1
     paths = entity_paths(path)
-    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.EVENTS):
+    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.LIFECYCLE, L.EVENTS, L.EVENT_LIST, L.MARKERS_2D):
         assert "/" + entity in paths
 
 
@@ -99,7 +97,7 @@ def test_cost_table_marks_the_chosen_pairs(crossing_run):
 
 def test_lifecycle_log_has_every_birth_and_death(crossing_run):
     path, records, _ = crossing_run
-    lines = [text for _, value in component_rows(path, L.EVENTS, "TextLog:text") for text in value]
+    lines = [text for _, value in component_rows(path, L.LIFECYCLE, "TextLog:text") for text in value]
     births = sum(len(r.births) for r in records.values())
     deaths = sum(len(r.deaths) for r in records.values())
     assert sum("born" in t for t in lines) == births

@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.motchallenge import MOTSequence, write_sequence
+from sort3d_viz.motchallenge import write_sequence
 from sort3d_viz.recording.readback import component_by_frame, component_rows
 from sort3d_viz.synthetic import SyntheticSource
 from sort3d_viz.video import VideoSource

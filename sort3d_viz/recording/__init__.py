@@ -18,6 +18,7 @@ import rerun as rr
 from tracker import StepRecord
 
 from ..camera import PinholeCamera
+from ..events import Event, EventDetector
 from ..frames import Frame, SequenceInfo
 from . import layout as L
 from .cost_table import cost_markdown
@@ -51,62 +52,99 @@ class RecordingOptions:
     jpeg_quality: int = 85
     log_images: bool = True
     log_depth: bool = True
+    marker_frames: int = 15  #: frames an event marker stays visible while it fades
+
+
+class RecordingFile:
+    """One ``.rrd`` with its default blueprint; several tracker lanes may write into it.
+
+    The file is finalised when the last lane's sink is closed (the pipeline always closes them).
+    """
+
+    def __init__(self, path: Path, info: SequenceInfo, trackers: list[str], options: RecordingOptions = RecordingOptions()) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.info, self.options, self.trackers = info, options, trackers
+        self.camera = info.camera or nominal_camera(info)
+        self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
+        self.compare = len(trackers) > 1
+        self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()))
+        bp = L.comparison_blueprint(trackers, self.posed) if self.compare else L.blueprint(trackers[0], self.posed)
+        self.rec.save(self.path, default_blueprint=bp)
+        self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
+        self._open = 0
+
+    def sink(self, tracker: str) -> RecordingSink:
+        """The sink of one tracker's lane (its own entity root when comparing)."""
+        self._open += 1
+        return RecordingSink(self, tracker)
+
+    def release(self) -> None:
+        self._open -= 1
+        if self._open <= 0:
+            self.rec.flush()
+            self.rec.disconnect()
 
 
 class RecordingSink:
-    """Streams a run into ``path``; ``close`` (always called by the pipeline) finalises the file."""
+    """Streams one tracker's decisions, and the events they cause, into a recording."""
 
-    def __init__(self, path: Path, info: SequenceInfo, tracker: str, options: RecordingOptions = RecordingOptions()) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.info = info
+    def __init__(self, target: Path | RecordingFile, info: SequenceInfo | None = None, tracker: str = "", options: RecordingOptions = RecordingOptions()) -> None:
+        if not isinstance(target, RecordingFile):
+            if info is None:
+                raise ValueError("a RecordingSink on a path needs the sequence info")
+            target = RecordingFile(Path(target), info, [tracker], options)
+            target._open += 1
+        self.file = target
         self.tracker = tracker
-        self.options = options
-        self.camera = info.camera or nominal_camera(info)
-        self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
-        self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()))
-        self.rec.save(self.path, default_blueprint=L.blueprint(tracker, z_up=self.posed))
-        self.rec.send_recording_name(f"{info.name} / {tracker}")
+        self.lane = tracker if target.compare else ""
+        self.rec, self.info, self.options, self.camera = target.rec, target.info, target.options, target.camera
+        self.events = EventDetector()
+        self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
+        self._markers: list[Event] = []
         self._trail_2d: dict[int, deque] = {}
         self._trail_3d: dict[int, deque] = {}
         self._log_static()
 
+    def _p(self, path: str) -> str:
+        return L.lane_path(self.lane, path)
+
+    def log(self, path: str, *args, **kwargs) -> None:
+        self.rec.log(self._p(path), *args, **kwargs)
+
     def _log_static(self) -> None:
-        rec, cam = self.rec, self.camera
-        rec.log(L.WORLD, rr.ViewCoordinates.RFU if self.posed else rr.ViewCoordinates.RDF, static=True)
-        rec.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
-        rec.log(
-            L.IMAGE,
-            rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5),
-            static=True,
-        )
-        for name in L.STAT_NAMES:
-            rec.log(f"{L.STATS}/{name}", rr.SeriesLines(names=name.replace("_", " ")), static=True)
+        cam = self.camera
+        self.log(L.WORLD, rr.ViewCoordinates.RFU if self.file.posed else rr.ViewCoordinates.RDF, static=True)
+        self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
+        self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
+        for name in L.STAT_NAMES + L.EVENT_COUNTERS:
+            self.log(f"{L.STATS}/{name}", rr.SeriesLines(names=f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")), static=True)
 
     # -- per frame -------------------------------------------------------------------------
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        rec, cam, opt = self.rec, self.camera, self.options
+        rec, opt = self.rec, self.options
         rec.set_time("frame", sequence=frame.index)
         rec.set_time("time", duration=(frame.index - self.info.first_frame) / self.info.fps)
         if frame.warning:
-            rec.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
+            self.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
         if opt.log_images and frame.image is not None:
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
             if ok:
-                rec.log(L.RGB, rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
+                self.log(L.RGB, rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
         if opt.log_depth and frame.depth is not None:
             # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
             mm = np.clip(np.round(np.nan_to_num(frame.depth) * 1000.0), 0, 65535).astype(np.uint16)
             ok, png = cv2.imencode(".png", mm)
             if ok:
-                rec.log(L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
+                self.log(L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
         self._log_detections(descriptors)
         self._log_truth(frame)
         self._log_predictions(record)
         self._log_tracks(descriptors, record)
         self._log_matches(descriptors, record)
-        rec.log(L.COST_TABLE, rr.TextDocument(cost_markdown(record), media_type=rr.MediaType.MARKDOWN))
-        self._log_events(record)
+        self.log(L.COST_TABLE, rr.TextDocument(cost_markdown(record), media_type=rr.MediaType.MARKDOWN))
+        self._log_lifecycle(record)
+        self._log_events(frame, descriptors, record)
         stats = {
             "tracks_alive": len(record.predicted_ids) - len(record.deaths) + len(record.births),
             "detections": len(descriptors),
@@ -115,47 +153,46 @@ class RecordingSink:
             "deaths": len(record.deaths),
         }
         for name, value in stats.items():
-            rec.log(f"{L.STATS}/{name}", rr.Scalars(float(value)))
+            self.log(f"{L.STATS}/{name}", rr.Scalars(float(value)))
 
     def _log_detections(self, desc: np.ndarray) -> None:
-        rec = self.rec
         labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6])]
-        rec.log(
+        self.log(
             L.DETECTIONS_2D,
             rr.Boxes2D(array=desc[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=[(200, 200, 200)], labels=labels, show_labels=False, radii=0.75),
         )
         has_z = np.isfinite(desc[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(self.camera, desc[has_z, :6])
-        rec.log(L.DETECTIONS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[(200, 200, 200)], labels=[labels[i] for i in np.flatnonzero(has_z)], show_labels=False))
+        self.log(L.DETECTIONS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[(200, 200, 200)], labels=[labels[i] for i in np.flatnonzero(has_z)], show_labels=False))
 
     def _log_truth(self, frame: Frame) -> None:
         if frame.truth is None:
             return
         t = frame.truth
-        self.rec.log(
+        self.log(
             L.TRUTH_2D,
             rr.Boxes2D(array=t.boxes.reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=[(255, 255, 255)], labels=[f"gt {int(i)} vis {v:.2f}" for i, v in zip(t.ids, t.visibility)], show_labels=False, radii=0.5),
         )
 
     def _log_predictions(self, record: StepRecord) -> None:
-        rec, opt = self.rec, self.options
+        opt = self.options
         ids = record.predicted_ids
         colours = [track_colour(i) for i in ids]
         boxes = record.predicted_boxes
         labels = [f"pred #{i}" for i in ids]
-        rec.log(L.PREDICTIONS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, show_labels=False, radii=0.5))
+        self.log(L.PREDICTIONS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, show_labels=False, radii=0.5))
         ax = record.position_axes
         means = record.predicted_means[:, list(ax)] if len(ids) else np.empty((0, len(ax)))
         covs = record.predicted_covariances[:, list(ax)][:, :, list(ax)] if len(ids) else np.empty((0, len(ax), len(ax)))
-        rec.log(L.COVARIANCE_2D, rr.Ellipses2D(centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), colors=colours, labels=labels, show_labels=False))
+        self.log(L.COVARIANCE_2D, rr.Ellipses2D(centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), colors=colours, labels=labels, show_labels=False))
         if len(ax) == 3:
             centres, half, quats = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
-            rec.log(L.COVARIANCE_3D, rr.Ellipsoids3D(centers=centres, half_sizes=half, quaternions=quats, colors=colours, labels=labels, show_labels=False, fill_mode="MajorWireframe"))
+            self.log(L.COVARIANCE_3D, rr.Ellipsoids3D(centers=centres, half_sizes=half, quaternions=quats, colors=colours, labels=labels, show_labels=False, fill_mode="MajorWireframe"))
             c3, h3 = boxes_in_camera(self.camera, boxes)
-            rec.log(L.PREDICTIONS_3D, rr.Boxes3D(centers=c3, half_sizes=h3, colors=colours, labels=labels, show_labels=False, radii=0.005))
+            self.log(L.PREDICTIONS_3D, rr.Boxes3D(centers=c3, half_sizes=h3, colors=colours, labels=labels, show_labels=False, radii=0.005))
         else:
-            rec.log(L.COVARIANCE_3D, rr.Clear(recursive=False))
-            rec.log(L.PREDICTIONS_3D, rr.Clear(recursive=False))
+            self.log(L.COVARIANCE_3D, rr.Clear(recursive=False))
+            self.log(L.PREDICTIONS_3D, rr.Clear(recursive=False))
 
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
         """Reported boxes; trackers without depth borrow the depth range of the matched detection."""
@@ -170,15 +207,15 @@ class RecordingSink:
         return boxes
 
     def _log_tracks(self, desc: np.ndarray, record: StepRecord) -> None:
-        rec, cam = self.rec, self.camera
+        cam = self.camera
         ids = record.output_ids
         colours = [track_colour(i) for i in ids]
         labels = [f"#{i}" for i in ids]
         boxes = self._output_boxes_with_depth(desc, record)
-        rec.log(L.TRACKS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, class_ids=ids, radii=1.5))
+        self.log(L.TRACKS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, class_ids=ids, radii=1.5))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(cam, boxes[has_z])
-        rec.log(L.TRACKS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[colours[i] for i in np.flatnonzero(has_z)], labels=[labels[i] for i in np.flatnonzero(has_z)], radii=0.01))
+        self.log(L.TRACKS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[colours[i] for i in np.flatnonzero(has_z)], labels=[labels[i] for i in np.flatnonzero(has_z)], radii=0.01))
         # Trailing trajectories of the tracks alive; a dead track's trail goes with it.
         alive = set(int(i) for i in record.predicted_ids) | set(int(i) for i in record.births)
         alive -= set(int(i) for i in record.death_ids)
@@ -195,10 +232,9 @@ class RecordingSink:
             tids = [t for t, pts in trails.items() if len(pts) >= 2]
             strips = [np.array(trails[t]) for t in tids]
             kind = rr.LineStrips2D if path == L.TRAJECTORIES_2D else rr.LineStrips3D
-            rec.log(path, kind(strips, colors=[track_colour(t) for t in tids], labels=[f"#{t}" for t in tids], show_labels=False))
+            self.log(path, kind(strips, colors=[track_colour(t) for t in tids], labels=[f"#{t}" for t in tids], show_labels=False))
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:
-        rec = self.rec
         rows = {int(t): r for r, t in enumerate(record.predicted_ids)}
         strips_2d, strips_3d, colours, colours_3d, labels = [], [], [], [], []
         pred_centres, _ = boxes_in_camera(self.camera, record.predicted_boxes)
@@ -212,19 +248,47 @@ class RecordingSink:
             if np.isfinite(pred_centres[r]).all() and np.isfinite(det_centres[di]).all():
                 strips_3d.append([pred_centres[r], det_centres[di]])
                 colours_3d.append(colours[-1])
-        rec.log(L.MATCHES_2D, rr.LineStrips2D(strips_2d, colors=colours, labels=labels, show_labels=False, radii=1.0))
-        rec.log(L.MATCHES_3D, rr.LineStrips3D(strips_3d, colors=colours_3d, radii=0.01))
+        self.log(L.MATCHES_2D, rr.LineStrips2D(strips_2d, colors=colours, labels=labels, show_labels=False, radii=1.0))
+        self.log(L.MATCHES_3D, rr.LineStrips3D(strips_3d, colors=colours_3d, radii=0.01))
 
-    def _log_events(self, record: StepRecord) -> None:
-        rec, f = self.rec, record.frame
+    def _log_lifecycle(self, record: StepRecord) -> None:
+        f = record.frame
         for tid, di in zip(record.births, record.birth_det_indices):
-            rec.log(L.EVENTS, rr.TextLog(f"frame {f}: track #{tid} born from detection d{di}", level="DEBUG"))
+            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{tid} born from detection d{di}", level="DEBUG"))
         for tid in record.confirmations:
-            rec.log(L.EVENTS, rr.TextLog(f"frame {f}: track #{tid} confirmed", level="INFO"))
+            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{tid} confirmed", level="INFO"))
         for d in record.deaths:
             level = "WARN" if d.reason == "max_age" else "DEBUG"
-            rec.log(L.EVENTS, rr.TextLog(f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", level=level))
+            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", level=level))
+
+    def _log_events(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> None:
+        """Events against ground truth: WARN lines, structured rows, fading markers and counters."""
+        new = self.events.update(frame, desc, record)
+        for e in new:
+            self.log(L.EVENTS, rr.TextLog(e.line(), level="WARN" if e.kind in ("id_switch", "lost") else "INFO"))
+            self.log(L.EVENT_LIST, rr.AnyValues(kind=e.kind, gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=e.other_gt, cause=e.cause, tracker=self.tracker))
+            if e.kind in self._counts:
+                self._counts[e.kind] += 1
+        if frame.truth is not None:
+            for name, n in self._counts.items():
+                self.log(f"{L.STATS}/{name}", rr.Scalars(float(n)))
+        # Markers fade out over a few frames so a user stepping through sees where it happened.
+        fade = self.options.marker_frames
+        self._markers = [e for e in self._markers if frame.index - e.frame < fade] + [e for e in new if e.kind != "fragmentation"]
+        if new or self._markers:
+            alpha = [int(255 * (1 - (frame.index - e.frame) / fade)) for e in self._markers]
+            colour = {"id_switch": (255, 40, 40), "lost": (255, 160, 0), "recovered": (60, 220, 90), "occlusion": (120, 160, 255)}
+            colours = [(*colour.get(e.kind, (255, 255, 255)), a) for e, a in zip(self._markers, alpha)]
+            labels = [e.kind.replace("_", " ") + (f" gt {e.gt_id}") for e in self._markers]
+            pts = np.array([[e.u, e.v] for e in self._markers]).reshape(-1, 2)
+            self.log(L.MARKERS_2D, rr.Points2D(pts, colors=colours, labels=labels, radii=8.0))
+            with_depth = [k for k, e in enumerate(self._markers) if np.isfinite(e.depth)]
+            if with_depth:
+                m = [self._markers[k] for k in with_depth]
+                p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m]))
+                self.log(L.MARKERS_3D, rr.Points3D(p3, colors=[colours[k] for k in with_depth], labels=[labels[k] for k in with_depth], radii=0.12))
+            else:
+                self.log(L.MARKERS_3D, rr.Clear(recursive=False))
 
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
+        self.file.release()

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import PinholeCamera
 from .scenarios import Occluder, Scenario, Walker
 
 BACK_WALL_Y = 26.0  #: metres in front of the camera where the back wall stands

@@ -1,0 +1,218 @@
+"""``sort3d-viz bench``: sequences x trackers, scored by TrackEval, in one table and one chart.
+
+Every depth-aware tracker also runs with ``--depth none`` (its 2D twin, same lifecycle), so the
+gain from depth shows apart from the gain from lifecycle settings. Synthetic scenes are first
+written as MOTChallenge folders so that the official evaluator reads them like any sequence.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from tracker import TRACKERS
+
+from .evaluation import evaluate, evaluate_kitti
+from .frames import Source
+from .kitti import KittiSequence
+from .motchallenge import MOTSequence, write_sequence
+from .pipeline import ResultsWriter, RunSummary, run_tracker
+from .runner import plan
+from .synthetic import SyntheticSource
+
+METRICS = ("HOTA", "MOTA", "IDF1", "IDSW")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One tracker configuration as it appears in the table, e.g. ``depth`` or ``depth/none``."""
+
+    tracker: str
+    depth: str = "auto"
+    overrides: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def label(self) -> str:
+        extra = "".join(f",{k}={v}" for k, v in self.overrides)
+        return self.tracker + ("" if self.depth == "auto" else f"/{self.depth}") + extra
+
+
+def variants_with_ablation(trackers: Sequence[str], ablation: bool = True) -> list[Variant]:
+    """The trackers, each depth-aware one followed by its ``--depth none`` twin."""
+    out = []
+    for t in trackers:
+        out.append(Variant(t))
+        if ablation and "use_depth" in {f.name for f in dataclasses.fields(TRACKERS[t][0])}:
+            out.append(Variant(t, "none"))
+    return out
+
+
+@dataclass
+class BenchResult:
+    scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)  #: variant -> sequence -> metric
+    timings: dict[str, dict[str, RunSummary]] = field(default_factory=dict)  #: variant -> sequence -> run
+    groups: dict[str, str] = field(default_factory=dict)  #: sequence -> benchmark group (MOT15, MOT17, KITTI)
+
+
+def _group(source: Source) -> str:
+    if isinstance(source, KittiSequence):
+        return "KITTI"
+    if isinstance(source, MOTSequence):
+        gt = source.folder / "gt" / "gt.txt"
+        if gt.exists():
+            if source.info.name.startswith("synthetic-"):
+                return "synthetic"
+            first = gt.read_text().split("\n", 1)[0]
+            return "MOT17" if len(first.split(",")) == 9 else "MOT15"
+    return "none"
+
+
+def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
+    """Synthetic scenes become MOTChallenge folders under ``workdir``; other sources pass through."""
+    out: list[Source] = []
+    for s in sources:
+        if isinstance(s, SyntheticSource):
+            folder = workdir / "sequences" / s.info.name
+            if not (folder / "gt" / "gt.txt").exists():
+                write_sequence(s, folder)
+            out.append(MOTSequence(folder))
+        else:
+            out.append(s)
+    return out
+
+
+def run_bench(
+    sources: Sequence[Source],
+    variants: Sequence[Variant],
+    workdir: Path,
+    detector: str = "auto",
+    on_run: Callable[[str, str, RunSummary], None] | None = None,
+) -> BenchResult:
+    """Run every variant on every source, then score each benchmark group with TrackEval."""
+    result = BenchResult()
+    files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
+    lengths: dict[str, dict[str, int]] = {}
+    for src in prepare(sources, workdir):
+        group = _group(src)
+        seq = src.seq if isinstance(src, KittiSequence) else src.info.name
+        result.groups[seq] = group
+        for v in variants:
+            p = plan(src, v.tracker, dict(v.overrides), detector, v.depth)
+            out = workdir / "results" / v.label.replace("/", "-") / f"{seq}.txt"
+            summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format)], p.depth, p.detector)
+            result.timings.setdefault(v.label, {})[seq] = summary
+            if on_run:
+                on_run(v.label, seq, summary)
+            if group != "none":
+                files.setdefault(group, {}).setdefault(v.label, {})[seq] = out
+        if group != "none":
+            lengths.setdefault(group, {})[seq] = src.info.length
+    for group, per_variant in files.items():
+        # TrackEval evaluates one GT folder at a time; sequences of one group may live apart.
+        by_root: dict[Path, list[str]] = {}
+        for seq in lengths[group]:
+            src_root = _root_of(seq, sources, workdir, group)
+            by_root.setdefault(src_root, []).append(seq)
+        for root, seqs in by_root.items():
+            sub = {v: {s: per_variant[v][s] for s in seqs} for v in per_variant}
+            lens = {s: lengths[group][s] for s in seqs}
+            if group == "KITTI":
+                scores = evaluate_kitti(root, lens, sub)
+            else:
+                scores = evaluate(root, lens, sub, benchmark="MOT15" if group == "MOT15" else "MOT17")
+            for v, per_seq in scores.items():
+                for s, m in per_seq.items():
+                    if s != "COMBINED_SEQ":
+                        result.scores.setdefault(v, {})[s] = m
+    return result
+
+
+def _root_of(seq: str, sources: Sequence[Source], workdir: Path, group: str) -> Path:
+    for s in sources:
+        if isinstance(s, KittiSequence) and s.seq == seq:
+            return s.root
+        if isinstance(s, MOTSequence) and s.info.name == seq:
+            return s.folder.parent
+        if isinstance(s, SyntheticSource) and s.info.name == seq:
+            return workdir / "sequences"
+    raise KeyError(seq)
+
+
+def combined(result: BenchResult, variant: str, seqs: Sequence[str]) -> dict[str, float]:
+    """Metrics over several sequences: IDSW summed, HOTA/MOTA/IDF1 averaged per sequence."""
+    rows = [result.scores[variant][s] for s in seqs if s in result.scores.get(variant, {})]
+    if not rows:
+        return {}
+    out = {m: float(np.mean([r[m] for r in rows])) for m in ("HOTA", "MOTA", "IDF1")}
+    out["IDSW"] = float(sum(r["IDSW"] for r in rows))
+    return out
+
+
+def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path) -> tuple[Path, Path]:
+    """``bench.md`` (per sequence and combined per group and overall) and ``bench.csv``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    seqs = sorted(result.groups, key=lambda s: (result.groups[s], s))
+    labels = [v.label for v in variants]
+    csv_path, md_path = out_dir / "bench.csv", out_dir / "bench.md"
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["sequence", "group", "tracker", *METRICS, "DetA", "AssA", "frames", "track_ms_per_frame", "detect_ms_per_frame", "depth_ms_per_frame"])
+        for s in seqs:
+            for lab in labels:
+                m = result.scores.get(lab, {}).get(s)
+                t = result.timings[lab][s]
+                if m is None:
+                    continue
+                w.writerow([s, result.groups[s], lab, *(f"{m[k]:.3f}" for k in METRICS), f"{m['DetA']:.3f}", f"{m['AssA']:.3f}",
+                            t.frames, f"{t.ms_per_frame('track'):.3f}", f"{t.ms_per_frame('detect'):.3f}", f"{t.ms_per_frame('depth'):.3f}"])
+    lines = ["| sequence | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    lines.insert(0, "Cells: HOTA / MOTA / IDF1 / IDSW (TrackEval). Combined rows: mean of HOTA, MOTA, IDF1; sum of IDSW.\n")
+
+    def cell(m: dict[str, float]) -> str:
+        return f"{m['HOTA']:.1f} / {m['MOTA']:.1f} / {m['IDF1']:.1f} / {m['IDSW']:.0f}" if m else "–"
+
+    for s in seqs:
+        lines.append(f"| {s} | " + " | ".join(cell(result.scores.get(lab, {}).get(s, {})) for lab in labels) + " |")
+    groups = sorted(set(result.groups.values()) - {"none"})
+    for g in groups:
+        members = [s for s in seqs if result.groups[s] == g]
+        lines.append(f"| **{g} combined** | " + " | ".join(cell(combined(result, lab, members)) for lab in labels) + " |")
+    scored = [s for s in seqs if result.groups[s] != "none"]
+    lines.append("| **all combined** | " + " | ".join(cell(combined(result, lab, scored)) for lab in labels) + " |")
+    md_path.write_text("\n".join(lines) + "\n")
+    return md_path, csv_path
+
+
+def radar_chart(result: BenchResult, variants: Sequence[Variant], path: Path, size: int = 640) -> Path:
+    """The seed's radar plot: HOTA, MOTA, IDF1 and (inverted, normalised) IDSW per tracker."""
+    seqs = [s for s in result.groups if result.groups[s] != "none"]
+    data = {v.label: combined(result, v.label, seqs) for v in variants}
+    data = {k: v for k, v in data.items() if v}
+    max_sw = max((v["IDSW"] for v in data.values()), default=1.0) or 1.0
+    img = np.full((size, size + 220, 3), 255, np.uint8)
+    c, r = (size // 2, size // 2), size // 2 - 60
+    axes = ["HOTA", "MOTA", "IDF1", "fewer IDSW"]
+    angles = [math.pi / 2 - k * 2 * math.pi / len(axes) for k in range(len(axes))]
+    for ring in (0.25, 0.5, 0.75, 1.0):
+        pts = [(int(c[0] + ring * r * math.cos(a)), int(c[1] - ring * r * math.sin(a))) for a in angles]
+        cv2.polylines(img, [np.array(pts)], True, (210, 210, 210), 1, cv2.LINE_AA)
+    for name, a in zip(axes, angles):
+        end = (int(c[0] + r * math.cos(a)), int(c[1] - r * math.sin(a)))
+        cv2.line(img, c, end, (180, 180, 180), 1, cv2.LINE_AA)
+        cv2.putText(img, name, (end[0] - 40, end[1] + (-10 if a > 0 else 25)), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (60, 60, 60), 1, cv2.LINE_AA)
+    palette = [(200, 60, 60), (60, 140, 220), (60, 170, 80), (230, 150, 40), (150, 70, 190), (40, 170, 170), (120, 120, 120), (220, 90, 160)]
+    for k, (label, m) in enumerate(data.items()):
+        vals = [m["HOTA"] / 100, max(m["MOTA"], 0) / 100, m["IDF1"] / 100, 1 - m["IDSW"] / max_sw * 0.9]
+        pts = [(int(c[0] + v * r * math.cos(a)), int(c[1] - v * r * math.sin(a))) for v, a in zip(vals, angles)]
+        colour = palette[k % len(palette)]
+        cv2.polylines(img, [np.array(pts)], True, colour, 2, cv2.LINE_AA)
+        cv2.putText(img, label, (size + 10, 40 + 28 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.55, colour, 2, cv2.LINE_AA)
+    cv2.imwrite(str(path), img)
+    return path
