@@ -9,6 +9,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
+import rerun as rr
 import typer
 
 from tracker import DEFAULT_TRACKER, TRACKERS, make_config
@@ -18,8 +19,8 @@ from .descriptors import DescriptorConfig
 from .detectors import DetectorError
 from .frames import Frame
 from .motchallenge import SequenceError, write_sequence
-from .pipeline import DetectionError, ResultsWriter, run_tracker
-from .recording import RecordingOptions, RecordingSink
+from .pipeline import DetectionError, Lane, ResultsWriter, run_lanes
+from .recording import RecordingFile, RecordingOptions
 from .runner import PlanError, plan
 from .sources import DEFAULT_SOURCE, open_sources, source_slug
 from .synthetic import SCENARIOS, SyntheticSource
@@ -83,7 +84,7 @@ def _progress(label: str, length: int):
 @app.command()
 def run(
     source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
-    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker: " + "; ".join(f"{k} = {v[2]}" for k, v in TRACKERS.items()) + "."),
+    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v[2]}" for k, v in TRACKERS.items()) + "."),
     detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
     depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
     out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
@@ -96,8 +97,15 @@ def run(
     no_depth: bool = typer.Option(False, "--no-depth", help="Leave depth maps out of the recording."),
     confidence: float = typer.Option(0.95, help="Probability inside the drawn covariance ellipsoids."),
 ) -> None:
-    """Track SOURCE and write a Rerun recording of every association decision."""
-    overrides = _parse_settings(tracker, settings)
+    """Track SOURCE and write a Rerun recording of every association decision.
+
+    Several trackers (``-t sort2d,depth``) run over the same detections into one recording, side by side.
+    """
+    names = [t.strip() for t in tracker.split(",") if t.strip()]
+    for t in names:
+        if t not in TRACKERS:
+            fail(f"unknown tracker {t!r}; choose from {', '.join(TRACKERS)}")
+    per_tracker = _settings_for(names, settings)
     if depth_statistic not in ("robust", "minmax"):
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
     if not 0.0 < confidence < 1.0:
@@ -107,37 +115,87 @@ def run(
     except SequenceError as exc:
         fail(str(exc))
     many = len(sources) > 1
+    label = "+".join(names)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
     for src in sources:
         try:
-            p = plan(src, tracker, overrides, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
+            plans = [plan(src, t, per_tracker[t], detector, depth, min_score, DescriptorConfig(statistic=depth_statistic)) for t in names]  # type: ignore[arg-type]
         except (PlanError, SequenceError, DetectorError, DepthError, ValueError) as exc:
             fail(str(exc))
         slug = source_slug(src)
-        rec_path = (out / f"{slug}-{tracker}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{slug}-{tracker}.rrd"
+        rec_path = (out / f"{slug}-{label}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{slug}-{label}.rrd"
         _check_writable(rec_path)
-        sinks: list[Any] = [RecordingSink(rec_path, src.info, tracker, options)]
-        res_path = None
-        if results is not None:
-            res_path = results / f"{src.info.name if p.results_format == 'mot' else getattr(src, 'seq', slug)}.txt" if many else results
-            _check_writable(res_path)
-            sinks.append(ResultsWriter(res_path, p.results_format))
+        recording = RecordingFile(rec_path, src.info, names, options)
+        recording.hold()
+        lanes, sinks_of, res_paths = [], {}, []
+        for t, p in zip(names, plans):
+            sink = recording.sink(t)
+            sinks: list[Any] = [sink]
+            if results is not None:
+                seq_name = src.info.name if p.results_format == "mot" else getattr(src, "seq", slug)
+                name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
+                res_path = results / name if (many or len(names) > 1) else results
+                _check_writable(res_path)
+                sinks.append(ResultsWriter(res_path, p.results_format))
+                res_paths.append(res_path)
+            sinks_of[t] = sink
+            lanes.append(Lane(p.tracker, sinks))
         try:
-            summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector, progress=_progress(f"{src.info.name} / {tracker}", src.info.length))
+            summaries = run_lanes(src, lanes, plans[0].depth, plans[0].detector, progress=_progress(f"{src.info.name} / {label}", src.info.length))
         except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
+            recording.release()
             typer.echo(f"error: {exc}", err=True)
             typer.echo(f"the recording {rec_path} holds the frames tracked before the error", err=True)
             raise typer.Exit(2)
         except KeyboardInterrupt:
+            recording.release()
             typer.echo(f"\ninterrupted; {rec_path} holds the frames tracked so far", err=True)
             raise typer.Exit(130)
-        line = f"{src.info.name} / {tracker} ({p.detector_name} detections, {p.depth.name} depth): {summary.frames} frames, {summary.tracks} tracks"
-        if summary.id_switches is not None:
-            line += f", {summary.id_switches} ID switches against ground truth"
-        typer.echo(line)
+        table = _summary(src.info.name, plans, summaries, sinks_of)
+        recording.release()
+        typer.echo(table)
         typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB); open it with: sort3d-viz view {rec_path}")
-        if res_path is not None:
+        for res_path in res_paths:
             typer.echo(f"results: {res_path}")
+
+
+def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, Any]]:
+    """``--set`` values typed per tracker; a setting goes to every tracker that has it."""
+    out: dict[str, dict[str, Any]] = {t: {} for t in names}
+    for item in settings:
+        name = item.partition("=")[0]
+        owners = [t for t in names if name in {f.name for f in dataclasses.fields(TRACKERS[t][0])}]
+        if not owners:
+            _parse_settings(names[0], [item])  # fails with the list of valid names
+        for t in owners:
+            out[t].update(_parse_settings(t, [item]))
+    return out
+
+
+def _summary(name: str, plans: list, summaries: list, sinks_of: dict) -> str:
+    """The end-of-run table; with several trackers it is also stored in the recording."""
+    from .events import avoided_switches
+
+    evs = {s.tracker: sinks_of[s.tracker].events.events for s in summaries}
+    avoided = avoided_switches(evs) if len(summaries) > 1 else {}
+    p0 = plans[0]
+    lines = [f"{name} ({p0.detector_name} detections, {p0.depth.name} depth): {summaries[0].frames} frames", ""]
+    has_truth = summaries[0].id_switches is not None
+    head = "| tracker | tracks |" + (" ID switches | fragmentations | switches the others avoided |" if has_truth else "")
+    lines += [head, "|---|---|" + ("---|---|---|" if has_truth else "")]
+    for s in summaries:
+        row = f"| {s.tracker} | {s.tracks} |"
+        if has_truth:
+            frag = sum(e.kind == "fragmentation" for e in evs[s.tracker])
+            row += f" {s.id_switches} | {frag} | {len(avoided.get(s.tracker, [])) if len(summaries) > 1 else '–'} |"
+        lines.append(row)
+    table = "\n".join(lines)
+    if len(summaries) > 1:
+        for t, marks in avoided.items():
+            sinks_of[t].mark_avoided(marks)
+        sink = next(iter(sinks_of.values()))
+        sink.rec.log("summary", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
+    return table
 
 
 @app.command()
@@ -215,6 +273,62 @@ def bench(
     png = radar_chart(result, variants, out / "radar.png")
     typer.echo(md.read_text())
     typer.echo(f"tables: {md}, {csv_path}; chart: {png}")
+
+
+@app.command()
+def events(
+    recording: Path = typer.Argument(..., help="A .rrd written by sort3d-viz run on a sequence with ground truth."),
+    kind: list[str] = typer.Option([], "--kind", "-k", help="Only these kinds: id_switch, fragmentation, lost, recovered, occlusion (repeatable)."),
+    track: int = typer.Option(None, help="Only events involving this track id (new or old)."),
+    gt: int = typer.Option(None, help="Only events of this ground-truth person."),
+    frames: str = typer.Option(None, help="Only frames A:B (inclusive; either end may be left out)."),
+    tracker: str = typer.Option(None, help="Only this tracker's events (comparison recordings)."),
+    as_json: bool = typer.Option(False, "--json", help="One JSON object per line instead of text."),
+) -> None:
+    """List the events stored in a recording, with frames and causes, without opening the viewer."""
+    import json
+
+    from .events import EVENT_KINDS
+    from .recording.readback import event_rows
+
+    if not recording.is_file():
+        fail(f"{recording}: no such recording")
+    bad = [k for k in kind if k not in EVENT_KINDS]
+    if bad:
+        fail(f"--kind {bad[0]!r}: choose from {', '.join(EVENT_KINDS)}")
+    lo, hi = -(10**9), 10**9
+    if frames:
+        a, sep, b = frames.partition(":")
+        try:
+            lo = int(a) if a else lo
+            hi = int(b) if b else (hi if sep else lo)
+        except ValueError:
+            fail(f"--frames {frames!r}: expected A:B with whole numbers")
+    try:
+        rows = event_rows(recording)
+    except Exception as exc:  # the reader raises various errors for non-rrd files
+        fail(f"{recording}: not a readable Rerun recording ({exc})")
+    rows = [
+        r for r in rows
+        if (not kind or r["kind"] in kind) and lo <= r["frame"] <= hi
+        and (track is None or track in (r.get("track"), r.get("old_track")))
+        and (gt is None or r.get("gt_id") == gt) and (tracker is None or r.get("tracker") == tracker)
+    ]
+    for r in rows:
+        if as_json:
+            typer.echo(json.dumps(r))
+            continue
+        who = f"gt {r['gt_id']}"
+        if r["kind"] == "id_switch":
+            who += f": #{r['old_track']} -> #{r['track']}"
+        elif r["kind"] == "occlusion":
+            who += f" behind gt {r['other_gt']}"
+        elif r.get("track", -1) >= 0:
+            who += f", #{r['track']}"
+        lane = f"[{r['tracker']}] " if r.get("tracker") else ""
+        typer.echo(f"{r['frame']:>6}  {lane}{r['kind']:<13} {who}" + (f"  -- {r['cause']}" if r.get("cause") else ""))
+    if not as_json:
+        typer.echo(f"{len(rows)} events", err=True)
 
 
 @app.command("trackers")

@@ -18,7 +18,7 @@ from tracker.costs import iou_2d
 from .clear_mot import IdentityMatcher
 from .frames import Frame
 
-EVENT_KINDS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion")
+EVENT_KINDS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion", "switch_avoided_by_other")
 #: a person overlapping another by this much of the smaller box counts as occluded
 OCCLUSION_OVERLAP = 0.3
 #: how far back occluders are remembered when explaining a switch
@@ -191,3 +191,18 @@ class EventDetector:
         if new in record.births.tolist():
             return f"d{det} started new track #{new}: #{old} was never offered it"
         return f"d{det} went to #{new}; #{old} was not a candidate"
+
+
+def avoided_switches(events_by_tracker: dict[str, list[Event]], window: int = 10) -> dict[str, list[tuple[Event, list[str]]]]:
+    """For each tracker, its ID switches that the other trackers did not make (same person, +-window frames)."""
+    out: dict[str, list[tuple[Event, list[str]]]] = {}
+    for name, evs in events_by_tracker.items():
+        out[name] = []
+        for e in (e for e in evs if e.kind == "id_switch"):
+            others = [
+                other for other, oevs in events_by_tracker.items()
+                if other != name and not any(o.kind == "id_switch" and o.gt_id == e.gt_id and abs(o.frame - e.frame) <= window for o in oevs)
+            ]
+            if others:
+                out[name].append((e, others))
+    return out

@@ -77,7 +77,11 @@ class RecordingFile:
     def sink(self, tracker: str) -> RecordingSink:
         """The sink of one tracker's lane (its own entity root when comparing)."""
         self._open += 1
-        return RecordingSink(self, tracker)
+        return RecordingSink(self, tracker=tracker)
+
+    def hold(self) -> None:
+        """Keep the file open past its sinks' close (to annotate it once all lanes are done)."""
+        self._open += 1
 
     def release(self) -> None:
         self._open -= 1
@@ -289,6 +293,15 @@ class RecordingSink:
                 self.log(L.MARKERS_3D, rr.Points3D(p3, colors=[colours[k] for k in with_depth], labels=[labels[k] for k in with_depth], radii=0.12))
             else:
                 self.log(L.MARKERS_3D, rr.Clear(recursive=False))
+
+    def mark_avoided(self, switches: list[tuple[Event, list[str]]]) -> None:
+        """Mark this lane's ID switches that other trackers avoided, at the frames they happened."""
+        for e, others in switches:
+            self.rec.set_time("frame", sequence=e.frame)
+            self.rec.set_time("time", duration=(e.frame - self.info.first_frame) / self.info.fps)
+            text = f"frame {e.frame}: ID switch of gt {e.gt_id} (#{e.old_track} -> #{e.track}) that {', '.join(others)} avoided"
+            self.log(L.EVENTS, rr.TextLog(text, level="WARN"))
+            self.log(L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def close(self) -> None:
         self.file.release()

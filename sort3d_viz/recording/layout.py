@@ -37,6 +37,7 @@ STATS = "stats"
 LIFECYCLE = "lifecycle"
 EVENTS = "events"
 EVENT_LIST = f"{EVENTS}/list"
+EVENT_COMPARE = f"{EVENTS}/compare"
 SUMMARY = "summary"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
 EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "occlusion")

@@ -37,3 +37,19 @@ def component_by_frame(path: Path, entity: str, component: str) -> dict[int, Any
 def entity_paths(path: Path) -> set[str]:
     """All entity paths that hold data in the recording."""
     return {chunk.entity_path for chunk in RrdReader(Path(path)).stream()}
+
+
+def event_rows(path: Path) -> list[dict[str, Any]]:
+    """The events stored in a recording (every tracker lane), oldest first, as plain dicts."""
+    rows: list[dict[str, Any]] = []
+    for chunk in RrdReader(Path(path)).stream():
+        if not chunk.entity_path.endswith(("/events/list", "/events/compare")):
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        cols = {n: batch.column(n).to_pylist() for n in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause", "tracker") if n in names}
+        for k in range(batch.num_rows):
+            row = {n: (v[k][0] if isinstance(v[k], list) else v[k]) for n, v in cols.items()}
+            if row.get("kind") is not None:
+                rows.append(row)
+    return sorted(rows, key=lambda r: (r["frame"], r.get("tracker", "")))
