@@ -106,7 +106,7 @@ def run_bench(
         for v in variants:
             p = plan(src, v.tracker, dict(v.overrides), detector, v.depth)
             out = workdir / "results" / v.label.replace("/", "-") / f"{seq}.txt"
-            summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format)], p.depth, p.detector)
+            summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format, src.info.camera)], p.depth, p.detector)
             result.timings.setdefault(v.label, {})[seq] = summary
             if on_run:
                 on_run(v.label, seq, summary)

@@ -13,6 +13,8 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
+
 #: Scores reported per sequence (TrackEval's names; HOTA-family values are percentages here).
 SCORES = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDF1", "IDSW", "MT", "ML", "Frag")
 
@@ -23,8 +25,6 @@ class EvaluationError(RuntimeError):
 
 def _trackeval():
     try:
-        import numpy as np
-
         # TrackEval 1.3 still refers to aliases that numpy 2 removed.
         for alias, value in (("float", float), ("int", int), ("bool", bool)):
             if alias not in np.__dict__:
@@ -94,6 +94,47 @@ def evaluate_kitti(
             "PRINT_CONFIG": False,
         })
         return _scores(_run(te, dataset))
+
+
+def evaluate_kitti_3d(
+    kitti_root: Path, seq_lengths: Mapping[str, int], results: Mapping[str, Mapping[str, Path]], max_distance: float = 2.0
+) -> dict[str, dict[str, dict[str, float]]]:
+    """KITTI pedestrians matched by 3D centre distance instead of box overlap.
+
+    Similarity is ``max(0, 1 - d / max_distance)`` between a label's and a track's bottom-centre
+    location (camera metres), fed to TrackEval's own HOTA, CLEAR and Identity code: CLEAR's 0.5
+    similarity threshold then means within 1 m. Tracks without a 3D location never match.
+    """
+    from .kitti import read_kitti_rows
+
+    te = _trackeval()
+    metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
+    raw: dict = {}
+    for tracker, per_seq in results.items():
+        raw[tracker] = {}
+        for seq, length in seq_lengths.items():
+            gt = read_kitti_rows(Path(kitti_root) / "label_02" / f"{seq}.txt")
+            tr = read_kitti_rows(Path(per_seq[seq]))
+            gt_map: dict[int, int] = {}
+            tr_map: dict[int, int] = {}
+            data = {"gt_ids": [], "tracker_ids": [], "similarity_scores": [], "num_timesteps": length}
+            for t in range(length):
+                g_ids, g_loc = gt.get(t, (np.empty(0, int), np.empty((0, 3))))
+                t_ids, t_loc = tr.get(t, (np.empty(0, int), np.empty((0, 3))))
+                d = np.linalg.norm(g_loc[:, None, :] - t_loc[None, :, :], axis=-1) if len(g_ids) and len(t_ids) else np.zeros((len(g_ids), len(t_ids)))
+                sim = np.clip(1.0 - d / max_distance, 0.0, 1.0)
+                sim[:, (np.abs(t_loc) >= 999).any(axis=1)] = 0.0
+                data["gt_ids"].append(np.array([gt_map.setdefault(int(i), len(gt_map)) for i in g_ids], int))
+                data["tracker_ids"].append(np.array([tr_map.setdefault(int(i), len(tr_map)) for i in t_ids], int))
+                data["similarity_scores"].append(sim)
+            data.update(
+                num_gt_ids=len(gt_map), num_tracker_ids=len(tr_map),
+                num_gt_dets=sum(len(x) for x in data["gt_ids"]), num_tracker_dets=sum(len(x) for x in data["tracker_ids"]),
+            )
+            raw[tracker][seq] = {"pedestrian": {m.get_name(): m.eval_sequence(data) for m in metrics}}
+        combined = {m.get_name(): m.combine_sequences({s: raw[tracker][s]["pedestrian"][m.get_name()] for s in seq_lengths}) for m in metrics}
+        raw[tracker]["COMBINED_SEQ"] = {"pedestrian": combined}
+    return _scores(raw)
 
 
 def evaluate(

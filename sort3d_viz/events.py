@@ -190,7 +190,8 @@ class EventDetector:
                 return f"d{det} was open to #{old} (cost {cost:.2f}) in stage {st.name} but went to #{new}"
         if new in record.births.tolist():
             return f"d{det} started new track #{new}: #{old} was never offered it"
-        return f"d{det} went to #{new}; #{old} was not a candidate"
+        first = next((st.name for st in record.stages if new in st.matched_track_ids.tolist()), "?")
+        return f"d{det} was taken by #{new} in stage {first} before #{old} was considered"
 
 
 def avoided_switches(events_by_tracker: dict[str, list[Event]], window: int = 10) -> dict[str, list[tuple[Event, list[str]]]]:

@@ -119,12 +119,25 @@ class KittiSequence:
             yield Frame(index=k, detections=boxes, image=image, truth=self._truth(k), detection_depth=np.column_stack([z - half, z + half]))
 
 
-def kitti_result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray) -> list[str]:
-    """KITTI tracking result lines (2D boxes; 3D fields unknown are -1 / -1000 / -10)."""
-    return [
-        f"{frame} {int(i)} Pedestrian -1 -1 -10 {b[0]:.2f} {b[1]:.2f} {b[2]:.2f} {b[3]:.2f} -1 -1 -1 -1000 -1000 -1000 -10 {s:.4f}"
-        for i, b, s in zip(ids, boxes, scores)
-    ]
+def kitti_result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray, locations: np.ndarray | None = None) -> list[str]:
+    """KITTI tracking result lines: 2D boxes and, when known, the 3D bottom-centre ``x y z`` (camera metres)."""
+    rows = []
+    for k, (i, b, s) in enumerate(zip(ids, boxes, scores)):
+        loc = locations[k] if locations is not None and np.isfinite(locations[k]).all() else (-1000.0, -1000.0, -1000.0)
+        rows.append(
+            f"{frame} {int(i)} Pedestrian -1 -1 -10 {b[0]:.2f} {b[1]:.2f} {b[2]:.2f} {b[3]:.2f} -1 -1 -1 "
+            f"{loc[0]:.3f} {loc[1]:.3f} {loc[2]:.3f} -10 {s:.4f}"
+        )
+    return rows
+
+
+def read_kitti_rows(path: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """``{frame: (ids, locations)}`` of a KITTI label or result file, pedestrians only."""
+    out: dict[int, list] = {}
+    for frame, tid, kind, _, loc in read_labels(path):
+        if kind == "Pedestrian" and tid >= 0:
+            out.setdefault(frame, []).append((tid, loc))
+    return {f: (np.array([r[0] for r in rows]), np.array([r[1] for r in rows])) for f, rows in out.items()}
 
 
 def kitti_sequences(root: Path) -> list[str]:

@@ -21,6 +21,7 @@ from .clear_mot import IdentityMatcher
 from .depth import DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
 from .detectors import Detector
+from .camera import PinholeCamera
 from .frames import Frame, SequenceInfo, Source
 from .kitti import kitti_result_rows
 from .motchallenge import result_rows
@@ -39,16 +40,33 @@ class ResultsWriter:
 
     path: Path
     fmt: str = "mot"
+    camera: PinholeCamera | None = None  #: with KITTI rows: back-project each track's feet into 3D
 
     def __post_init__(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", encoding="utf-8")
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        writer = kitti_result_rows if self.fmt == "kitti" else result_rows
-        rows = writer(frame.index, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]], record.output_scores)
+        boxes = record.output_boxes[:, [0, 1, 3, 4]]
+        if self.fmt == "kitti":
+            rows = kitti_result_rows(frame.index, record.output_ids, boxes, record.output_scores, self._feet(descriptors, record))
+        else:
+            rows = result_rows(frame.index, record.output_ids, boxes, record.output_scores)
         if rows:
             self._fh.write("\n".join(rows) + "\n")
+
+    def _feet(self, desc: np.ndarray, record: StepRecord) -> np.ndarray | None:
+        """Bottom-centre of each reported box in camera metres (depth: the track's, else its detection's)."""
+        if self.camera is None:
+            return None
+        b = record.output_boxes
+        z = (b[:, 2] + b[:, 5]) / 2.0
+        det_of = dict(zip(record.matched_track_ids.tolist(), record.matched_det_indices.tolist()))
+        for r in np.flatnonzero(~np.isfinite(z)):
+            d = det_of.get(int(record.output_ids[r]))
+            if d is not None:
+                z[r] = (desc[d, 2] + desc[d, 5]) / 2.0
+        return self.camera.backproject((b[:, 0] + b[:, 3]) / 2.0, b[:, 4], z)
 
     def close(self) -> None:
         self._fh.close()

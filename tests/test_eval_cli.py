@@ -1,0 +1,54 @@
+"""The eval and bench commands: TrackEval's numbers on the command line, tables and chart."""
+
+import csv
+import json
+
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+
+from .conftest import shared_path
+
+runner = CliRunner()
+
+
+def test_eval_prints_the_official_scores_as_json_and_csv():
+    gt = shared_path("data", "MOT17", "train")
+    res = shared_path("data", "MOT17", "trackers", "MoTT", "data")
+    r = runner.invoke(app, ["eval", str(gt), str(res), "--json"])
+    assert r.exit_code == 0, r.output
+    scores = json.loads(r.output)["MoTT"]
+    assert round(scores["MOT17-02-FRCNN"]["HOTA"], 3) == 52.538 and scores["MOT17-02-FRCNN"]["IDSW"] == 168
+    r = runner.invoke(app, ["eval", str(gt), str(res), "--csv"])
+    rows = list(csv.DictReader(r.output.splitlines()))
+    assert {row["sequence"] for row in rows} >= {"MOT17-04-FRCNN", "COMBINED_SEQ"}
+
+
+def test_kitti_ground_truth_scored_as_results_is_perfect_in_2d_and_3d(tmp_path):
+    root = shared_path("data", "KITTI", "tracking", "training")
+    res = tmp_path / "labels"
+    res.mkdir()
+    (res / "0001.txt").write_text((root / "label_02" / "0001.txt").read_text())
+    r = runner.invoke(app, ["eval", str(root), str(res), "--kitti-3d", "--json"])
+    assert r.exit_code == 0, r.output
+    scores = json.loads(r.output)
+    for name in ("labels (2D)", "labels (3D)"):
+        m = scores[name]["0001"]
+        assert m["HOTA"] > 99.9 and m["IDSW"] == 0, (name, m)
+
+
+def test_bench_writes_a_table_with_the_depth_ablation_and_a_chart(tmp_path):
+    r = runner.invoke(app, ["bench", "synthetic:crossing", "--trackers", "sort2d,depth", "-o", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    rows = list(csv.DictReader(open(tmp_path / "bench.csv")))
+    assert {row["tracker"] for row in rows} == {"sort2d", "depth", "depth/none"}
+    by = {row["tracker"]: row for row in rows}
+    assert float(by["depth"]["IDSW"]) < float(by["sort2d"]["IDSW"])
+    md = (tmp_path / "bench.md").read_text()
+    assert "depth/none" in md and "all combined" in md
+    assert (tmp_path / "radar.png").stat().st_size > 5000
+
+
+def test_eval_refuses_missing_inputs(tmp_path):
+    r = runner.invoke(app, ["eval", str(tmp_path / "nope"), str(tmp_path)])
+    assert r.exit_code == 2 and "no such ground-truth folder" in r.output

@@ -1,0 +1,118 @@
+"""Events against ground truth: counted as TrackEval counts them, explained from the tracker's record."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.events import EventDetector, avoided_switches
+from sort3d_viz.pipeline import run_tracker
+from sort3d_viz.recording import layout as L
+from sort3d_viz.recording.readback import component_by_frame, entity_paths, event_rows
+from sort3d_viz.synthetic import SyntheticSource
+from tracker import make_tracker
+
+runner = CliRunner()
+
+
+class Events:
+    def __init__(self):
+        self.detector = EventDetector()
+
+    def on_frame(self, frame, desc, record):
+        self.detector.update(frame, desc, record)
+
+    def close(self):
+        pass
+
+
+def _events(tracker: str, scene: str = "crossing"):
+    sink = Events()
+    summary = run_tracker(SyntheticSource(scene), make_tracker(tracker), [sink])
+    return sink.detector.events, summary
+
+
+def test_switches_are_the_clear_mot_switches_and_say_why():
+    events, summary = _events("sort2d")
+    switches = [e for e in events if e.kind == "id_switch"]
+    assert len(switches) == summary.id_switches == 2
+    hidden = next(e for e in switches if e.gt_id == 2)  # the person who walks behind person 1
+    assert "occluded by gt 1" in hidden.cause
+    assert "missed by the detector for" in hidden.cause
+    assert f"old track #{hidden.old_track} was deleted" in hidden.cause and "(max_age)" in hidden.cause
+    # The occlusion episode that caused it was logged, with its depth order.
+    occ = [e for e in events if e.kind == "occlusion" and e.gt_id == 2 and e.other_gt == 1]
+    assert occ and occ[0].frame < hidden.frame and "behind" in occ[0].cause
+
+
+def test_every_recovery_follows_a_loss_of_the_same_track():
+    events, _ = _events("depth", "crowd")
+    recovered = [e for e in events if e.kind == "recovered"]
+    assert recovered
+    for r in recovered:
+        losses = [e for e in events if e.kind == "lost" and e.gt_id == r.gt_id and e.track == r.track and e.frame < r.frame]
+        assert losses, r.line()
+        gap = r.frame - max(e.frame for e in losses)
+        assert f"untracked for {gap} frames" == r.cause
+
+
+def test_a_depth_gate_rejection_is_named_as_such():
+    t = make_tracker("depth")
+    det = lambda x, z: [x, 100, z - 0.2, x + 40, 200, z + 0.2, 0.9]  # noqa: E731
+    for k in range(5):
+        t.step(np.array([det(100 + 2 * k, 6.0)]))
+    record = t.step(np.array([det(110, 14.0)]))  # same place in the image, 8 m further away
+    why = EventDetector._assignment(record, old=1, new=2, det=0)
+    assert "rejected by the gate" in why and "depth chi2" in why
+
+
+def test_avoided_switches_pair_up_trackers():
+    sort_events, _ = _events("sort2d")
+    depth_events, _ = _events("depth")
+    marks = avoided_switches({"sort2d": sort_events, "depth": depth_events})
+    assert len(marks["sort2d"]) == 2 and all(others == ["depth"] for _, others in marks["sort2d"])
+    assert marks["depth"] == []
+
+
+def test_events_command_lists_and_filters(tmp_path):
+    out = tmp_path / "c.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
+    r = runner.invoke(app, ["events", str(out), "--kind", "id_switch"])
+    assert r.exit_code == 0
+    lines = [line for line in r.output.splitlines() if "id_switch" in line]
+    assert len(lines) == 2 and all("occluded by" in line for line in lines)
+    r = runner.invoke(app, ["events", str(out), "--gt", "2", "--frames", "60:70", "--json"])
+    rows = [json.loads(line) for line in r.output.splitlines() if line.startswith("{")]
+    assert rows and all(row["gt_id"] == 2 and 60 <= row["frame"] <= 70 for row in rows)
+    assert runner.invoke(app, ["events", str(out), "--kind", "nonsense"]).exit_code == 2
+
+
+def test_comparison_recording_keeps_trackers_apart_and_marks_avoided_switches(tmp_path):
+    out = tmp_path / "cmp.rrd"
+    r = runner.invoke(app, ["run", "-t", "sort2d,depth", "-o", str(out), "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    assert "| sort2d | 6 | 2 |" in r.output and "| depth |" in r.output
+    paths = entity_paths(out)
+    assert {"/sort2d/world/camera/image/tracks", "/depth/world/camera/image/tracks", "/summary"} <= paths
+    rows = event_rows(out)
+    assert {r["tracker"] for r in rows} == {"sort2d", "depth"}
+    avoided = [r for r in rows if r["kind"] == "switch_avoided_by_other"]
+    assert len(avoided) == 2 and all(r["tracker"] == "sort2d" and "depth" in r["cause"] for r in avoided)
+    counters = component_by_frame(out, f"sort2d/{L.STATS}/id_switch", "Scalars:scalars")
+    assert counters[90] == [2.0]
+
+
+def test_markers_fade_and_go(tmp_path):
+    out = tmp_path / "m.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
+    colours = component_by_frame(out, L.MARKERS_2D, "Points2D:colors")
+    labels = component_by_frame(out, L.MARKERS_2D, "Points2D:labels")
+    k = next(f for f, v in labels.items() if "id switch gt 3" in v)
+    i = labels[k].index("id switch gt 3")
+    alpha_now = colours[k][i] & 0xFF
+    later = k + 5
+    j = labels[later].index("id switch gt 3")
+    assert (colours[later][j] & 0xFF) < alpha_now
+    assert all("id switch gt 3" not in labels.get(f, []) for f in range(k + 15, 91))

@@ -1,0 +1,51 @@
+"""The real Rerun viewer, headless, opens our recordings and none of its views reports a problem.
+
+Needs a Vulkan driver (Debian: mesa-vulkan-drivers, which .ci/run installs); skipped without one.
+"""
+
+import glob
+import socket
+import time
+
+import pytest
+import rerun as rr
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def viewer():
+    if not glob.glob("/usr/share/vulkan/icd.d/*.json") and not glob.glob("/etc/vulkan/icd.d/*.json"):
+        pytest.skip("no Vulkan driver on this machine (apt-get install mesa-vulkan-drivers)")
+    try:
+        client = rr.experimental.ViewerClient.spawn(headless=True, port=_free_port(), hide_welcome_screen=True)
+    except Exception as exc:  # no display stack, no GPU adapter: nothing to test here
+        pytest.skip(f"the headless viewer could not start: {exc}")
+    yield client
+    client.quit()
+
+
+@pytest.mark.parametrize("trackers", ["depth", "sort2d,depth"])
+def test_views_open_without_reports(viewer, tmp_path, trackers):
+    out = tmp_path / "v.rrd"
+    assert CliRunner().invoke(app, ["run", "-t", trackers, "-o", str(out)]).exit_code == 0
+    viewer.open(str(out))
+    viewer.set_time("frame", sequence=63, play_state="paused")
+    time.sleep(2)
+    png = viewer.take_screenshot()
+    assert png[:4] == b"\x89PNG" and len(png) > 50_000
+    state = viewer.get_state()
+    names = {v.name for v in state.views}
+    expected = {"Camera", "Depth (m)", "3D (depth)", "Cost matrix", "Tracks", "Events", "Lifecycle"} if trackers == "depth" else {"Summary", "sort2d: camera", "depth: 3D"}
+    assert expected <= names
+    problems = [(v.name, r) for v in state.views for r in v.reports]
+    assert problems == []
+    errors = [e for e in viewer.get_logs() if e.level == "ERROR"]
+    assert errors == []
