@@ -43,13 +43,18 @@ class DepthConfig:
     #: tracks matched last frame choose first (DeepSORT's cascade), so a coasting track cannot
     #: take the detection of a person who is still in view
     prioritise_recent: bool = True
+    #: confirmed tracks (recent, then coasting, then by Mahalanobis) before tentative ones
+    confirmed_first: bool = True
     iou_threshold: float = 0.2  #: stage 1 rejects pairs with image IoU below this
     depth_gate_confidence: float = 0.99  #: chi-square (1 dof) confidence of the depth gate
     mahalanobis_gate_confidence: float = 0.90  #: chi-square confidence of the stage 2 gate
     #: only detections this confident may re-acquire a coasting track in the Mahalanobis stage
     #: (ByteTrack's high-score threshold): a stray low-score box must not capture a lost identity
     recovery_min_score: float = 0.6
-    max_age: int = 30  #: frames a confirmed track may coast unmatched before deletion
+    max_age: int = 15  #: frames a confirmed track may miss in the open before deletion
+    #: frames a confirmed track may coast while a nearer matched track covers it (depth order
+    #: tells who hides whom); the 2D twin has no depth order and uses ``max_age`` only
+    max_age_occluded: int = 30
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed
     std_position: float = 1.0 / 20.0  #: position noise as a fraction of box height
     std_velocity: float = 1.0 / 160.0  #: velocity noise as a fraction of box height
@@ -77,7 +82,8 @@ class DepthModel:
         # unit matrices only fix the structure.
         self.motion = constant_velocity(measured, measured, measurement_var=ones, process_var=ones, initial_var=ones)
         self.lifecycle = LifecycleConfig(
-            max_age=config.max_age, min_hits=config.min_hits, report_rule="confirmed", max_age_tentative=0
+            max_age=config.max_age, min_hits=config.min_hits, report_rule="confirmed", max_age_tentative=0,
+            max_age_occluded=config.max_age_occluded if config.use_depth else None,
         )
         self.dim_z = len(measured)
         self.depth_gate = float(chi2.ppf(config.depth_gate_confidence, 1))
@@ -166,6 +172,18 @@ class DepthModel:
         half = np.where(np.isfinite(half), half, 0.25)
         return with_depth(b, x[:, 4] - half, x[:, 4] + half)
 
+    def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray) -> np.ndarray:
+        """Which missed tracks are hidden: half their predicted box covered by a matched track nearer by 0.5 m."""
+        if not self.config.use_depth or len(matched) == 0:
+            return np.zeros(len(missed), bool)
+        boxes = self.boxes(x, last_dets)
+        a, b = boxes[missed][:, [0, 1, 3, 4]], boxes[matched][:, [0, 1, 3, 4]]
+        w = np.maximum(0, np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]))
+        h = np.maximum(0, np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]))
+        cover = w * h / np.maximum((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]), 1e-9)[:, None]
+        nearer = x[matched, 4][None, :] < x[missed, 4][:, None] - 0.5
+        return ((cover >= 0.5) & nearer).any(axis=1)
+
     # -- association -----------------------------------------------------------------------
     def _stage(self, name: str, label: str, gate: str, pred: Predicted, rows: np.ndarray, cols: np.ndarray,
                cost: np.ndarray, allowed: np.ndarray) -> tuple[StageRecord, np.ndarray, np.ndarray]:
@@ -189,10 +207,6 @@ class DepthModel:
             label, name = "1 - IoU * exp(-q/2)", "iou+depth"
         cost = 1.0 - sim
 
-        groups = [(name, np.arange(n))]
-        if c.prioritise_recent:
-            recent = pred.time_since_update <= 1
-            groups = [(f"{name} recent", np.flatnonzero(recent)), (f"{name} coasting", np.flatnonzero(~recent))]
         stages, rows_out, cols_out, costs_out, stage_of = [], [], [], [], []
         free = np.ones(m, dtype=bool)
         taken = np.zeros(n, dtype=bool)
@@ -206,24 +220,41 @@ class DepthModel:
             free[k] = False
             taken[r] = True
 
-        for group_name, rows in groups:
+        def overlap_stage(stage_name: str, rows: np.ndarray) -> None:
             cols = np.flatnonzero(free)
-            keep(*self._stage(group_name, label, gate, pred, rows, cols, cost[np.ix_(rows, cols)], allowed[np.ix_(rows, cols)]))
+            keep(*self._stage(stage_name, label, gate, pred, rows, cols, cost[np.ix_(rows, cols)], allowed[np.ix_(rows, cols)]))
 
-        # Last stage: confirmed tracks still unmatched (their predicted box has usually drifted
-        # during an occlusion) against what is left, by Mahalanobis distance.
-        rows = np.flatnonzero(~taken & pred.confirmed)
-        cols = np.flatnonzero(free & (dets[:, 6] >= c.recovery_min_score))
-        k = 4  # image part of the measurement: u, v, a, h
-        R_img = self.measurement_noise(pred.x[rows])[:, :k, :k]
-        mean_z, S = kalman.project(pred.x[rows], pred.P[rows], self.motion.H[:k], R_img)
-        d2 = kalman.mahalanobis_sq(z[cols, :k], mean_z, S)
-        if c.use_depth:
-            # The depth term uses each detection's own variance, so a box whose depth is mixed
-            # with an occluder's weighs little, while a clean depth still separates people.
-            d2 = d2 + costs.depth_consistency(pred.x[rows, 4], pred.P[rows, 4, 4], z[cols, 4], self._det_depth_var(dets[cols]))
-        keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
-                          pred, rows, cols, d2, d2 <= self.mahalanobis_gate))
+        def recovery_stage() -> None:
+            # Confirmed tracks still unmatched (their predicted box has usually drifted during an
+            # occlusion) against the confident detections left, by Mahalanobis distance.
+            rows = np.flatnonzero(~taken & pred.confirmed)
+            cols = np.flatnonzero(free & (dets[:, 6] >= c.recovery_min_score))
+            k = 4  # image part of the measurement: u, v, a, h
+            R_img = self.measurement_noise(pred.x[rows])[:, :k, :k]
+            mean_z, S = kalman.project(pred.x[rows], pred.P[rows], self.motion.H[:k], R_img)
+            d2 = kalman.mahalanobis_sq(z[cols, :k], mean_z, S)
+            if c.use_depth:
+                # The depth term uses each detection's own variance, so a box whose depth is mixed
+                # with an occluder's weighs little, while a clean depth still separates people.
+                d2 = d2 + costs.depth_consistency(pred.x[rows, 4], pred.P[rows, 4, 4], z[cols, 4], self._det_depth_var(dets[cols]))
+            keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
+                              pred, rows, cols, d2, d2 <= self.mahalanobis_gate))
+
+        recent = pred.time_since_update <= 1
+        if c.confirmed_first:
+            # Known people first: a person coming back from an occlusion is offered to their old
+            # track before a tentative track born from their first re-detection can take them.
+            overlap_stage(f"{name} recent", np.flatnonzero(recent & pred.confirmed))
+            overlap_stage(f"{name} coasting", np.flatnonzero(~recent & pred.confirmed))
+            recovery_stage()
+            overlap_stage(f"{name} tentative", np.flatnonzero(~pred.confirmed))
+        elif c.prioritise_recent:
+            overlap_stage(f"{name} recent", np.flatnonzero(recent))
+            overlap_stage(f"{name} coasting", np.flatnonzero(~recent))
+            recovery_stage()
+        else:
+            overlap_stage(name, np.arange(n))
+            recovery_stage()
         return Association(
             tuple(stages), np.concatenate(rows_out), np.concatenate(cols_out), np.concatenate(costs_out),
             np.concatenate(stage_of), np.flatnonzero(free),

@@ -26,6 +26,9 @@ class LifecycleConfig:
     report_rule: ReportRule = "sort"
     #: frames an unconfirmed track may stay unmatched; ``None`` means ``max_age`` (SORT)
     max_age_tentative: int | None = None
+    #: frames a confirmed track may stay unmatched in all while hidden behind a nearer track
+    #: (misses in the open still count against ``max_age``); ``None`` means ``max_age``
+    max_age_occluded: int | None = None
 
     def __post_init__(self) -> None:
         if self.max_age < 0 or self.min_hits < 0:
@@ -43,6 +46,7 @@ class Counters:
         self.hits = np.empty(0, dtype=np.int64)
         self.hit_streak = np.empty(0, dtype=np.int64)
         self.time_since_update = np.empty(0, dtype=np.int64)
+        self.open_misses = np.empty(0, dtype=np.int64)  #: unmatched frames not explained by an occluder
         self.confirmed = np.empty(0, dtype=bool)  #: reached ``min_hits`` at least once
         self.reported_once = np.empty(0, dtype=bool)
 
@@ -57,6 +61,7 @@ class Counters:
 
     def on_update(self, rows: np.ndarray) -> None:
         self.time_since_update[rows] = 0
+        self.open_misses[rows] = 0
         self.hits[rows] += 1
         self.hit_streak[rows] += 1
 
@@ -68,12 +73,17 @@ class Counters:
         self.hits = np.concatenate([self.hits, zeros])
         self.hit_streak = np.concatenate([self.hit_streak, zeros])
         self.time_since_update = np.concatenate([self.time_since_update, zeros])
+        self.open_misses = np.concatenate([self.open_misses, zeros])
         self.confirmed = np.concatenate([self.confirmed, np.zeros(k, dtype=bool)])
         self.reported_once = np.concatenate([self.reported_once, np.zeros(k, dtype=bool)])
 
     def keep(self, mask: np.ndarray) -> None:
-        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "confirmed", "reported_once"):
+        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "open_misses", "confirmed", "reported_once"):
             setattr(self, name, getattr(self, name)[mask])
+
+    def on_miss(self, rows: np.ndarray, occluded: np.ndarray) -> None:
+        """Unmatched tracks this frame; those hidden behind a nearer track do not miss in the open."""
+        self.open_misses[rows[~occluded]] += 1
 
     def refresh_confirmed(self, config: LifecycleConfig) -> None:
         """Mark tracks that have now been seen often enough (births count as a detection)."""
@@ -92,6 +102,10 @@ class Counters:
     def expired(self, config: LifecycleConfig) -> tuple[np.ndarray, np.ndarray]:
         """Tracks to delete now: (too old while confirmed, missed while still tentative)."""
         tentative_limit = config.max_age if config.max_age_tentative is None else config.max_age_tentative
-        too_old = (self.time_since_update > config.max_age) & self.confirmed
+        hidden_limit = config.max_age if config.max_age_occluded is None else config.max_age_occluded
+        if hidden_limit == config.max_age:
+            too_old = (self.time_since_update > config.max_age) & self.confirmed
+        else:
+            too_old = ((self.open_misses > config.max_age) | (self.time_since_update > hidden_limit)) & self.confirmed
         tentative = ~self.confirmed & (self.time_since_update > tentative_limit)
         return too_old, tentative

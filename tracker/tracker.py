@@ -130,6 +130,11 @@ class Tracker:
             )
             c.on_update(rows)
             self.last_dets[rows] = dets[cols]
+        missed = np.setdiff1d(np.arange(len(c)), rows)
+        if len(missed):
+            occluded = getattr(model, "occluded", None)
+            hidden = occluded(self.x, self.last_dets, rows, missed) if occluded else np.zeros(len(missed), bool)
+            c.on_miss(missed, hidden)
 
         # Births, in the association's order so that ids are handed out as the original SORT does.
         born = assoc.unmatched_dets
