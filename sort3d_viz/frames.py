@@ -37,6 +37,8 @@ class Frame:
     index: int  #: 1-based frame number
     detections: np.ndarray  #: (M, 5) ``[x1, y1, x2, y2, score]``
     image: np.ndarray | None = None  #: (H, W, 3) uint8 RGB
+    #: the frame's JPEG file as read from disk, so a recording can store it without re-encoding
+    image_jpeg: bytes | None = None
     depth: np.ndarray | None = None  #: (H, W) float32 metres, 0 = unknown
     truth: GroundTruth | None = None
     #: (M, 2) ``[z_min, z_max]`` per detection when the detections carry depth (KITTI 3D boxes)

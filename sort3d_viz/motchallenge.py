@@ -176,20 +176,21 @@ class MOTSequence:
         boxes = np.stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]], axis=1)
         return GroundTruth(g[:, 1].astype(np.int64), boxes, vis)
 
-    def _image(self, k: int) -> np.ndarray | None:
+    def _image(self, k: int) -> tuple[np.ndarray | None, bytes | None]:
         if not self.has_images:
-            return None
+            return None, None
         path = self.img_dir / f"{k:06d}.jpg"
         if not path.exists():
             raise SequenceError(f"{path}: frame {k} is missing from img1/")
-        bgr = cv2.imread(str(path))
+        data = path.read_bytes()
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
         if bgr is None:
             raise SequenceError(f"{path}: unreadable image (frame {k})")
         if self.info.width and (bgr.shape[1], bgr.shape[0]) != (self.info.width, self.info.height):
             raise SequenceError(
                 f"{path}: image is {bgr.shape[1]}x{bgr.shape[0]} but seqinfo.ini says {self.info.width}x{self.info.height} (frame {k})"
             )
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), data
 
     def _depth(self, k: int) -> np.ndarray | None:
         png, npy = self.depth_dir / f"{k:06d}.png", self.depth_dir / f"{k:06d}.npy"
@@ -212,7 +213,8 @@ class MOTSequence:
         for k in range(1, self.info.length + 1):
             d = self._dets[self._dets[:, 0] == k]
             boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
-            yield Frame(index=k, detections=boxes, image=self._image(k), depth=self._depth(k), truth=self._gt_frame(k))
+            image, jpeg = self._image(k)
+            yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=self._depth(k), truth=self._gt_frame(k))
 
 
 def is_sequence_folder(path: Path) -> bool:

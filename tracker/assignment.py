@@ -36,12 +36,10 @@ def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
     rows, cols = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
     keep = allowed[rows, cols]
     rows, cols = rows[keep], cols[keep]
-    return Assignment(
-        rows,
-        cols,
-        np.setdiff1d(np.arange(n), rows),
-        np.setdiff1d(np.arange(m), cols),
-    )
+    free_rows, free_cols = np.ones(n, bool), np.ones(m, bool)
+    free_rows[rows] = False
+    free_cols[cols] = False
+    return Assignment(rows, cols, np.flatnonzero(free_rows), np.flatnonzero(free_cols))
 
 
 def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:

@@ -5,19 +5,42 @@ from __future__ import annotations
 import numpy as np
 
 
-def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
+#: above this many pairs, only boxes whose x-ranges overlap are compared (the rest are exactly 0)
+SPARSE_PAIRS = 20_000
 
-    Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
-    """
-    a = tracks[:, None, :]
-    b = dets[None, :, :]
+
+def _iou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of paired rows of ``a`` and ``b`` (same shape), in the original SORT's arithmetic."""
     w = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
     h = np.maximum(0.0, np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]))
     inter = w * h
     area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
     area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
     return inter / (area_a + area_b - inter)
+
+
+def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
+
+    Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
+    For many boxes only pairs that overlap along x are computed (sorted sweep); every other
+    entry is exactly the 0 the dense formula would give.
+    """
+    n, m = len(tracks), len(dets)
+    if n * m <= SPARSE_PAIRS:
+        return _iou_pairs(tracks[:, None, :], dets[None, :, :])
+    order = np.argsort(dets[:, 0], kind="stable")
+    x1_sorted = dets[order, 0]
+    widest = float(np.max(dets[:, 2] - dets[:, 0]))
+    lo = np.searchsorted(x1_sorted, tracks[:, 0] - widest, side="left")
+    hi = np.searchsorted(x1_sorted, tracks[:, 2], side="right")
+    counts = np.maximum(hi - lo, 0)
+    rows = np.repeat(np.arange(n), counts)
+    starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
+    cols = order[np.arange(len(rows)) + starts]
+    out = np.zeros((n, m))
+    out[rows, cols] = _iou_pairs(tracks[rows], dets[cols])
+    return out
 
 
 def iou_3d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:

@@ -22,19 +22,60 @@ def project(x: np.ndarray, P: np.ndarray, H: np.ndarray, R: np.ndarray) -> tuple
     return x @ H.T, H @ P @ H.T + R
 
 
+_SELECTION_CACHE: dict[int, tuple[np.ndarray, bool]] = {}
+
+
+def _selection(H: np.ndarray) -> bool:
+    """True when H just picks the first ``m`` state components (then products with H are slices).
+
+    Models pass the same (read-only) H every step, so the answer is remembered per array.
+    """
+    hit = _SELECTION_CACHE.get(id(H))
+    if hit is not None and hit[0] is H:
+        return hit[1]
+    m, n = H.shape
+    result = m <= n and np.array_equal(H, np.eye(m, n))
+    if not H.flags.writeable:
+        _SELECTION_CACHE[id(H)] = (H, result)
+    return result
+
+
 def update(
     x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Posterior of tracks ``x, P`` given one measurement each, ``z`` of shape ``(N, m)``."""
+    """Posterior of tracks ``x, P`` given one measurement each, ``z`` of shape ``(N, m)``.
+
+    When ``H`` selects the leading state components (every model here), its products are taken
+    as slices and the Joseph form is expanded accordingly: the same result as filterpy's matrix
+    products up to rounding (tested to 1e-9), for a fraction of the work.
+    """
     n = x.shape[-1]
+    m = H.shape[0]
+    if _selection(H):
+        y = z - x[:, :m]
+        S = P[:, :m, :m] + R
+        K = P[:, :, :m] @ np.linalg.inv(S)
+        x_new = x + np.einsum("nij,nj->ni", K, y)
+        # Joseph form with H selecting components: (I - KH) P (I - KH)^T + K R K^T, using
+        # (I - KH) P = P - K P[:m, :] and A (I - KH)^T = A - A[:, :m] K^T.
+        A = P - K @ P[:, :m, :]
+        KT = np.swapaxes(K, -1, -2)
+        KR = K * np.diagonal(R, axis1=-2, axis2=-1)[..., None, :] if _diagonal(R) else K @ R
+        P_new = A - A[:, :, :m] @ KT + KR @ KT
+        return x_new, P_new
     y = z - x @ H.T
     PHT = P @ H.T
     S = H @ PHT + R
     K = PHT @ np.linalg.inv(S)
-    x_new = x + np.einsum("nij,nj->ni", K, y)
     I_KH = np.eye(n) - K @ H
+    x_new = x + np.einsum("nij,nj->ni", K, y)
     P_new = I_KH @ P @ np.swapaxes(I_KH, -1, -2) + K @ R @ np.swapaxes(K, -1, -2)
     return x_new, P_new
+
+
+def _diagonal(R: np.ndarray) -> bool:
+    d = R.shape[-1]
+    return not np.any(R.reshape(-1, d * d)[:, ~np.eye(d, dtype=bool).ravel()])
 
 
 def mahalanobis_sq(z: np.ndarray, mean_z: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -68,12 +68,7 @@ def constant_velocity(
             raise ValueError(f"no variance given for {missing}")
         return np.diag([float(values[k]) for k in keys])
 
-    return MotionModel(
-        state_names=names,
-        measurement_names=tuple(measured),
-        F=F,
-        H=H,
-        Q=diag(process_var, names),
-        R=diag(measurement_var, measured),
-        P0=diag(initial_var, names),
-    )
+    matrices = {"F": F, "H": H, "Q": diag(process_var, names), "R": diag(measurement_var, measured), "P0": diag(initial_var, names)}
+    for a in matrices.values():
+        a.flags.writeable = False  # a model is fixed once built
+    return MotionModel(state_names=names, measurement_names=tuple(measured), **matrices)

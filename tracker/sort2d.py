@@ -32,20 +32,34 @@ def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
     """``[x1, y1, x2, y2]`` -> ``[u, v, s, r]`` exactly as SORT's ``convert_bbox_to_z``."""
     w = boxes[:, 2] - boxes[:, 0]
     h = boxes[:, 3] - boxes[:, 1]
-    return np.stack([boxes[:, 0] + w / 2.0, boxes[:, 1] + h / 2.0, w * h, w / h], axis=1)
+    out = np.empty((len(boxes), 4))
+    out[:, 0] = boxes[:, 0] + w / 2.0
+    out[:, 1] = boxes[:, 1] + h / 2.0
+    out[:, 2] = w * h
+    out[:, 3] = w / h
+    return out
 
 
 def area_aspect_to_box(u: np.ndarray, v: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
     """``u, v, s, r`` -> ``[x1, y1, x2, y2]`` as SORT's ``convert_x_to_bbox`` (NaN when s*r < 0)."""
-    with np.errstate(invalid="ignore"):
-        w = np.sqrt(s * r)
+    sr = s * r
+    w = np.sqrt(sr, out=np.full_like(sr, np.nan), where=sr >= 0)
     h = s / w
-    return np.stack([u - w / 2.0, v - h / 2.0, u + w / 2.0, v + h / 2.0], axis=1)
+    out = np.empty((len(u), 4))
+    out[:, 0] = u - w / 2.0
+    out[:, 1] = v - h / 2.0
+    out[:, 2] = u + w / 2.0
+    out[:, 3] = v + h / 2.0
+    return out
 
 
 def with_depth(boxes2d: np.ndarray, z_lo: np.ndarray, z_hi: np.ndarray) -> np.ndarray:
     """Assemble ``[x1, y1, z1, x2, y2, z2]`` from a 2D box and a depth range."""
-    return np.stack([boxes2d[:, 0], boxes2d[:, 1], z_lo, boxes2d[:, 2], boxes2d[:, 3], z_hi], axis=1)
+    out = np.empty((len(boxes2d), 6))
+    out[:, [0, 1, 3, 4]] = boxes2d
+    out[:, 2] = z_lo
+    out[:, 5] = z_hi
+    return out
 
 
 def iou_stage(pred: Predicted, dets: np.ndarray, iou: np.ndarray, threshold: float, label: str) -> Association:
@@ -96,8 +110,7 @@ class Sort2DModel(FixedNoiseModel):
 
     def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
         b = area_aspect_to_box(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
-        nan = np.full(len(x), np.nan)
-        return with_depth(b, nan, nan)
+        return with_depth(b, np.nan, np.nan)
 
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
         iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])

@@ -130,7 +130,9 @@ class Tracker:
             )
             c.on_update(rows)
             self.last_dets[rows] = dets[cols]
-        missed = np.setdiff1d(np.arange(len(c)), rows)
+        is_missed = np.ones(len(c), bool)
+        is_missed[rows] = False
+        missed = np.flatnonzero(is_missed)
         if len(missed):
             occluded = getattr(model, "occluded", None)
             hidden = occluded(self.x, self.last_dets, rows, missed) if occluded else np.zeros(len(missed), bool)
@@ -177,7 +179,7 @@ class Tracker:
             matched_costs=assoc.costs,
             matched_stage=assoc.stage_of_match,
             unmatched_det_indices=born,
-            unmatched_track_ids=np.setdiff1d(pred.ids, matched_ids),
+            unmatched_track_ids=pred.ids[is_missed[: len(pred.ids)]],
             births=new_ids,
             birth_det_indices=born,
             confirmations=confirmations,

@@ -90,6 +90,9 @@ class GeometryDepth:
     #: self-calibrated ground-plane depth errs by ~20% (box bottoms jitter, the ground is not flat)
     noise_relative = 0.20
 
+    #: the self-calibrated display map is recomputed this often (it changes slowly; stored once per refresh)
+    map_refresh_frames = 25
+
     def __init__(self, info: SequenceInfo, min_score: float = 0.5, focal: float | None = None) -> None:
         self.camera = info.camera
         width = info.width or 1920
@@ -105,9 +108,11 @@ class GeometryDepth:
         else:
             self.fit.add(dets[dets[:, 4] >= self.min_score, :4])
             z = self.fit.depth(dets[:, :4])
-            h = frame.image.shape[0] if frame.image is not None else self.info.height
-            w = frame.image.shape[1] if frame.image is not None else self.info.width
-            depth_map = self.fit.depth_map(w, h) if w and h else None
+            if self._map is None or frame.index % self.map_refresh_frames == 0:
+                h = frame.image.shape[0] if frame.image is not None else self.info.height
+                w = frame.image.shape[1] if frame.image is not None else self.info.width
+                self._map = self.fit.depth_map(w, h) if w and h else None
+            depth_map = self._map
         # Feet above the horizon (a bad box) get the depth their height implies instead.
         by_height = self.fit.focal * self.fit.person_height / np.maximum(dets[:, 3] - dets[:, 1], 1.0)
         z = np.where(np.isfinite(z) & (z > 0), z, by_height)

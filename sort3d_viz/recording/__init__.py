@@ -108,6 +108,7 @@ class RecordingSink:
         self._markers: list[Event] = []
         self._trail_2d: dict[int, deque] = {}
         self._trail_3d: dict[int, deque] = {}
+        self._last_depth: np.ndarray | None = None
         self._log_static()
 
     def _p(self, path: str) -> str:
@@ -131,11 +132,14 @@ class RecordingSink:
         rec.set_time("time", duration=(frame.index - self.info.first_frame) / self.info.fps)
         if frame.warning:
             self.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
-        if opt.log_images and frame.image is not None:
+        if opt.log_images and frame.image_jpeg is not None:
+            self.log(L.RGB, rr.EncodedImage(contents=frame.image_jpeg, media_type="image/jpeg"))  # as read: no re-encoding
+        elif opt.log_images and frame.image is not None:
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
             if ok:
                 self.log(L.RGB, rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
-        if opt.log_depth and frame.depth is not None:
+        if opt.log_depth and frame.depth is not None and frame.depth is not self._last_depth:
+            self._last_depth = frame.depth  # a map that did not change (geometry) is stored once
             # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
             mm = np.clip(np.round(np.nan_to_num(frame.depth) * 1000.0), 0, 65535).astype(np.uint16)
             ok, png = cv2.imencode(".png", mm)
