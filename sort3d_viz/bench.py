@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -88,38 +88,84 @@ def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
     return out
 
 
+@dataclass(frozen=True)
+class Job:
+    """One (sequence, tracker variant) run; plain data, so it can travel to another process or machine."""
+
+    kind: str  #: "mot" (a sequence folder) or "kitti"
+    path: str  #: the folder, or the KITTI training root
+    seq: str  #: the KITTI sequence ("" for a folder)
+    variant: Variant
+    detector: str
+    out: str  #: where the results file goes
+
+
+@dataclass(frozen=True)
+class JobResult:
+    label: str
+    seq: str
+    results: str  #: the results file's text (also written to ``Job.out`` by the caller)
+    summary: RunSummary
+
+
+def open_job_source(job: Job) -> Source:
+    return KittiSequence(Path(job.path), job.seq) if job.kind == "kitti" else MOTSequence(Path(job.path))
+
+
+def run_job(job: Job) -> JobResult:
+    """Run one job where it lands (this process, a pool worker, a cluster worker)."""
+    src = open_job_source(job)
+    p = plan(src, job.variant.tracker, dict(job.variant.overrides), job.detector, job.variant.depth)
+    out = Path(job.out)
+    summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format, src.info.camera)], p.depth, p.detector)
+    seq = job.seq or src.info.name
+    return JobResult(job.variant.label, seq, out.read_text(), summary)
+
+
+def jobs_for(sources: Sequence[Source], variants: Sequence[Variant], workdir: Path, detector: str = "auto") -> list[Job]:
+    jobs = []
+    for src in prepare(sources, workdir):
+        kind, path, seq = ("kitti", str(src.root), src.seq) if isinstance(src, KittiSequence) else ("mot", str(src.folder), "")
+        name = seq or src.info.name
+        for v in variants:
+            jobs.append(Job(kind, path, seq, v, detector, str(workdir / "results" / v.label.replace("/", "-") / f"{name}.txt")))
+    return jobs
+
+
 def run_bench(
     sources: Sequence[Source],
     variants: Sequence[Variant],
     workdir: Path,
     detector: str = "auto",
     on_run: Callable[[str, str, RunSummary], None] | None = None,
+    map_jobs: Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]] = map,
 ) -> BenchResult:
-    """Run every variant on every source, then score each benchmark group with TrackEval."""
+    """Run every variant on every source (through ``map_jobs``: in turn, or on workers), then score with TrackEval."""
     result = BenchResult()
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
-    for src in prepare(sources, workdir):
-        group = _group(src)
-        seq = src.seq if isinstance(src, KittiSequence) else src.info.name
-        result.groups[seq] = group
-        for v in variants:
-            p = plan(src, v.tracker, dict(v.overrides), detector, v.depth)
-            out = workdir / "results" / v.label.replace("/", "-") / f"{seq}.txt"
-            summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format, src.info.camera)], p.depth, p.detector)
-            result.timings.setdefault(v.label, {})[seq] = summary
-            if on_run:
-                on_run(v.label, seq, summary)
-            if group != "none":
-                files.setdefault(group, {}).setdefault(v.label, {})[seq] = out
+    jobs = jobs_for(sources, variants, workdir, detector)
+    for job in jobs:
+        src = open_job_source(job)
+        seq = job.seq or src.info.name
+        result.groups[seq] = _group(src)
+        if result.groups[seq] != "none":
+            lengths.setdefault(result.groups[seq], {})[seq] = src.info.length
+    for job, done in zip(jobs, map_jobs(run_job, jobs)):
+        out = Path(job.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(done.results)  # a remote worker's file lives on its own machine
+        result.timings.setdefault(done.label, {})[done.seq] = done.summary
+        if on_run:
+            on_run(done.label, done.seq, done.summary)
+        group = result.groups[done.seq]
         if group != "none":
-            lengths.setdefault(group, {})[seq] = src.info.length
+            files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
     for group, per_variant in files.items():
         # TrackEval evaluates one GT folder at a time; sequences of one group may live apart.
         by_root: dict[Path, list[str]] = {}
         for seq in lengths[group]:
-            src_root = _root_of(seq, sources, workdir, group)
-            by_root.setdefault(src_root, []).append(seq)
+            by_root.setdefault(_root_of(seq, sources, workdir, group), []).append(seq)
         for root, seqs in by_root.items():
             sub = {v: {s: per_variant[v][s] for s in seqs} for v in per_variant}
             lens = {s: lengths[group][s] for s in seqs}

@@ -410,6 +410,41 @@ def eval_cmd(
         typer.echo(f"{t:<20} {s:<24} " + " ".join(f"{m[k]:>7.2f}" if k not in ("IDSW", "MT", "ML", "Frag") else f"{m[k]:>7.0f}" for k in SCORES))
 
 
+@app.command()
+def sweep(
+    grid: Path = typer.Argument(..., help="TOML grid: sources = [...] and [[trackers]] tables whose list values are swept."),
+    out: Path = typer.Option(Path("sweep"), "--out", "-o", help="Folder for sweep.md, sweep.csv and the results files."),
+    workers: int = typer.Option(1, help="Local worker processes."),
+    cluster: str = typer.Option(None, help="Address of an existing Dask distributed scheduler (e.g. tcp://10.0.0.5:8786)."),
+) -> None:
+    """Run sequences x tracker settings, locally or on a Dask cluster, into one metrics table."""
+    import time
+
+    from .bench import write_tables
+    from .sweep import SweepError, load_grid, run_sweep
+
+    if not grid.is_file():
+        fail(f"{grid}: no such grid file")
+    if workers < 1:
+        fail("--workers must be at least 1")
+    try:
+        g = load_grid(grid)
+    except SweepError as exc:
+        fail(str(exc))
+    _check_writable(out / "sweep.md")
+    start = time.perf_counter()
+    try:
+        result = run_sweep(g, out, workers, cluster, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True))
+    except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
+        fail(str(exc))
+    md, csv_path = write_tables(result, g.variants, out)
+    md = md.rename(out / "sweep.md")
+    csv_path = csv_path.rename(out / "sweep.csv")
+    typer.echo(md.read_text())
+    where = f"cluster {cluster}" if cluster else f"{workers} local process{'es' if workers > 1 else ''}"
+    typer.echo(f"{len(g.variants)} settings on {where} in {time.perf_counter() - start:.1f} s; tables: {md}, {csv_path}")
+
+
 @app.command("trackers")
 def list_trackers() -> None:
     """List the trackers and their settings with defaults."""

@@ -1,0 +1,113 @@
+"""``sort3d-viz sweep``: sequences x tracker settings from a small TOML grid, one metrics table.
+
+Runs in local processes by default, or on an existing Dask distributed cluster given its
+address. Dask because it is a pip install away on every machine, its ``LocalCluster`` makes the
+cluster path testable in CI, and its futures API is the same shape as a process pool's; each
+job is plain data (``bench.Job``) and returns its results text, so workers need no shared disk.
+
+Grid file::
+
+    sources = ["../shared/data/MOT15/train"]     # anything `run` accepts
+    detector = "auto"                            # optional
+    [[trackers]]
+    name = "depth"
+    depth = ["auto", "none"]                     # lists are swept, scalars fixed
+    max_age = [10, 15, 30]
+    [[trackers]]
+    name = "sort2d"
+"""
+
+from __future__ import annotations
+
+import itertools
+import tomllib
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from tracker import TRACKERS
+
+from .bench import BenchResult, Job, JobResult, Variant, run_bench
+from .motchallenge import SequenceError
+from .sources import open_sources
+
+
+class SweepError(ValueError):
+    """A grid file that cannot be swept (the message names the file and the key)."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    sources: list[str]
+    variants: list[Variant]
+    detector: str = "auto"
+
+
+def load_grid(path: Path) -> Grid:
+    """Parse and expand a grid file into tracker variants (the cartesian product of list values)."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SweepError(f"{path}: {exc}") from None
+    sources = data.get("sources")
+    if not isinstance(sources, list) or not sources or not all(isinstance(s, str) for s in sources):
+        raise SweepError(f"{path}: 'sources' must be a non-empty list of source strings")
+    entries = data.get("trackers")
+    if not isinstance(entries, list) or not entries:
+        raise SweepError(f"{path}: needs at least one [[trackers]] table")
+    variants: list[Variant] = []
+    for k, entry in enumerate(entries, 1):
+        name = entry.get("name")
+        if name not in TRACKERS:
+            raise SweepError(f"{path}: trackers #{k}: unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
+        known = {f.name: f for f in fields(TRACKERS[name][0])}
+        settings = {key: v for key, v in entry.items() if key != "name"}
+        for key in settings:
+            if key != "depth" and key not in known:
+                raise SweepError(f"{path}: trackers #{k} ({name}): no setting {key!r}; it has {', '.join(known)}")
+        keys = list(settings)
+        values = [v if isinstance(v, list) else [v] for v in settings.values()]
+        for combo in itertools.product(*values):
+            chosen = dict(zip(keys, combo))
+            depth = str(chosen.pop("depth", "auto"))
+            variants.append(Variant(name, depth, tuple(sorted(chosen.items()))))
+    return Grid(sources, variants, str(data.get("detector", "auto")))
+
+
+def process_map(workers: int) -> Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]]:
+    """Jobs on ``workers`` local processes (in order; 1 runs them here)."""
+
+    def run(fn, jobs):
+        if workers <= 1:
+            return map(fn, jobs)
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            return list(pool.map(fn, jobs))
+
+    return run
+
+
+def dask_map(address: Any) -> Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]]:
+    """Jobs on an existing Dask distributed cluster: a scheduler address, or a cluster object."""
+
+    def run(fn, jobs):
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise SweepError("--cluster needs Dask distributed: pip install 'sort3d-viz[cluster]'") from exc
+        with Client(address) as client:
+            futures = client.map(fn, jobs, pure=False)
+            return client.gather(futures)
+
+    return run
+
+
+def run_sweep(grid: Grid, out: Path, workers: int = 1, cluster: Any = None, on_run=None) -> BenchResult:
+    """Run the grid and score it; results are the same whichever way the jobs ran."""
+    try:
+        sources = [s for spec in grid.sources for s in open_sources(spec)]
+    except SequenceError as exc:
+        raise SweepError(str(exc)) from None
+    mapper = dask_map(cluster) if cluster is not None else process_map(workers)
+    return run_bench(sources, grid.variants, out, grid.detector, on_run=on_run, map_jobs=mapper)

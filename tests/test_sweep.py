@@ -1,0 +1,45 @@
+"""Sweeps: a grid file expands to tracker settings; local processes and a Dask cluster agree."""
+
+import pytest
+
+from sort3d_viz.sweep import Grid, SweepError, load_grid, run_sweep
+
+
+def _grid(tmp_path, text):
+    path = tmp_path / "grid.toml"
+    path.write_text(text)
+    return path
+
+
+def test_grid_expands_lists_into_variants(tmp_path):
+    g = load_grid(_grid(tmp_path, 'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\n'
+                                  '[[trackers]]\nname = "depth"\ndepth = ["auto", "none"]\nmax_age = [10, 30]\n'))
+    assert [v.label for v in g.variants] == [
+        "sort2d", "depth,max_age=10", "depth,max_age=30", "depth/none,max_age=10", "depth/none,max_age=30",
+    ]
+
+
+@pytest.mark.parametrize("text, needle", [
+    ('sources = []\n[[trackers]]\nname = "sort2d"\n', "sources"),
+    ('sources = ["synthetic:crossing"]\n', "[[trackers]]"),
+    ('sources = ["synthetic:crossing"]\n[[trackers]]\nname = "kalman"\n', "unknown tracker"),
+    ('sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\nmax_speed = 3\n', "no setting 'max_speed'"),
+    ("sources = [", "grid.toml"),
+])
+def test_bad_grids_are_named(tmp_path, text, needle):
+    with pytest.raises(SweepError, match="grid.toml") as exc:
+        load_grid(_grid(tmp_path, text))
+    assert needle in str(exc.value)
+
+
+def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
+    distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
+    grid = Grid(["synthetic:crossing"], load_grid(_grid(tmp_path, 'sources = ["x"]\n[[trackers]]\nname = "sort2d"\n'
+                                                                   '[[trackers]]\nname = "depth"\nmax_age = [10, 30]\n')).variants)
+    local = run_sweep(grid, tmp_path / "local", workers=1)
+    pool = run_sweep(grid, tmp_path / "pool", workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = run_sweep(grid, tmp_path / "dask", cluster=cluster.scheduler_address)
+    assert local.scores == pool.scores == remote.scores
+    assert set(local.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}
+    assert local.scores["depth,max_age=30"]["synthetic-crossing"]["IDSW"] <= local.scores["sort2d"]["synthetic-crossing"]["IDSW"]
