@@ -53,6 +53,7 @@ class RecordingOptions:
     log_images: bool = True
     log_depth: bool = True
     marker_frames: int = 15  #: frames an event marker stays visible while it fades
+    series_batch: int = 50  #: counters are sent as columns every this many frames (and at the end)
 
 
 class RecordingFile:
@@ -109,6 +110,8 @@ class RecordingSink:
         self._trail_2d: dict[int, deque] = {}
         self._trail_3d: dict[int, deque] = {}
         self._last_depth: np.ndarray | None = None
+        self._series: dict[str, list[float]] = {}
+        self._series_frames: list[int] = []
         self._log_static()
 
     def _p(self, path: str) -> str:
@@ -161,7 +164,26 @@ class RecordingSink:
             "deaths": len(record.deaths),
         }
         for name, value in stats.items():
-            self.log(f"{L.STATS}/{name}", rr.Scalars(float(value)))
+            self._series.setdefault(name, []).append(float(value))
+        self._series_frames.append(frame.index)
+        if len(self._series_frames) >= self.options.series_batch:
+            self._flush_series()
+
+    def _flush_series(self) -> None:
+        """Counters go out as columns, a batch of frames per call: far cheaper than a log call each."""
+        frames = np.array(self._series_frames)
+        if len(frames):
+            times = (frames - self.info.first_frame) / self.info.fps
+            for name, values in self._series.items():
+                idx = frames[-len(values):]  # event counters start with the first frame that has truth
+                t = times[-len(values):]
+                self.rec.send_columns(
+                    self._p(f"{L.STATS}/{name}"),
+                    indexes=[rr.TimeColumn("frame", sequence=idx), rr.TimeColumn("time", duration=t)],
+                    columns=rr.Scalars.columns(scalars=np.array(values)),
+                )
+        self._series = {}
+        self._series_frames = []
 
     def _log_detections(self, desc: np.ndarray) -> None:
         labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6])]
@@ -279,7 +301,7 @@ class RecordingSink:
                 self._counts[e.kind] += 1
         if frame.truth is not None:
             for name, n in self._counts.items():
-                self.log(f"{L.STATS}/{name}", rr.Scalars(float(n)))
+                self._series.setdefault(name, []).append(float(n))
         # Markers fade out over a few frames so a user stepping through sees where it happened.
         fade = self.options.marker_frames
         self._markers = [e for e in self._markers if frame.index - e.frame < fade] + [e for e in new if e.kind != "fragmentation"]
@@ -308,4 +330,5 @@ class RecordingSink:
             self.log(L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def close(self) -> None:
+        self._flush_series()
         self.file.release()
