@@ -10,6 +10,7 @@ import uuid
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -21,6 +22,7 @@ from ..camera import PinholeCamera
 from ..events import Event, EventDetector
 from ..frames import Frame, SequenceInfo
 from . import layout as L
+from .columns import ColumnBuffer, colours_array, xyxy
 from .cost_table import cost_markdown
 from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes
 
@@ -56,6 +58,18 @@ class RecordingOptions:
     series_batch: int = 50  #: counters are sent as columns every this many frames (and at the end)
 
 
+def _batching() -> rr.ChunkBatcherConfig:
+    """Chunks cut by time (Rerun's 200 ms tick) rather than every 2 MB: far fewer, larger chunks.
+
+    With the default size cut, a run of many small entities makes so many chunks that memory
+    grows with the length of the run; cut by time it stays flat (benchmarks/pipeline_split.py).
+    """
+    config = rr.ChunkBatcherConfig.DEFAULT()
+    config.flush_num_bytes = 64 * 1024 * 1024
+    config.flush_num_rows = 100_000
+    return config
+
+
 class RecordingFile:
     """One ``.rrd`` with its default blueprint; several tracker lanes may write into it.
 
@@ -69,7 +83,7 @@ class RecordingFile:
         self.camera = info.camera or nominal_camera(info)
         self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.compare = len(trackers) > 1
-        self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()))
+        self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
         bp = L.comparison_blueprint(trackers, self.posed) if self.compare else L.blueprint(trackers[0], self.posed)
         self.rec.save(self.path, default_blueprint=bp)
         self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
@@ -112,6 +126,9 @@ class RecordingSink:
         self._last_depth: np.ndarray | None = None
         self._series: dict[str, list[float]] = {}
         self._series_frames: list[int] = []
+        self._frame = info.first_frame if info is not None else 1
+        self._markers_shown = False
+        self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps)
         self._log_static()
 
     def _p(self, path: str) -> str:
@@ -127,20 +144,41 @@ class RecordingSink:
         self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
         for name in L.STAT_NAMES + L.EVENT_COUNTERS:
             self.log(f"{L.STATS}/{name}", rr.SeriesLines(names=f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")), static=True)
+        # Styling that never changes is static; the per-frame data goes out as columns.
+        styles = {
+            L.DETECTIONS_2D: rr.Boxes2D.from_fields(radii=0.75, show_labels=False),
+            L.TRUTH_2D: rr.Boxes2D.from_fields(radii=0.5, show_labels=False),
+            L.PREDICTIONS_2D: rr.Boxes2D.from_fields(radii=0.5, show_labels=False),
+            L.TRACKS_2D: rr.Boxes2D.from_fields(radii=1.5),
+            L.COVARIANCE_2D: rr.Ellipses2D.from_fields(show_labels=False),
+            L.DETECTIONS_3D: rr.Boxes3D.from_fields(show_labels=False),
+            L.PREDICTIONS_3D: rr.Boxes3D.from_fields(radii=0.005, show_labels=False),
+            L.TRACKS_3D: rr.Boxes3D.from_fields(radii=0.01),
+            L.COVARIANCE_3D: rr.Ellipsoids3D.from_fields(show_labels=False, fill_mode="MajorWireframe"),
+            L.TRAJECTORIES_2D: rr.LineStrips2D.from_fields(show_labels=False),
+            L.TRAJECTORIES_3D: rr.LineStrips3D.from_fields(show_labels=False),
+            L.MATCHES_2D: rr.LineStrips2D.from_fields(radii=1.0, show_labels=False),
+            L.MATCHES_3D: rr.LineStrips3D.from_fields(radii=0.01),
+            L.MARKERS_2D: rr.Points2D.from_fields(radii=8.0),
+            L.MARKERS_3D: rr.Points3D.from_fields(radii=0.12),
+        }
+        for path, style in styles.items():
+            self.log(path, style, static=True)
 
     # -- per frame -------------------------------------------------------------------------
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
         rec, opt = self.rec, self.options
+        self._frame = frame.index
         rec.set_time("frame", sequence=frame.index)
         rec.set_time("time", duration=(frame.index - self.info.first_frame) / self.info.fps)
         if frame.warning:
             self.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
         if opt.log_images and frame.image_jpeg is not None:
-            self.log(L.RGB, rr.EncodedImage(contents=frame.image_jpeg, media_type="image/jpeg"))  # as read: no re-encoding
+            self._add(L.RGB, rr.EncodedImage, 1, blob=[frame.image_jpeg], media_type=["image/jpeg"])  # as read: no re-encoding
         elif opt.log_images and frame.image is not None:
             ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
             if ok:
-                self.log(L.RGB, rr.EncodedImage(contents=jpg.tobytes(), media_type="image/jpeg"))
+                self._add(L.RGB, rr.EncodedImage, 1, blob=[jpg.tobytes()], media_type=["image/jpeg"])
         if opt.log_depth and frame.depth is not None and frame.depth is not self._last_depth:
             self._last_depth = frame.depth  # a map that did not change (geometry) is stored once
             # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
@@ -153,7 +191,7 @@ class RecordingSink:
         self._log_predictions(record)
         self._log_tracks(descriptors, record)
         self._log_matches(descriptors, record)
-        self.log(L.COST_TABLE, rr.TextDocument(cost_markdown(record), media_type=rr.MediaType.MARKDOWN))
+        self._add(L.COST_TABLE, rr.TextDocument, 1, text=[cost_markdown(record)], media_type=["text/markdown"])
         self._log_lifecycle(record)
         self._log_events(frame, descriptors, record)
         stats = {
@@ -168,6 +206,7 @@ class RecordingSink:
         self._series_frames.append(frame.index)
         if len(self._series_frames) >= self.options.series_batch:
             self._flush_series()
+            self.cols.flush()
 
     def _flush_series(self) -> None:
         """Counters go out as columns, a batch of frames per call: far cheaper than a log call each."""
@@ -185,44 +224,44 @@ class RecordingSink:
         self._series = {}
         self._series_frames = []
 
+    def _add(self, path: str, archetype: Any, n: int, **components: Any) -> None:
+        self.cols.add(self._frame, self._p(path), archetype, n, **components)
+
     def _log_detections(self, desc: np.ndarray) -> None:
         labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6])]
-        self.log(
-            L.DETECTIONS_2D,
-            rr.Boxes2D(array=desc[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=[(200, 200, 200)], labels=labels, show_labels=False, radii=0.75),
-        )
+        centres, half = xyxy(desc[:, [0, 1, 3, 4]])
+        grey = colours_array([(200, 200, 200)] * len(desc))
+        self._add(L.DETECTIONS_2D, rr.Boxes2D, len(desc), centers=centres, half_sizes=half, colors=grey, labels=labels)
         has_z = np.isfinite(desc[:, [2, 5]]).all(axis=1)
-        centres, half = boxes_in_camera(self.camera, desc[has_z, :6])
-        self.log(L.DETECTIONS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[(200, 200, 200)], labels=[labels[i] for i in np.flatnonzero(has_z)], show_labels=False))
+        c3, h3 = boxes_in_camera(self.camera, desc[has_z, :6])
+        self._add(L.DETECTIONS_3D, rr.Boxes3D, int(has_z.sum()), centers=c3, half_sizes=h3, colors=grey[has_z], labels=[labels[i] for i in np.flatnonzero(has_z)])
 
     def _log_truth(self, frame: Frame) -> None:
         if frame.truth is None:
             return
         t = frame.truth
-        self.log(
-            L.TRUTH_2D,
-            rr.Boxes2D(array=t.boxes.reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=[(255, 255, 255)], labels=[f"gt {int(i)} vis {v:.2f}" for i, v in zip(t.ids, t.visibility)], show_labels=False, radii=0.5),
-        )
+        centres, half = xyxy(t.boxes)
+        labels = [f"gt {int(i)} vis {v:.2f}" for i, v in zip(t.ids, t.visibility)]
+        self._add(L.TRUTH_2D, rr.Boxes2D, len(t.ids), centers=centres, half_sizes=half, colors=colours_array([(255, 255, 255)] * len(t.ids)), labels=labels)
 
     def _log_predictions(self, record: StepRecord) -> None:
         opt = self.options
         ids = record.predicted_ids
-        colours = [track_colour(i) for i in ids]
+        n = len(ids)
+        colours = colours_array([track_colour(i) for i in ids])
         boxes = record.predicted_boxes
         labels = [f"pred #{i}" for i in ids]
-        self.log(L.PREDICTIONS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, show_labels=False, radii=0.5))
-        ax = record.position_axes
-        means = record.predicted_means[:, list(ax)] if len(ids) else np.empty((0, len(ax)))
-        covs = record.predicted_covariances[:, list(ax)][:, :, list(ax)] if len(ids) else np.empty((0, len(ax), len(ax)))
-        self.log(L.COVARIANCE_2D, rr.Ellipses2D(centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), colors=colours, labels=labels, show_labels=False))
+        centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
+        self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, colors=colours, labels=labels)
+        ax = list(record.position_axes)
+        means = record.predicted_means[:, ax] if n else np.empty((0, len(ax)))
+        covs = record.predicted_covariances[:, ax][:, :, ax] if n else np.empty((0, len(ax), len(ax)))
+        self._add(L.COVARIANCE_2D, rr.Ellipses2D, n, centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), colors=colours, labels=labels)
         if len(ax) == 3:
-            centres, half, quats = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
-            self.log(L.COVARIANCE_3D, rr.Ellipsoids3D(centers=centres, half_sizes=half, quaternions=quats, colors=colours, labels=labels, show_labels=False, fill_mode="MajorWireframe"))
+            c, h, q = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
+            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, colors=colours, labels=labels)
             c3, h3 = boxes_in_camera(self.camera, boxes)
-            self.log(L.PREDICTIONS_3D, rr.Boxes3D(centers=c3, half_sizes=h3, colors=colours, labels=labels, show_labels=False, radii=0.005))
-        else:
-            self.log(L.COVARIANCE_3D, rr.Clear(recursive=False))
-            self.log(L.PREDICTIONS_3D, rr.Clear(recursive=False))
+            self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, colors=colours, labels=labels)
 
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
         """Reported boxes; trackers without depth borrow the depth range of the matched detection."""
@@ -239,13 +278,14 @@ class RecordingSink:
     def _log_tracks(self, desc: np.ndarray, record: StepRecord) -> None:
         cam = self.camera
         ids = record.output_ids
-        colours = [track_colour(i) for i in ids]
+        colours = colours_array([track_colour(i) for i in ids])
         labels = [f"#{i}" for i in ids]
         boxes = self._output_boxes_with_depth(desc, record)
-        self.log(L.TRACKS_2D, rr.Boxes2D(array=boxes[:, [0, 1, 3, 4]].reshape(-1, 4), array_format=rr.Box2DFormat.XYXY, colors=colours, labels=labels, class_ids=ids, radii=1.5))
+        centres2, half2 = xyxy(boxes[:, [0, 1, 3, 4]])
+        self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, colors=colours, labels=labels, class_ids=ids.astype(np.uint16))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(cam, boxes[has_z])
-        self.log(L.TRACKS_3D, rr.Boxes3D(centers=centres, half_sizes=half, colors=[colours[i] for i in np.flatnonzero(has_z)], labels=[labels[i] for i in np.flatnonzero(has_z)], radii=0.01))
+        self._add(L.TRACKS_3D, rr.Boxes3D, int(has_z.sum()), centers=centres, half_sizes=half, colors=colours[has_z], labels=[labels[i] for i in np.flatnonzero(has_z)])
         # Trailing trajectories of the tracks alive; a dead track's trail goes with it.
         alive = set(int(i) for i in record.predicted_ids) | set(int(i) for i in record.births)
         alive -= set(int(i) for i in record.death_ids)
@@ -258,11 +298,9 @@ class RecordingSink:
             self._trail_2d.setdefault(tid, deque(maxlen=self.options.trail_frames)).append(feet[k])
         for centre, tid in zip(centres, ids[has_z].tolist()):
             self._trail_3d.setdefault(tid, deque(maxlen=self.options.trail_frames)).append(centre)
-        for path, trails in ((L.TRAJECTORIES_2D, self._trail_2d), (L.TRAJECTORIES_3D, self._trail_3d)):
+        for path, trails, kind in ((L.TRAJECTORIES_2D, self._trail_2d, rr.LineStrips2D), (L.TRAJECTORIES_3D, self._trail_3d, rr.LineStrips3D)):
             tids = [t for t, pts in trails.items() if len(pts) >= 2]
-            strips = [np.array(trails[t]) for t in tids]
-            kind = rr.LineStrips2D if path == L.TRAJECTORIES_2D else rr.LineStrips3D
-            self.log(path, kind(strips, colors=[track_colour(t) for t in tids], labels=[f"#{t}" for t in tids], show_labels=False))
+            self._add(path, kind, len(tids), strips=[np.array(trails[t]) for t in tids], colors=colours_array([track_colour(t) for t in tids]), labels=[f"#{t}" for t in tids])
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:
         rows = {int(t): r for r, t in enumerate(record.predicted_ids)}
@@ -272,14 +310,14 @@ class RecordingSink:
         for tid, di, cost, st in zip(record.matched_track_ids, record.matched_det_indices, record.matched_costs, record.matched_stage):
             r = rows[int(tid)]
             p, d = record.predicted_boxes[r], desc[di]
-            strips_2d.append([[(p[0] + p[3]) / 2, (p[1] + p[4]) / 2], [(d[0] + d[3]) / 2, (d[1] + d[4]) / 2]])
+            strips_2d.append(np.array([[(p[0] + p[3]) / 2, (p[1] + p[4]) / 2], [(d[0] + d[3]) / 2, (d[1] + d[4]) / 2]]))
             colours.append(track_colour(tid))
             labels.append(f"#{tid}->d{di} {record.stages[st].name} {cost:.2f}")
             if np.isfinite(pred_centres[r]).all() and np.isfinite(det_centres[di]).all():
-                strips_3d.append([pred_centres[r], det_centres[di]])
+                strips_3d.append(np.array([pred_centres[r], det_centres[di]]))
                 colours_3d.append(colours[-1])
-        self.log(L.MATCHES_2D, rr.LineStrips2D(strips_2d, colors=colours, labels=labels, show_labels=False, radii=1.0))
-        self.log(L.MATCHES_3D, rr.LineStrips3D(strips_3d, colors=colours_3d, radii=0.01))
+        self._add(L.MATCHES_2D, rr.LineStrips2D, len(strips_2d), strips=strips_2d, colors=colours_array(colours), labels=labels)
+        self._add(L.MATCHES_3D, rr.LineStrips3D, len(strips_3d), strips=strips_3d, colors=colours_array(colours_3d))
 
     def _log_lifecycle(self, record: StepRecord) -> None:
         f = record.frame
@@ -305,23 +343,22 @@ class RecordingSink:
         # Markers fade out over a few frames so a user stepping through sees where it happened.
         fade = self.options.marker_frames
         self._markers = [e for e in self._markers if frame.index - e.frame < fade] + [e for e in new if e.kind != "fragmentation"]
-        if new or self._markers:
+        if self._markers or self._markers_shown:  # once they are gone, one empty row clears them
+            self._markers_shown = bool(self._markers)
             alpha = [int(255 * (1 - (frame.index - e.frame) / fade)) for e in self._markers]
             colour = {"id_switch": (255, 40, 40), "lost": (255, 160, 0), "recovered": (60, 220, 90), "occlusion": (120, 160, 255)}
-            colours = [(*colour.get(e.kind, (255, 255, 255)), a) for e, a in zip(self._markers, alpha)]
+            colours = np.array([(*colour.get(e.kind, (255, 255, 255)), a) for e, a in zip(self._markers, alpha)], np.uint8).reshape(-1, 4)
             labels = [e.kind.replace("_", " ") + (f" gt {e.gt_id}") for e in self._markers]
             pts = np.array([[e.u, e.v] for e in self._markers]).reshape(-1, 2)
-            self.log(L.MARKERS_2D, rr.Points2D(pts, colors=colours, labels=labels, radii=8.0))
-            with_depth = [k for k, e in enumerate(self._markers) if np.isfinite(e.depth)]
-            if with_depth:
-                m = [self._markers[k] for k in with_depth]
-                p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m]))
-                self.log(L.MARKERS_3D, rr.Points3D(p3, colors=[colours[k] for k in with_depth], labels=[labels[k] for k in with_depth], radii=0.12))
-            else:
-                self.log(L.MARKERS_3D, rr.Clear(recursive=False))
+            self._add(L.MARKERS_2D, rr.Points2D, len(pts), positions=pts, colors=colours, labels=labels)
+            with_depth = np.array([np.isfinite(e.depth) for e in self._markers], bool)
+            m = [e for e, ok in zip(self._markers, with_depth) if ok]
+            p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m])).reshape(-1, 3)
+            self._add(L.MARKERS_3D, rr.Points3D, len(m), positions=p3, colors=colours[with_depth] if len(m) else colours[:0], labels=[lab for lab, ok in zip(labels, with_depth) if ok])
 
     def mark_avoided(self, switches: list[tuple[Event, list[str]]]) -> None:
         """Mark this lane's ID switches that other trackers avoided, at the frames they happened."""
+        self.cols.flush()
         for e, others in switches:
             self.rec.set_time("frame", sequence=e.frame)
             self.rec.set_time("time", duration=(e.frame - self.info.first_frame) / self.info.fps)
@@ -331,4 +368,5 @@ class RecordingSink:
 
     def close(self) -> None:
         self._flush_series()
+        self.cols.flush()
         self.file.release()
