@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from ..camera import PinholeCamera
+
+
+@lru_cache(maxsize=32)
+def chi_scale(confidence: float, dof: int) -> float:
+    """Radius, in standard deviations, that holds ``confidence`` of a ``dof``-dimensional Gaussian."""
+    return float(np.sqrt(chi2.ppf(confidence, dof)))
 
 
 def boxes_in_camera(camera: PinholeCamera, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -49,13 +57,11 @@ def covariance_ellipsoids(
     vals, vecs = np.linalg.eigh(cov)
     flip = np.linalg.det(vecs) < 0
     vecs[flip, :, 0] *= -1  # a proper rotation
-    scale = np.sqrt(chi2.ppf(confidence, 3))
-    half = np.sqrt(np.clip(vals, 0.0, None)) * scale
+    half = np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3)
     quats = Rotation.from_matrix(vecs).as_quat()
     return camera.backproject(u, v, d), half, quats
 
 
 def ellipse_half_sizes(covs_uv: np.ndarray, confidence: float) -> np.ndarray:
     """Axis-aligned half sizes of 2D confidence ellipses (the image models keep u and v independent)."""
-    scale = np.sqrt(chi2.ppf(confidence, 2))
-    return np.sqrt(np.stack([covs_uv[:, 0, 0], covs_uv[:, 1, 1]], axis=1)) * scale
+    return np.sqrt(np.stack([covs_uv[:, 0, 0], covs_uv[:, 1, 1]], axis=1)) * chi_scale(confidence, 2)
