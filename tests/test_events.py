@@ -115,3 +115,15 @@ def test_markers_fade_and_go(tmp_path):
     j = labels[later].index("id switch gt 3")
     assert (colours[later][j] & 0xFF) < alpha_now
     assert all("id switch gt 3" not in labels.get(f, []) for f in range(k + 15, 91))
+
+
+def test_every_event_is_a_warn_line_with_its_frame(tmp_path):
+    out = tmp_path / "w.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
+    from sort3d_viz.recording.readback import component_rows
+
+    texts = component_rows(out, L.EVENTS, "TextLog:text")
+    levels = component_rows(out, L.EVENTS, "TextLog:level")
+    assert len(texts) == len(event_rows(out)) > 0
+    assert all(level == ["WARN"] for _, level in levels)
+    assert all(text[0].startswith(f"frame {frame}:") for frame, text in texts)

@@ -36,8 +36,8 @@ def test_batched_filter_equals_filterpy_over_long_sequences():
         for k, i in enumerate(rows):
             refs[i].update(z[k].reshape(-1, 1))
         for i, ref in enumerate(refs):
-            np.testing.assert_allclose(x[i], ref.x[:, 0], rtol=0, atol=1e-9 * max(1.0, np.abs(ref.x).max()))
-            np.testing.assert_allclose(P[i], ref.P, rtol=0, atol=1e-9 * max(1.0, np.abs(ref.P).max()))
+            np.testing.assert_allclose(x[i], ref.x[:, 0], rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(P[i], ref.P, rtol=1e-9, atol=1e-9)
 
 
 def test_per_track_noise_matches_filterpy():
@@ -59,8 +59,8 @@ def test_per_track_noise_matches_filterpy():
         for i, ref in enumerate(refs):
             ref.update(z[i].reshape(-1, 1), R=R[i])
     for i, ref in enumerate(refs):
-        np.testing.assert_allclose(x[i], ref.x[:, 0], atol=1e-9 * max(1.0, np.abs(ref.x).max()), rtol=0)
-        np.testing.assert_allclose(P[i], ref.P, atol=1e-9 * max(1.0, np.abs(ref.P).max()), rtol=0)
+        np.testing.assert_allclose(x[i], ref.x[:, 0], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(P[i], ref.P, rtol=1e-9, atol=1e-9)
 
 
 def test_mahalanobis_matches_direct_formula():

@@ -42,7 +42,7 @@ def test_recording_has_one_recording_and_an_embedded_blueprint(crossing_run):
     assert len(reader.recordings()) == 1
     assert len(reader.blueprints()) == 1
     paths = entity_paths(path)
-    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.LIFECYCLE, L.EVENTS, L.EVENT_LIST, L.MARKERS_2D):
+    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.LIFECYCLE, L.EVENTS, L.EVENT_LIST, L.MARKERS_2D, L.TRUTH_2D, L.TRUTH_3D):
         assert "/" + entity in paths
 
 

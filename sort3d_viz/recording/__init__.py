@@ -152,6 +152,7 @@ class RecordingSink:
             L.TRACKS_2D: rr.Boxes2D.from_fields(radii=1.5),
             L.COVARIANCE_2D: rr.Ellipses2D.from_fields(show_labels=False),
             L.DETECTIONS_3D: rr.Boxes3D.from_fields(show_labels=False),
+            L.TRUTH_3D: rr.Boxes3D.from_fields(radii=0.004, show_labels=False),
             L.PREDICTIONS_3D: rr.Boxes3D.from_fields(radii=0.005, show_labels=False),
             L.TRACKS_3D: rr.Boxes3D.from_fields(radii=0.01),
             L.COVARIANCE_3D: rr.Ellipsoids3D.from_fields(show_labels=False, fill_mode="MajorWireframe"),
@@ -242,7 +243,14 @@ class RecordingSink:
         t = frame.truth
         centres, half = xyxy(t.boxes)
         labels = [f"gt {int(i)} vis {v:.2f}" for i, v in zip(t.ids, t.visibility)]
-        self._add(L.TRUTH_2D, rr.Boxes2D, len(t.ids), centers=centres, half_sizes=half, colors=colours_array([(255, 255, 255)] * len(t.ids)), labels=labels)
+        white = colours_array([(255, 255, 255)] * len(t.ids))
+        self._add(L.TRUTH_2D, rr.Boxes2D, len(t.ids), centers=centres, half_sizes=half, colors=white, labels=labels)
+        if t.centres_cam is not None and len(t.centres_cam) == len(t.ids):
+            # Ground truth in 3D: the annotated box back-projected at the person's true depth.
+            z = t.centres_cam[:, 2]
+            boxes = np.column_stack([t.boxes[:, 0], t.boxes[:, 1], z - 0.25, t.boxes[:, 2], t.boxes[:, 3], z + 0.25])
+            c3, h3 = boxes_in_camera(self.camera, boxes)
+            self._add(L.TRUTH_3D, rr.Boxes3D, len(t.ids), centers=c3, half_sizes=h3, colors=white, labels=labels)
 
     def _log_predictions(self, record: StepRecord) -> None:
         opt = self.options
@@ -333,7 +341,7 @@ class RecordingSink:
         """Events against ground truth: WARN lines, structured rows, fading markers and counters."""
         new = self.events.update(frame, desc, record)
         for e in new:
-            self.log(L.EVENTS, rr.TextLog(e.line(), level="WARN" if e.kind in ("id_switch", "lost") else "INFO"))
+            self.log(L.EVENTS, rr.TextLog(e.line(), level="WARN"))
             self.log(L.EVENT_LIST, rr.AnyValues(kind=e.kind, gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=e.other_gt, cause=e.cause, tracker=self.tracker))
             if e.kind in self._counts:
                 self._counts[e.kind] += 1

@@ -40,7 +40,7 @@ EVENT_LIST = f"{EVENTS}/list"
 EVENT_COMPARE = f"{EVENTS}/compare"
 SUMMARY = "summary"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
-EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "occlusion")
+EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion")
 
 
 def lane_path(lane: str, path: str) -> str:
