@@ -55,7 +55,7 @@ class RecordingOptions:
     log_images: bool = True
     log_depth: bool = True
     marker_frames: int = 15  #: frames an event marker stays visible while it fades
-    series_batch: int = 50  #: counters are sent as columns every this many frames (and at the end)
+    series_batch: int = 50  #: per-frame data is sent as columns every this many frames (and at the end)
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -124,8 +124,7 @@ class RecordingSink:
         self._trail_2d: dict[int, deque] = {}
         self._trail_3d: dict[int, deque] = {}
         self._last_depth: np.ndarray | None = None
-        self._series: dict[str, list[float]] = {}
-        self._series_frames: list[int] = []
+        self._batched = 0
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
         self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps)
@@ -203,27 +202,11 @@ class RecordingSink:
             "deaths": len(record.deaths),
         }
         for name, value in stats.items():
-            self._series.setdefault(name, []).append(float(value))
-        self._series_frames.append(frame.index)
-        if len(self._series_frames) >= self.options.series_batch:
-            self._flush_series()
+            self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(value)]))
+        self._batched += 1
+        if self._batched >= self.options.series_batch:
             self.cols.flush()
-
-    def _flush_series(self) -> None:
-        """Counters go out as columns, a batch of frames per call: far cheaper than a log call each."""
-        frames = np.array(self._series_frames)
-        if len(frames):
-            times = (frames - self.info.first_frame) / self.info.fps
-            for name, values in self._series.items():
-                idx = frames[-len(values):]  # event counters start with the first frame that has truth
-                t = times[-len(values):]
-                self.rec.send_columns(
-                    self._p(f"{L.STATS}/{name}"),
-                    indexes=[rr.TimeColumn("frame", sequence=idx), rr.TimeColumn("time", duration=t)],
-                    columns=rr.Scalars.columns(scalars=np.array(values)),
-                )
-        self._series = {}
-        self._series_frames = []
+            self._batched = 0
 
     def _add(self, path: str, archetype: Any, n: int, **components: Any) -> None:
         self.cols.add(self._frame, self._p(path), archetype, n, **components)
@@ -347,7 +330,7 @@ class RecordingSink:
                 self._counts[e.kind] += 1
         if frame.truth is not None:
             for name, n in self._counts.items():
-                self._series.setdefault(name, []).append(float(n))
+                self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(n)]))
         # Markers fade out over a few frames so a user stepping through sees where it happened.
         fade = self.options.marker_frames
         self._markers = [e for e in self._markers if frame.index - e.frame < fade] + [e for e in new if e.kind != "fragmentation"]
@@ -375,6 +358,5 @@ class RecordingSink:
             self.log(L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def close(self) -> None:
-        self._flush_series()
         self.cols.flush()
         self.file.release()
