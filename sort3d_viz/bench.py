@@ -144,10 +144,12 @@ def run_bench(
     result = BenchResult()
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
+    roots: dict[str, Path] = {}  # sequence -> the folder TrackEval reads its ground truth from
     jobs = jobs_for(sources, variants, workdir, detector)
     for job in jobs:
         src = open_job_source(job)
         seq = job.seq or src.info.name
+        roots[seq] = Path(job.path) if job.kind == "kitti" else Path(job.path).parent
         result.groups[seq] = _group(src)
         if result.groups[seq] != "none":
             lengths.setdefault(result.groups[seq], {})[seq] = src.info.length
@@ -165,7 +167,7 @@ def run_bench(
         # TrackEval evaluates one GT folder at a time; sequences of one group may live apart.
         by_root: dict[Path, list[str]] = {}
         for seq in lengths[group]:
-            by_root.setdefault(_root_of(seq, sources, workdir, group), []).append(seq)
+            by_root.setdefault(roots[seq], []).append(seq)
         for root, seqs in by_root.items():
             sub = {v: {s: per_variant[v][s] for s in seqs} for v in per_variant}
             lens = {s: lengths[group][s] for s in seqs}
@@ -178,17 +180,6 @@ def run_bench(
                     if s != "COMBINED_SEQ":
                         result.scores.setdefault(v, {})[s] = m
     return result
-
-
-def _root_of(seq: str, sources: Sequence[Source], workdir: Path, group: str) -> Path:
-    for s in sources:
-        if isinstance(s, KittiSequence) and s.seq == seq:
-            return s.root
-        if isinstance(s, MOTSequence) and s.info.name == seq:
-            return s.folder.parent
-        if isinstance(s, SyntheticSource) and s.info.name == seq:
-            return workdir / "sequences"
-    raise KeyError(seq)
 
 
 def combined(result: BenchResult, variant: str, seqs: Sequence[str]) -> dict[str, float]:
