@@ -1,21 +1,30 @@
-"""Tracker step time per frame at 10/50/200/1000 objects, against SORT's per-track filterpy loop.
+"""Tracker step time per frame at 10/50/200/1000 objects, batched versus per-track filterpy filters.
 
 Each scene has N people walking straight with box noise and 5% missed detections; every tracker
-sees the same detections. Prints the median over repeats of the mean time per frame.
+sees the same detections. Each tracker is timed with its batched filter and with one filterpy
+filter per track (same association and lifecycle: ``benchmarks.filterpy_filter``); ``sort2d`` is
+also timed against the whole original SORT loop (``benchmarks.filterpy_sort``). The process is
+pinned to one core with one BLAS thread. Prints the median over repeats of the mean time per frame.
 Run: python -m benchmarks.tracker_speed [--objects 10 50 200 1000] [--frames 200] [--repeats 5]
 """
 
 from __future__ import annotations
 
-import argparse
-import statistics
-import time
+import os
 
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # before numpy loads: one core means one BLAS thread too
 
-from benchmarks.common import machine_line
-from benchmarks.filterpy_sort import FilterpySort
-from tracker import TRACKERS, make_tracker
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from benchmarks.common import machine_line  # noqa: E402
+from benchmarks.filterpy_filter import PerTrackFilterpy  # noqa: E402
+from benchmarks.filterpy_sort import FilterpySort  # noqa: E402
+from tracker import TRACKERS, make_tracker  # noqa: E402
 
 
 def scene(n_objects: int, frames: int, seed: int = 0) -> list[np.ndarray]:
@@ -49,24 +58,42 @@ def time_per_frame(step, frames: list[np.ndarray], repeats: int, make) -> float:
     return statistics.median(runs)
 
 
+def pin_to_one_core() -> str:
+    """Run on a single CPU so the figures are per core; says which."""
+    if hasattr(os, "sched_setaffinity"):
+        cpu = min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+        return f"pinned to CPU {cpu}, 1 BLAS thread"
+    return "not pinned (no sched_setaffinity), 1 BLAS thread"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--objects", type=int, nargs="+", default=[10, 50, 200, 1000])
     p.add_argument("--frames", type=int, default=200)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--trackers", nargs="+", default=list(TRACKERS), choices=list(TRACKERS))
     args = p.parse_args()
     print(machine_line())
-    print(f"median of {args.repeats} runs x {args.frames} frames; times are ms per frame")
-    header = f"{'objects':>7} | {'filterpy loop':>13} | " + " | ".join(f"{n:>9}" for n in TRACKERS) + " | sort2d speed-up"
+    print(pin_to_one_core())
+    print(f"median of {args.repeats} runs x {args.frames} frames (half the runs at 1000 objects); ms per frame")
+    header = (
+        f"{'objects':>7} | {'tracker':<9} | {'batched':>8} | {'frames/s':>8} | {'per-track filterpy':>18} | {'speed-up':>8}"
+        f" | {'original SORT loop':>18} | {'speed-up':>8}"
+    )
     print(header)
     print("-" * len(header))
     for n in args.objects:
         frames = scene(n, args.frames)
         reps = args.repeats if n <= 200 else max(1, args.repeats // 2)
-        ref = time_per_frame(lambda t, d: t.update(d[:, [0, 1, 3, 4, 6]]), frames, reps, FilterpySort)
-        ours = {name: time_per_frame(lambda t, d: t.step(d), frames, reps, lambda name=name: make_tracker(name)) for name in TRACKERS}
-        cells = " | ".join(f"{ours[name] * 1e3:9.3f}" for name in TRACKERS)
-        print(f"{n:>7} | {ref * 1e3:13.3f} | {cells} | {ref / ours['sort2d']:.1f}x")
+        for name in args.trackers:
+            ours = time_per_frame(lambda t, d: t.step(d), frames, reps, lambda: make_tracker(name))
+            loop = time_per_frame(lambda t, d: t.step(d), frames, reps, lambda: make_tracker(name, kalman_filter=PerTrackFilterpy()))
+            line = f"{n:>7} | {name:<9} | {ours * 1e3:8.3f} | {1 / ours:8.0f} | {loop * 1e3:18.3f} | {loop / ours:7.1f}x"
+            if name == "sort2d":
+                ref = time_per_frame(lambda t, d: t.update(d[:, [0, 1, 3, 4, 6]]), frames, reps, FilterpySort)
+                line += f" | {ref * 1e3:18.3f} | {ref / ours:7.1f}x"
+            print(line, flush=True)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,15 @@
 """The batched filter must give filterpy's numbers, track for track."""
 
 import numpy as np
+import pytest
 from filterpy.kalman import KalmanFilter
 
-from tracker import kalman
+from benchmarks.filterpy_filter import PerTrackFilterpy
+from tracker import kalman, make_tracker
 from tracker.depth import DepthModel
 from tracker.sort2d import Sort2DModel
+
+from .walkers import walking_descriptors
 
 
 def _filterpy(model, x0, P0):
@@ -74,3 +78,18 @@ def test_mahalanobis_matches_direct_formula():
         for j in range(5):
             diff = z[j] - mean[i]
             assert abs(d2[i, j] - diff @ np.linalg.inv(S[i]) @ diff) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["depth", "sort2d", "iou3d", "euclid3d"])
+def test_every_tracker_gives_the_same_tracks_with_per_track_filterpy_filters(name):
+    # The filter is swappable: the same tracker with one filterpy filter per track must agree.
+    frames = walking_descriptors(60, 60, seed=2)
+    batched, per_track = make_tracker(name), make_tracker(name, kalman_filter=PerTrackFilterpy())
+    rows = 0
+    for k, d in enumerate(frames, 1):
+        a, b = batched.step(d, frame=k), per_track.step(d, frame=k)
+        np.testing.assert_array_equal(a.output_ids, b.output_ids, err_msg=f"frame {k}")
+        np.testing.assert_allclose(a.predicted_covariances, b.predicted_covariances, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(a.output_boxes, b.output_boxes, rtol=1e-9, atol=1e-9, equal_nan=True)
+        rows += len(a.output_ids)
+    assert rows > 300

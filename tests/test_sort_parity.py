@@ -10,6 +10,7 @@ from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
 
 from .conftest import shared_path
+from .walkers import crossing_boxes
 
 
 def _compare(frames_dets):
@@ -39,3 +40,8 @@ def test_sort2d_equals_the_per_track_loop_on_mot15(seq):
     # The original SORT runs frames 1..last frame with a detection.
     last = max(k for k, d in enumerate(dets, 1) if len(d)) if any(len(d) for d in dets) else 0
     assert _compare(dets[:last]) > 100
+
+
+def test_sort2d_equals_the_per_track_loop_with_hundreds_of_crossing_boxes():
+    # Far above SPARSE_PAIRS: association runs on the overlapping pairs only and must still be SORT's.
+    assert _compare(crossing_boxes(300, 40, seed=3)) > 8000

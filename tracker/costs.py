@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 
 #: above this many pairs, only boxes whose x-ranges overlap are compared (the rest are exactly 0)
 SPARSE_PAIRS = 20_000
 
 
-def _iou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def iou_2d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """IoU of paired rows of ``a`` and ``b`` (same shape), in the original SORT's arithmetic."""
     w = np.maximum(0.0, np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]))
     h = np.maximum(0.0, np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]))
@@ -19,37 +20,57 @@ def _iou_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (area_a + area_b - inter)
 
 
-def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
+def iou_2d_candidates(tracks: np.ndarray, dets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the track/detection pairs whose x-ranges overlap (sorted sweep).
 
-    Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
-    For many boxes only pairs that overlap along x are computed (sorted sweep); every other
-    entry is exactly the 0 the dense formula would give.
+    Every pair left out has an image IoU of exactly 0, so callers may work on these pairs alone.
     """
-    n, m = len(tracks), len(dets)
-    if n * m <= SPARSE_PAIRS:
-        return _iou_pairs(tracks[:, None, :], dets[None, :, :])
+    n = len(tracks)
     order = np.argsort(dets[:, 0], kind="stable")
     x1_sorted = dets[order, 0]
-    widest = float(np.max(dets[:, 2] - dets[:, 0]))
+    widest = float(np.max(dets[:, 2] - dets[:, 0])) if len(dets) else 0.0
     lo = np.searchsorted(x1_sorted, tracks[:, 0] - widest, side="left")
     hi = np.searchsorted(x1_sorted, tracks[:, 2], side="right")
     counts = np.maximum(hi - lo, 0)
     rows = np.repeat(np.arange(n), counts)
     starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
-    cols = order[np.arange(len(rows)) + starts]
+    return rows, order[np.arange(len(rows)) + starts]
+
+
+def iou_2d(tracks: np.ndarray, dets: np.ndarray, candidates: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
+
+    Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
+    For many boxes only the ``candidates`` pairs (by default from :func:`iou_2d_candidates`) are
+    computed; every other entry is exactly the 0 the dense formula would give.
+    """
+    n, m = len(tracks), len(dets)
+    if candidates is None:
+        if n * m <= SPARSE_PAIRS:
+            return iou_2d_pairs(tracks[:, None, :], dets[None, :, :])
+        candidates = iou_2d_candidates(tracks, dets)
+    rows, cols = candidates
     out = np.zeros((n, m))
-    out[rows, cols] = _iou_pairs(tracks[rows], dets[cols])
+    out[rows, cols] = iou_2d_pairs(tracks[rows], dets[cols])
     return out
 
 
-def iou_3d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+def iou_3d(tracks: np.ndarray, dets: np.ndarray, candidates: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Volume IoU of axis-aligned ``[x1, y1, z1, x2, y2, z2]`` boxes (the seed's descriptor box).
 
     A box with no extent along an axis has zero volume; two such boxes have IoU 0, not NaN.
+    With ``candidates`` (rows, cols), only those pairs are computed and the rest are 0.
     """
-    a = tracks[:, None, :]
-    b = dets[None, :, :]
+    if candidates is not None:
+        rows, cols = candidates
+        out = np.zeros((len(tracks), len(dets)))
+        out[rows, cols] = iou_3d_pairs(tracks[rows], dets[cols])
+        return out
+    return iou_3d_pairs(tracks[:, None, :], dets[None, :, :])
+
+
+def iou_3d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Volume IoU of broadcast rows of ``a`` and ``b``."""
     inter = np.ones(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]))
     vol_a = np.ones(a.shape[:-1])
     vol_b = np.ones(b.shape[:-1])
@@ -66,14 +87,26 @@ def iou_3d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
 
 def euclidean(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """Euclidean distance between points ``(N, k)`` and ``(M, k)``."""
-    diff = tracks[:, None, :] - dets[None, :, :]
-    return np.sqrt(np.sum(diff * diff, axis=-1))
+    if len(tracks) == 0 or len(dets) == 0:
+        return np.zeros((len(tracks), len(dets)))
+    return cdist(tracks, dets)
 
 
-def depth_consistency(pred_z: np.ndarray, pred_var: np.ndarray, det_z: np.ndarray, det_var: np.ndarray) -> np.ndarray:
+def depth_consistency(
+    pred_z: np.ndarray,
+    pred_var: np.ndarray,
+    det_z: np.ndarray,
+    det_var: np.ndarray,
+    rows: np.ndarray | None = None,
+    cols: np.ndarray | None = None,
+) -> np.ndarray:
     """Normalised squared depth difference ``(z_t - z_d)^2 / (var_t + var_d)``, ``(N, M)``.
 
     It is a 1-dof chi-square statistic when both variances are honest, so it can gate directly.
+    Given ``rows`` and ``cols``, only those pairs are computed and returned as a flat array.
     """
+    if rows is not None and cols is not None:
+        diff = pred_z[rows] - det_z[cols]
+        return diff * diff / (pred_var[rows] + det_var[cols])
     diff = pred_z[:, None] - det_z[None, :]
     return diff * diff / (pred_var[:, None] + det_var[None, :])

@@ -193,19 +193,39 @@ class DepthModel:
                              pred.ids[rows[a.track_rows]], cols[a.det_cols], cost[a.track_rows, a.det_cols])
         return record, rows[a.track_rows], cols[a.det_cols]
 
+    def _overlap_costs(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cost ``1 - IoU [* exp(-q/2)]`` and gate of every track/detection pair, ``(N, M)`` each.
+
+        Pairs whose boxes do not overlap along x have IoU 0, so cost 1 and outside the gate; with
+        many boxes only the overlapping pairs are scored (the same matrices as scoring them all).
+        """
+        c = self.config
+        tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
+        shape = (len(tracks), len(boxes))
+        if shape[0] * shape[1] > costs.SPARSE_PAIRS and c.iou_threshold > 0:
+            rows, cols = costs.iou_2d_candidates(tracks, boxes)
+        else:
+            rows, cols = (g.ravel() for g in np.indices(shape))
+        sim = costs.iou_2d_pairs(tracks[rows], boxes[cols])
+        ok = sim >= c.iou_threshold
+        if c.use_depth:
+            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets), rows, cols)
+            ok &= q <= self.depth_gate
+            sim = sim * np.exp(-0.5 * q)
+        cost = np.ones(shape)
+        cost[rows, cols] = 1.0 - sim
+        allowed = np.zeros(shape, bool)
+        allowed[rows, cols] = ok
+        return cost, allowed
+
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
         c = self.config
         n, m = len(pred.ids), len(dets)
-        iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
-        allowed = iou >= c.iou_threshold
-        sim, gate, label, name = iou, f"IoU >= {c.iou_threshold:g}", "1 - IoU", "iou"
+        gate, label, name = f"IoU >= {c.iou_threshold:g}", "1 - IoU", "iou"
         if c.use_depth:
-            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets))
-            allowed &= q <= self.depth_gate
-            sim = iou * np.exp(-0.5 * q)
             gate += f" and depth chi2 <= {self.depth_gate:.2f}"
             label, name = "1 - IoU * exp(-q/2)", "iou+depth"
-        cost = 1.0 - sim
+        cost, allowed = self._overlap_costs(pred, dets, z)
 
         stages, rows_out, cols_out, costs_out, stage_of = [], [], [], [], []
         free = np.ones(m, dtype=bool)
@@ -222,7 +242,7 @@ class DepthModel:
 
         def overlap_stage(stage_name: str, rows: np.ndarray) -> None:
             cols = np.flatnonzero(free)
-            keep(*self._stage(stage_name, label, gate, pred, rows, cols, cost[np.ix_(rows, cols)], allowed[np.ix_(rows, cols)]))
+            keep(*self._stage(stage_name, label, gate, pred, rows, cols, _sub(cost, rows, cols), _sub(allowed, rows, cols)))
 
         def recovery_stage() -> None:
             # Confirmed tracks still unmatched (their predicted box has usually drifted during an
@@ -259,3 +279,8 @@ class DepthModel:
             tuple(stages), np.concatenate(rows_out), np.concatenate(cols_out), np.concatenate(costs_out),
             np.concatenate(stage_of), np.flatnonzero(free),
         )
+
+
+def _sub(matrix: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``matrix[np.ix_(rows, cols)]``, taken one axis at a time (about twice as fast on large matrices)."""
+    return matrix.take(rows, axis=0).take(cols, axis=1)

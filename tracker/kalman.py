@@ -58,10 +58,10 @@ def update(
         x_new = x + np.einsum("nij,nj->ni", K, y)
         # Joseph form with H selecting components: (I - KH) P (I - KH)^T + K R K^T, using
         # (I - KH) P = P - K P[:m, :] and A (I - KH)^T = A - A[:, :m] K^T.
+        # A (I - KH)^T + K R K^T = A - (A[:, :m] - K R) K^T: one batched product fewer.
         A = P - K @ P[:, :m, :]
-        KT = np.swapaxes(K, -1, -2)
         KR = K * np.diagonal(R, axis1=-2, axis2=-1)[..., None, :] if _diagonal(R) else K @ R
-        P_new = A - A[:, :, :m] @ KT + KR @ KT
+        P_new = A - (A[:, :, :m] - KR) @ np.swapaxes(K, -1, -2)
         return x_new, P_new
     y = z - x @ H.T
     PHT = P @ H.T
@@ -73,9 +73,19 @@ def update(
     return x_new, P_new
 
 
+_DIAGONAL_CACHE: dict[int, tuple[np.ndarray, bool]] = {}
+
+
 def _diagonal(R: np.ndarray) -> bool:
+    """True when every noise matrix in ``R`` is diagonal; remembered for read-only (model) arrays."""
+    hit = _DIAGONAL_CACHE.get(id(R))
+    if hit is not None and hit[0] is R:
+        return hit[1]
     d = R.shape[-1]
-    return not np.any(R.reshape(-1, d * d)[:, ~np.eye(d, dtype=bool).ravel()])
+    result = not np.any(R.reshape(-1, d * d)[:, ~np.eye(d, dtype=bool).ravel()])
+    if not R.flags.writeable:
+        _DIAGONAL_CACHE[id(R)] = (R, result)
+    return result
 
 
 def mahalanobis_sq(z: np.ndarray, mean_z: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ from typing import Any
 from .depth import DepthConfig, DepthModel
 from .seed3d import Euclid3DConfig, Euclid3DModel, IoU3DConfig, IoU3DModel
 from .sort2d import Sort2DConfig, Sort2DModel
-from .tracker import Tracker
+from .tracker import KalmanFilter, Tracker
 
 #: name -> (config class, model class, one-line description)
 TRACKERS: dict[str, tuple[type, Callable[[Any], Any], str]] = {
@@ -33,7 +33,7 @@ def make_config(name: str, **overrides: Any) -> Any:
     return config_cls(**overrides)
 
 
-def make_tracker(name: str, **overrides: Any) -> Tracker:
-    """A fresh tracker by name (ids start at 1)."""
+def make_tracker(name: str, kalman_filter: KalmanFilter | None = None, **overrides: Any) -> Tracker:
+    """A fresh tracker by name (ids start at 1); ``kalman_filter`` swaps the filter arithmetic."""
     config = make_config(name, **overrides)
-    return Tracker(TRACKERS[name][1](config), name=name)
+    return Tracker(TRACKERS[name][1](config), name=name, kalman_filter=kalman_filter)

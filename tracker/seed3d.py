@@ -18,7 +18,7 @@ from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
-from .sort2d import area_aspect_to_box, iou_stage, with_depth
+from .sort2d import area_aspect_to_box, iou_box_stage, with_depth
 from .tracker import Association, Predicted
 
 
@@ -104,11 +104,7 @@ class IoU3DModel(_SeedModel):
         return with_depth(b, x[:, i["z"]] - half, x[:, i["z"]] + half)
 
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
-        if not self.config.use_depth:
-            iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
-            return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU")
-        iou = costs.iou_3d(pred.boxes, dets[:, :6])
-        return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU3D")
+        return iou_box_stage(pred, dets, self.config.iou_threshold, volume=self.config.use_depth)
 
 
 class Euclid3DModel(_SeedModel):

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import costs
-from .assignment import sort_assignment
+from .assignment import Assignment, sort_assignment, sparse_sort_assignment
 from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
@@ -40,32 +40,52 @@ def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
     return out
 
 
-def area_aspect_to_box(u: np.ndarray, v: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """``u, v, s, r`` -> ``[x1, y1, x2, y2]`` as SORT's ``convert_x_to_bbox`` (NaN when s*r < 0)."""
+def area_aspect_to_box(
+    u: np.ndarray, v: np.ndarray, s: np.ndarray, r: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
+    """``u, v, s, r`` -> ``[x1, y1, x2, y2]`` as SORT's ``convert_x_to_bbox`` (NaN when s*r < 0).
+
+    With ``out`` (N, 6), writes the corners into its columns 0, 1, 3, 4 (a descriptor box) instead.
+    """
     sr = s * r
     w = np.sqrt(sr, out=np.full_like(sr, np.nan), where=sr >= 0)
     h = s / w
-    out = np.empty((len(u), 4))
-    out[:, 0] = u - w / 2.0
-    out[:, 1] = v - h / 2.0
-    out[:, 2] = u + w / 2.0
-    out[:, 3] = v + h / 2.0
+    if out is None:
+        out = np.empty((len(u), 4))
+        cols = (0, 1, 2, 3)
+    else:
+        cols = (0, 1, 3, 4)
+    out[:, cols[0]] = u - w / 2.0
+    out[:, cols[1]] = v - h / 2.0
+    out[:, cols[2]] = u + w / 2.0
+    out[:, cols[3]] = v + h / 2.0
     return out
 
 
-def with_depth(boxes2d: np.ndarray, z_lo: np.ndarray, z_hi: np.ndarray) -> np.ndarray:
+def with_depth(boxes2d: np.ndarray, z_lo: np.ndarray | float, z_hi: np.ndarray | float) -> np.ndarray:
     """Assemble ``[x1, y1, z1, x2, y2, z2]`` from a 2D box and a depth range."""
     out = np.empty((len(boxes2d), 6))
-    out[:, [0, 1, 3, 4]] = boxes2d
+    out[:, 0:2] = boxes2d[:, 0:2]
+    out[:, 3:5] = boxes2d[:, 2:4]
     out[:, 2] = z_lo
     out[:, 5] = z_hi
     return out
 
 
-def iou_stage(pred: Predicted, dets: np.ndarray, iou: np.ndarray, threshold: float, label: str) -> Association:
+def iou_stage(
+    pred: Predicted,
+    dets: np.ndarray,
+    iou: np.ndarray,
+    threshold: float,
+    label: str,
+) -> Association:
     """SORT's one-stage IoU association wrapped as a record (cost = 1 - IoU)."""
-    a = sort_assignment(iou, threshold)
-    cost = 1.0 - iou
+    return _stage_record(pred, dets, sort_assignment(iou, threshold), 1.0 - iou, iou >= threshold, threshold, label)
+
+
+def _stage_record(
+    pred: Predicted, dets: np.ndarray, a: Assignment, cost: np.ndarray, allowed: np.ndarray, threshold: float, label: str
+) -> Association:
     matched_costs = cost[a.track_rows, a.det_cols]
     stage = StageRecord(
         name="iou",
@@ -73,13 +93,42 @@ def iou_stage(pred: Predicted, dets: np.ndarray, iou: np.ndarray, threshold: flo
         track_ids=pred.ids,
         det_indices=np.arange(len(dets)),
         cost=cost,
-        allowed=iou >= threshold,
+        allowed=allowed,
         gate=f"{label} >= {threshold:g}",
         matched_track_ids=pred.ids[a.track_rows],
         matched_det_indices=a.det_cols,
         matched_costs=matched_costs,
     )
     return Association((stage,), a.track_rows, a.det_cols, matched_costs, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
+
+
+def iou_box_stage(pred: Predicted, dets: np.ndarray, threshold: float, volume: bool) -> Association:
+    """SORT's association on image IoU, or on the descriptor boxes' volume IoU with ``volume``.
+
+    With many boxes, only pairs that overlap along image x are scored (every other IoU is exactly
+    0) and the association works on those pairs; the recorded matrices are the same as dense ones.
+    """
+    label = "IoU3D" if volume else "IoU"
+    tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
+    shape = (len(tracks), len(boxes))
+    if shape[0] * shape[1] <= costs.SPARSE_PAIRS or threshold <= 0:
+        iou = costs.iou_3d(pred.boxes, dets[:, :6]) if volume else costs.iou_2d(tracks, boxes)
+        return iou_stage(pred, dets, iou, threshold, label)
+    rows, cols = costs.iou_2d_candidates(tracks, boxes)
+    if volume:
+        values = costs.iou_3d_pairs(pred.boxes[rows], dets[cols, :6])
+    else:
+        values = costs.iou_2d_pairs(tracks[rows], boxes[cols])
+    a = sparse_sort_assignment(shape, rows, cols, values, threshold)
+    if a is None:
+        iou = np.zeros(shape)
+        iou[rows, cols] = values
+        return iou_stage(pred, dets, iou, threshold, label)
+    cost = np.ones(shape)
+    cost[rows, cols] = 1.0 - values
+    allowed = np.zeros(shape, bool)
+    allowed[rows, cols] = values >= threshold
+    return _stage_record(pred, dets, a, cost, allowed, threshold, label)
 
 
 class Sort2DModel(FixedNoiseModel):
@@ -109,9 +158,8 @@ class Sort2DModel(FixedNoiseModel):
         return x
 
     def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
-        b = area_aspect_to_box(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
-        return with_depth(b, np.nan, np.nan)
+        out = np.full((len(x), 6), np.nan)
+        return area_aspect_to_box(x[:, 0], x[:, 1], x[:, 2], x[:, 3], out=out)
 
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
-        iou = costs.iou_2d(pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]])
-        return iou_stage(pred, dets, iou, self.config.iou_threshold, "IoU")
+        return iou_box_stage(pred, dets, self.config.iou_threshold, volume=False)

@@ -61,12 +61,26 @@ class TrackModel(Protocol):
     def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association: ...
 
 
+class KalmanFilter(Protocol):
+    """The filter arithmetic the loop needs, over stacked tracks; :mod:`tracker.kalman` is the default.
+
+    Swappable so that a different implementation (e.g. a per-track reference) runs the very same
+    tracker: shapes as in :mod:`tracker.kalman`, noise shared ``(d, d)`` or per track ``(N, d, d)``.
+    """
+
+    def predict(self, x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    def update(
+        self, x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+
 class Tracker:
     """Multi-object tracker; feed it one frame of descriptors at a time with ``step``."""
 
-    def __init__(self, model: TrackModel, name: str = "") -> None:
+    def __init__(self, model: TrackModel, name: str = "", kalman_filter: KalmanFilter | None = None) -> None:
         self.model = model
         self.name = name
+        self.kalman_filter: KalmanFilter = kalman if kalman_filter is None else kalman_filter  # type: ignore[assignment]
         n = model.motion.dim_x
         self.x = np.empty((0, n))
         self.P = np.empty((0, n, n))
@@ -107,7 +121,7 @@ class Tracker:
         # Predict every live track together.
         if len(c):
             x = model.before_predict(self.x)
-            self.x, self.P = kalman.predict(x, self.P, model.motion.F, model.process_noise(x))
+            self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x))
             c.on_predict()
         with np.errstate(invalid="ignore"):
             pred_boxes = model.boxes(self.x, self.last_dets)
@@ -125,7 +139,7 @@ class Tracker:
         assoc = model.associate(pred, dets, z)
         rows, cols = assoc.track_rows, assoc.det_cols
         if len(rows):
-            self.x[rows], self.P[rows] = kalman.update(
+            self.x[rows], self.P[rows] = self.kalman_filter.update(
                 self.x[rows], self.P[rows], z[cols], model.motion.H, model.measurement_noise(self.x[rows], dets[cols])
             )
             c.on_update(rows)
