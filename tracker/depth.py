@@ -202,14 +202,20 @@ class DepthModel:
         c = self.config
         tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
         shape = (len(tracks), len(boxes))
-        if shape[0] * shape[1] > costs.SPARSE_PAIRS and c.iou_threshold > 0:
-            rows, cols = costs.iou_2d_candidates(tracks, boxes)
-        else:
-            rows, cols = (g.ravel() for g in np.indices(shape))
+        det_var = self._det_depth_var(dets) if c.use_depth else None
+        if shape[0] * shape[1] <= costs.SPARSE_PAIRS or c.iou_threshold <= 0:
+            sim = costs.iou_2d(tracks, boxes)
+            allowed = sim >= c.iou_threshold
+            if c.use_depth:
+                q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var)
+                allowed &= q <= self.depth_gate
+                sim = sim * np.exp(-0.5 * q)
+            return 1.0 - sim, allowed
+        rows, cols = costs.iou_2d_candidates(tracks, boxes)
         sim = costs.iou_2d_pairs(tracks[rows], boxes[cols])
         ok = sim >= c.iou_threshold
         if c.use_depth:
-            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets), rows, cols)
+            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var, rows, cols)
             ok &= q <= self.depth_gate
             sim = sim * np.exp(-0.5 * q)
         cost = np.ones(shape)
@@ -249,6 +255,11 @@ class DepthModel:
             # occlusion) against the confident detections left, by Mahalanobis distance.
             rows = np.flatnonzero(~taken & pred.confirmed)
             cols = np.flatnonzero(free & (dets[:, 6] >= c.recovery_min_score))
+            if len(rows) == 0 or len(cols) == 0:
+                empty = np.zeros((len(rows), len(cols)))
+                keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
+                                  pred, rows, cols, empty, empty.astype(bool)))
+                return
             k = 4  # image part of the measurement: u, v, a, h
             R_img = self.measurement_noise(pred.x[rows])[:, :k, :k]
             mean_z, S = kalman.project(pred.x[rows], pred.P[rows], self.motion.H[:k], R_img)
