@@ -79,7 +79,7 @@ def main() -> None:
         total = sum(med.values())
         print(f"\n{src.info.name}, {n} frames {src.info.width}x{src.info.height}, detector {detector}, depth {pl.depth.name}, tracker {args.tracker}; median of {args.repeats}")
         for st in STAGES:
-            label = "recording+results" if st == "sinks" else st
+            label = {"sinks": "recording+results", "scoring": "truth scoring"}.get(st, st)
             print(f"  {label:<18} {med[st]:8.2f} ms/frame  {100 * med[st] / total:5.1f} %")
         print(f"  {'total':<18} {total:8.2f} ms/frame  ({1000 / total:.0f} frames/s)")
         print(f"  recording size     {statistics.median(sizes):.3f} MB/frame")

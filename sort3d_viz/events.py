@@ -104,6 +104,8 @@ class EventDetector:
             p = self.people.setdefault(g, _Person())
             p.miss_run = 0 if detected[i] else p.miss_run + 1
             p.longest_miss = max(p.longest_miss, p.miss_run)
+            if g not in matched and not p.matched_prev:
+                continue  # still untracked: nothing can happen to this person this frame
             mark = dict(u=float((boxes[i, 0] + boxes[i, 2]) / 2), v=float(boxes[i, 1]), depth=float(depth[i]) if depth is not None else float("nan"))
             if g in matched:
                 t = matched[g]
@@ -129,21 +131,18 @@ class EventDetector:
         now: set[tuple[int, int]] = set()
         if len(boxes) > 1:
             ov = _overlap(boxes, boxes)
-            for a in range(len(ids)):
-                for b in range(a + 1, len(ids)):
-                    if ov[a, b] < OCCLUSION_OVERLAP:
-                        continue
-                    # The nearer person is in front: smaller depth, or feet lower in the image.
-                    a_front = depth[a] < depth[b] if depth is not None else boxes[a, 3] > boxes[b, 3]
-                    front, back = (a, b) if a_front else (b, a)
-                    pair = (int(ids[back]), int(ids[front]))
-                    now.add(pair)
-                    self.people.setdefault(pair[0], _Person()).occluders[pair[1]] = k
-                    if pair not in self.occluding:
-                        order = f"{depth[back]:.1f} m behind {depth[front]:.1f} m" if depth is not None else "feet higher in the image"
-                        out.append(Event(k, "occlusion", pair[0], other_gt=pair[1], cause=order,
-                                         u=float((boxes[back, 0] + boxes[back, 2]) / 2), v=float(boxes[back, 1]),
-                                         depth=float(depth[back]) if depth is not None else float("nan")))
+            for a, b in zip(*np.nonzero(np.triu(ov >= OCCLUSION_OVERLAP, 1))):  # pairs a < b
+                # The nearer person is in front: smaller depth, or feet lower in the image.
+                a_front = depth[a] < depth[b] if depth is not None else boxes[a, 3] > boxes[b, 3]
+                front, back = (a, b) if a_front else (b, a)
+                pair = (int(ids[back]), int(ids[front]))
+                now.add(pair)
+                self.people.setdefault(pair[0], _Person()).occluders[pair[1]] = k
+                if pair not in self.occluding:
+                    order = f"{depth[back]:.1f} m behind {depth[front]:.1f} m" if depth is not None else "feet higher in the image"
+                    out.append(Event(k, "occlusion", pair[0], other_gt=pair[1], cause=order,
+                                     u=float((boxes[back, 0] + boxes[back, 2]) / 2), v=float(boxes[back, 1]),
+                                     depth=float(depth[back]) if depth is not None else float("nan")))
         self.occluding = now
         return out
 

@@ -90,7 +90,8 @@ class TruthScorer:
 
 
 #: Pipeline stages timed per run (seconds in total).
-STAGES = ("read", "detect", "depth", "descriptors", "track", "sinks")
+#: ``scoring`` is the ground-truth CLEAR-MOT scorer every run has; ``sinks`` the caller's (recording, results)
+STAGES = ("read", "detect", "depth", "descriptors", "track", "scoring", "sinks")
 
 
 @dataclass
@@ -144,7 +145,7 @@ def run_lanes(
     replaces the source's detections by running on its frames. Sinks are always closed.
     """
     scorers = [TruthScorer() for _ in lanes]
-    lane_sinks = [[*lane.sinks, scorer] for lane, scorer in zip(lanes, scorers)]
+    lane_sinks = [[*lane.sinks, scorer] for lane, scorer in zip(lanes, scorers)]  # closed together
     frames = 0
     ids: list[set[int]] = [set() for _ in lanes]
     completed = False
@@ -185,10 +186,13 @@ def run_lanes(
                 t5 = clock()
                 record = lane.tracker.step(desc, frame=frame.index)
                 t6 = clock()
-                for sink in lane_sinks[k]:
+                scorers[k].on_frame(shown, desc, record)
+                t7 = clock()
+                for sink in lane.sinks:
                     sink.on_frame(shown, desc, record)
                 timings[k]["track"] += t6 - t5
-                timings[k]["sinks"] += clock() - t6
+                timings[k]["scoring"] += t7 - t6
+                timings[k]["sinks"] += clock() - t7
                 ids[k].update(int(i) for i in record.output_ids)
             frames += 1
         completed = True

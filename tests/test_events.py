@@ -122,8 +122,8 @@ def test_every_event_is_a_warn_line_with_its_frame(tmp_path):
     assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
     from sort3d_viz.recording.readback import component_rows
 
-    texts = component_rows(out, L.EVENTS, "TextLog:text")
-    levels = component_rows(out, L.EVENTS, "TextLog:level")
-    assert len(texts) == len(event_rows(out)) > 0
-    assert all(level == ["WARN"] for _, level in levels)
-    assert all(text[0].startswith(f"frame {frame}:") for frame, text in texts)
+    texts = [(frame, t) for frame, value in component_rows(out, L.EVENTS, "TextLog:text") for t in value]
+    levels = [lv for _, value in component_rows(out, L.EVENTS, "TextLog:level") for lv in value]
+    assert len(texts) == len(levels) == len(event_rows(out)) > 0
+    assert set(levels) == {"WARN"}
+    assert all(text.startswith(f"frame {frame}:") for frame, text in texts)

@@ -50,13 +50,13 @@ def test_ellipsoids_match_the_covariance_of_that_frame(crossing_run):
     path, records, camera = crossing_run
     halves = component_by_frame(path, L.COVARIANCE_3D, "Ellipsoids3D:half_sizes")
     centres = component_by_frame(path, L.COVARIANCE_3D, "Ellipsoids3D:centers")
-    labels = component_by_frame(path, L.COVARIANCE_3D, "Ellipsoids3D:labels")
+    classes = component_by_frame(path, L.COVARIANCE_3D, "Ellipsoids3D:class_ids")
     checked = 0
     for k in (20, 45, 70):
         rec = records[k]
         ax = list(rec.position_axes)
         c, h, _ = covariance_ellipsoids(camera, rec.predicted_means[:, ax], rec.predicted_covariances[:, ax][:, :, ax], 0.95)
-        assert labels[k] == [f"pred #{i}" for i in rec.predicted_ids]
+        assert classes[k] == rec.predicted_ids.tolist()
         np.testing.assert_allclose(np.array(halves[k]), h, rtol=1e-5)
         np.testing.assert_allclose(np.array(centres[k]), c, rtol=1e-5, atol=1e-5)
         checked += len(rec.predicted_ids)
@@ -69,12 +69,28 @@ def test_tracks_in_the_file_are_the_tracks_reported_and_dead_ones_disappear(cros
     for k, rec in records.items():
         assert labels.get(k, []) == [f"#{i}" for i in rec.output_ids], f"frame {k}"
     # A track deleted in frame k has no prediction logged after it.
-    pred_labels = component_by_frame(path, L.PREDICTIONS_2D, "Boxes2D:labels")
+    pred_ids = component_by_frame(path, L.PREDICTIONS_2D, "Boxes2D:class_ids")
+    assert pred_ids[30] == records[30].predicted_ids.tolist()
     died = [(k, d.track_id) for k, r in records.items() for d in r.deaths]
     assert died
     for k, tid in died:
-        later = [f for f in pred_labels if f > k]
-        assert all(f"pred #{tid}" not in pred_labels[f] for f in later)
+        later = [f for f in pred_ids if f > k]
+        assert all(tid not in pred_ids[f] for f in later)
+
+
+def test_track_colours_and_labels_come_from_one_annotation_context(crossing_run):
+    path, records, _ = crossing_run
+    from sort3d_viz.recording import track_colour
+
+    rows = component_rows(path, L.WORLD, "AnnotationContext:context")
+    assert rows, "no annotation context"
+    context = rows[-1][1][0]  # one context (static), a list of class descriptions
+    seen = {int(t) for r in records.values() for t in r.predicted_ids}
+    by_id = {c["class_id"]: c["class_description"]["info"] for c in context}
+    for t in seen:
+        assert by_id[t]["label"] == f"#{t}"
+        r, g, b = track_colour(t)
+        assert by_id[t]["color"] == (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
 def test_cost_table_marks_the_chosen_pairs(crossing_run):
@@ -126,3 +142,36 @@ def test_an_interrupted_run_leaves_a_readable_recording(tmp_path):
         run_tracker(src, make_tracker("depth"), [RecordingSink(path, src.info, "depth")])
     frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:labels")
     assert max(frames) == 12
+
+
+def test_quaternions_of_ellipsoid_axes_match_scipy():
+    from scipy.spatial.transform import Rotation
+
+    from sort3d_viz.recording.geometry import quaternions_xyzw
+
+    R = Rotation.random(500, random_state=3).as_matrix()
+    R = np.concatenate([R, np.eye(3)[None], np.diag([1.0, -1, -1])[None], np.diag([-1.0, 1, -1])[None], np.diag([-1.0, -1, 1])[None]])
+    np.testing.assert_allclose(Rotation.from_quat(quaternions_xyzw(R)).as_matrix(), R, atol=1e-12)
+
+
+def test_trails_follow_each_live_track_over_the_last_frames_and_leave_with_it(crossing_run):
+    path, records, _ = crossing_run
+    strips = component_by_frame(path, L.TRAJECTORIES_2D, "LineStrips2D:strips")
+    classes = component_by_frame(path, L.TRAJECTORIES_2D, "LineStrips2D:class_ids")
+    window = 30  # RecordingOptions.trail_frames
+    checked = 0
+    for k in sorted(records)[window:]:
+        reported = {}
+        for f in range(k - window + 1, k + 1):
+            r = records[f]
+            for tid, box in zip(r.output_ids.tolist(), r.output_boxes):
+                reported.setdefault(tid, []).append([(box[0] + box[3]) / 2, box[4]])
+        r = records[k]
+        alive = (set(r.predicted_ids.tolist()) | set(r.births.tolist())) - {d.track_id for d in r.deaths}
+        expected = {t: pts for t, pts in reported.items() if len(pts) >= 2 and t in alive}
+        got = {t: np.array(pts) for t, pts in zip(classes.get(k, []), strips.get(k, []))}
+        assert set(got) == set(expected), f"frame {k}"
+        for t, pts in expected.items():
+            np.testing.assert_allclose(got[t], np.array(pts), atol=1e-3)
+            checked += 1
+    assert checked > 50

@@ -22,7 +22,7 @@ from ..camera import PinholeCamera
 from ..events import Event, EventDetector
 from ..frames import Frame, SequenceInfo
 from . import layout as L
-from .columns import ColumnBuffer, colours_array, xyxy
+from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
 from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes
 
@@ -34,6 +34,38 @@ _PALETTE = (
     (170, 110, 40), (255, 250, 200), (128, 0, 0), (170, 255, 195), (128, 128, 0), (255, 215, 180),
     (0, 0, 128), (128, 128, 128),
 )
+
+
+#: the fields of an event row in ``events/list`` (plus the tracker's name)
+EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause")
+
+
+def _rows_of(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """Positions in ``ids`` of each of ``wanted`` (all present)."""
+    order = np.argsort(ids, kind="stable")
+    return order[np.searchsorted(ids, wanted, sorter=order)]
+
+
+def _trails(history: deque[tuple[np.ndarray, np.ndarray]], alive: np.ndarray, dim: int) -> tuple[list[int], Strips]:
+    """Strips of the ``alive`` ids through their ``dim``-D positions in ``history`` (oldest first), two points or more."""
+    if not history:
+        return [], Strips(np.empty((0, dim)), np.empty(0, np.int32))
+    ids = np.concatenate([h[0] for h in history])
+    pts = np.concatenate([h[1] for h in history])
+    top = int(max(ids.max(initial=0), alive.max(initial=0))) + 1
+    is_alive = np.zeros(top, bool)
+    is_alive[alive] = True
+    keep = is_alive[ids]
+    ids, pts = ids[keep], pts[keep]
+    order = np.argsort(ids, kind="stable")  # stable: each id's points stay oldest first
+    ids, pts = ids[order], pts[order]
+    new_id = np.empty(len(ids), bool)
+    new_id[:1] = True
+    np.not_equal(ids[1:], ids[:-1], out=new_id[1:])
+    starts = np.flatnonzero(new_id)
+    counts = np.diff(starts, append=len(ids))
+    long_enough = counts >= 2
+    return ids[starts[long_enough]].tolist(), Strips(pts[np.repeat(long_enough, counts)], counts[long_enough].astype(np.int32))
 
 
 def track_colour(track_id: int) -> tuple[int, int, int]:
@@ -121,9 +153,12 @@ class RecordingSink:
         self.events = EventDetector()
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
-        self._trail_2d: dict[int, deque] = {}
-        self._trail_3d: dict[int, deque] = {}
+        self._trail_2d: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
+        self._trail_3d: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
         self._last_depth: np.ndarray | None = None
+        self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
+        self._pred_centres: np.ndarray | None = None
+        self._context_size = 0  # track ids the annotation context describes so far
         self._batched = 0
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
@@ -135,6 +170,12 @@ class RecordingSink:
 
     def log(self, path: str, *args, **kwargs) -> None:
         self.rec.log(self._p(path), *args, **kwargs)
+
+    def _log_at(self, frame: int, path: str, *args: Any) -> None:
+        """Log one row directly at ``frame`` (on both timelines)."""
+        self.rec.set_time("frame", sequence=frame)
+        self.rec.set_time("time", duration=(frame - self.info.first_frame) / self.info.fps)
+        self.log(path, *args)
 
     def _log_static(self) -> None:
         cam = self.camera
@@ -167,12 +208,12 @@ class RecordingSink:
 
     # -- per frame -------------------------------------------------------------------------
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        rec, opt = self.rec, self.options
+        opt = self.options
         self._frame = frame.index
-        rec.set_time("frame", sequence=frame.index)
-        rec.set_time("time", duration=(frame.index - self.info.first_frame) / self.info.fps)
+        # Per-frame data goes through the column buffer, which carries its own times; the stream's
+        # clock is set only for the few rows logged directly (``_log_at``).
         if frame.warning:
-            self.log(L.EVENTS, rr.TextLog(f"frame {frame.index}: {frame.warning}", level="WARN"))
+            self._add(L.EVENTS, rr.TextLog, 1, text=[f"frame {frame.index}: {frame.warning}"], level=["WARN"])
         if opt.log_images and frame.image_jpeg is not None:
             self._add(L.RGB, rr.EncodedImage, 1, blob=[frame.image_jpeg], media_type=["image/jpeg"])  # as read: no re-encoding
         elif opt.log_images and frame.image is not None:
@@ -185,7 +226,7 @@ class RecordingSink:
             mm = np.clip(np.round(np.nan_to_num(frame.depth) * 1000.0), 0, 65535).astype(np.uint16)
             ok, png = cv2.imencode(".png", mm)
             if ok:
-                self.log(L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
+                self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
         self._log_detections(descriptors)
         self._log_truth(frame)
         self._log_predictions(record)
@@ -217,7 +258,9 @@ class RecordingSink:
         grey = colours_array([(200, 200, 200)] * len(desc))
         self._add(L.DETECTIONS_2D, rr.Boxes2D, len(desc), centers=centres, half_sizes=half, colors=grey, labels=labels)
         has_z = np.isfinite(desc[:, [2, 5]]).all(axis=1)
-        c3, h3 = boxes_in_camera(self.camera, desc[has_z, :6])
+        all_c3, all_h3 = boxes_in_camera(self.camera, desc[:, :6])
+        self._det_centres = all_c3  # the match lines start from these
+        c3, h3 = all_c3[has_z], all_h3[has_z]
         self._add(L.DETECTIONS_3D, rr.Boxes3D, int(has_z.sum()), centers=c3, half_sizes=h3, colors=grey[has_z], labels=[labels[i] for i in np.flatnonzero(has_z)])
 
     def _log_truth(self, frame: Frame) -> None:
@@ -239,20 +282,33 @@ class RecordingSink:
         opt = self.options
         ids = record.predicted_ids
         n = len(ids)
-        colours = colours_array([track_colour(i) for i in ids])
+        self._pred_centres = None
+        cls = self._class_ids(ids)  # colour and "#id" label come from the annotation context
         boxes = record.predicted_boxes
-        labels = [f"pred #{i}" for i in ids]
         centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
-        self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, colors=colours, labels=labels)
+        self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, class_ids=cls)
         ax = list(record.position_axes)
         means = record.predicted_means[:, ax] if n else np.empty((0, len(ax)))
         covs = record.predicted_covariances[:, ax][:, :, ax] if n else np.empty((0, len(ax), len(ax)))
-        self._add(L.COVARIANCE_2D, rr.Ellipses2D, n, centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), colors=colours, labels=labels)
+        self._add(L.COVARIANCE_2D, rr.Ellipses2D, n, centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), class_ids=cls)
         if len(ax) == 3:
             c, h, q = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
-            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, colors=colours, labels=labels)
+            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, class_ids=cls)
             c3, h3 = boxes_in_camera(self.camera, boxes)
-            self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, colors=colours, labels=labels)
+            self._pred_centres = c3
+            self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)
+
+    def _class_ids(self, ids: np.ndarray) -> np.ndarray:
+        """Track ids as Rerun class ids, first extending the annotation context that colours and labels them."""
+        top = int(ids.max(initial=0))
+        if top >= self._context_size and self._context_size < 65536:
+            size = max(self._context_size, 256)
+            while size <= top:
+                size *= 2
+            self._context_size = size = min(size, 65536)
+            context = rr.AnnotationContext([(i, f"#{i}", track_colour(i)) for i in range(size)])
+            self.rec.log(self._p(L.WORLD), context, static=True)  # covers every entity under world/
+        return ids.astype(np.uint16)  # ids past 65535 wrap (Rerun class ids are 16-bit)
 
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
         """Reported boxes; trackers without depth borrow the depth range of the matched detection."""
@@ -269,63 +325,55 @@ class RecordingSink:
     def _log_tracks(self, desc: np.ndarray, record: StepRecord) -> None:
         cam = self.camera
         ids = record.output_ids
-        colours = colours_array([track_colour(i) for i in ids])
         labels = [f"#{i}" for i in ids]
         boxes = self._output_boxes_with_depth(desc, record)
         centres2, half2 = xyxy(boxes[:, [0, 1, 3, 4]])
-        self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, colors=colours, labels=labels, class_ids=ids.astype(np.uint16))
+        self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, labels=labels, class_ids=self._class_ids(ids))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(cam, boxes[has_z])
-        self._add(L.TRACKS_3D, rr.Boxes3D, int(has_z.sum()), centers=centres, half_sizes=half, colors=colours[has_z], labels=[labels[i] for i in np.flatnonzero(has_z)])
-        # Trailing trajectories of the tracks alive; a dead track's trail goes with it.
-        alive = set(int(i) for i in record.predicted_ids) | set(int(i) for i in record.births)
-        alive -= set(int(i) for i in record.death_ids)
-        for trails in (self._trail_2d, self._trail_3d):
-            for tid in list(trails):
-                if tid not in alive:
-                    del trails[tid]
+        self._add(L.TRACKS_3D, rr.Boxes3D, int(has_z.sum()), centers=centres, half_sizes=half, class_ids=self._class_ids(ids[has_z]))
+        # Trailing trajectories over the last ``trail_frames`` frames of the tracks still alive.
         feet = np.stack([(boxes[:, 0] + boxes[:, 3]) / 2, boxes[:, 4]], axis=1)
-        for k, tid in enumerate(ids.tolist()):
-            self._trail_2d.setdefault(tid, deque(maxlen=self.options.trail_frames)).append(feet[k])
-        for centre, tid in zip(centres, ids[has_z].tolist()):
-            self._trail_3d.setdefault(tid, deque(maxlen=self.options.trail_frames)).append(centre)
-        for path, trails, kind in ((L.TRAJECTORIES_2D, self._trail_2d, rr.LineStrips2D), (L.TRAJECTORIES_3D, self._trail_3d, rr.LineStrips3D)):
-            tids = [t for t, pts in trails.items() if len(pts) >= 2]
-            self._add(path, kind, len(tids), strips=[np.array(trails[t]) for t in tids], colors=colours_array([track_colour(t) for t in tids]), labels=[f"#{t}" for t in tids])
+        self._trail_2d.append((ids.copy(), feet))
+        self._trail_3d.append((ids[has_z].copy(), centres))
+        alive = np.concatenate([record.predicted_ids, record.births])
+        alive = alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
+        for path, history, kind, dim in ((L.TRAJECTORIES_2D, self._trail_2d, rr.LineStrips2D, 2), (L.TRAJECTORIES_3D, self._trail_3d, rr.LineStrips3D, 3)):
+            tids, strips = _trails(history, alive, dim)
+            self._add(path, kind, len(tids), strips=strips, class_ids=self._class_ids(np.asarray(tids, np.int64)))
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:
-        rows = {int(t): r for r, t in enumerate(record.predicted_ids)}
-        strips_2d, strips_3d, colours, colours_3d, labels = [], [], [], [], []
-        pred_centres, _ = boxes_in_camera(self.camera, record.predicted_boxes)
-        det_centres, _ = boxes_in_camera(self.camera, desc[:, :6])
-        for tid, di, cost, st in zip(record.matched_track_ids, record.matched_det_indices, record.matched_costs, record.matched_stage):
-            r = rows[int(tid)]
-            p, d = record.predicted_boxes[r], desc[di]
-            strips_2d.append(np.array([[(p[0] + p[3]) / 2, (p[1] + p[4]) / 2], [(d[0] + d[3]) / 2, (d[1] + d[4]) / 2]]))
-            colours.append(track_colour(tid))
-            labels.append(f"#{tid}->d{di} {record.stages[st].name} {cost:.2f}")
-            if np.isfinite(pred_centres[r]).all() and np.isfinite(det_centres[di]).all():
-                strips_3d.append(np.array([pred_centres[r], det_centres[di]]))
-                colours_3d.append(colours[-1])
-        self._add(L.MATCHES_2D, rr.LineStrips2D, len(strips_2d), strips=strips_2d, colors=colours_array(colours), labels=labels)
-        self._add(L.MATCHES_3D, rr.LineStrips3D, len(strips_3d), strips=strips_3d, colors=colours_array(colours_3d))
+        rows = _rows_of(record.predicted_ids, record.matched_track_ids)
+        dets = record.matched_det_indices
+        p, d = record.predicted_boxes[rows], desc[dets]
+        centre = lambda b: np.stack([(b[:, 0] + b[:, 3]) / 2, (b[:, 1] + b[:, 4]) / 2], axis=1)  # noqa: E731
+        colours = colours_array([track_colour(t) for t in record.matched_track_ids])
+        names = [st.name for st in record.stages]
+        labels = [f"#{t}->d{di} {names[st]} {c:.2f}" for t, di, c, st in zip(record.matched_track_ids.tolist(), dets.tolist(), record.matched_costs.tolist(), record.matched_stage.tolist())]
+        self._add(L.MATCHES_2D, rr.LineStrips2D, len(rows), strips=Strips.segments(centre(p), centre(d)), colors=colours, labels=labels)
+        pred_centres = (boxes_in_camera(self.camera, record.predicted_boxes)[0] if self._pred_centres is None else self._pred_centres)[rows]
+        det_centres = self._det_centres[dets]
+        ok = np.isfinite(pred_centres).all(axis=1) & np.isfinite(det_centres).all(axis=1)
+        self._add(L.MATCHES_3D, rr.LineStrips3D, int(ok.sum()), strips=Strips.segments(pred_centres[ok], det_centres[ok]), colors=colours[ok])
 
     def _log_lifecycle(self, record: StepRecord) -> None:
         f = record.frame
-        for tid, di in zip(record.births, record.birth_det_indices):
-            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{tid} born from detection d{di}", level="DEBUG"))
-        for tid in record.confirmations:
-            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{tid} confirmed", level="INFO"))
-        for d in record.deaths:
-            level = "WARN" if d.reason == "max_age" else "DEBUG"
-            self.log(L.LIFECYCLE, rr.TextLog(f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", level=level))
+        lines = [(f"frame {f}: track #{tid} born from detection d{di}", "DEBUG") for tid, di in zip(record.births.tolist(), record.birth_det_indices.tolist())]
+        lines += [(f"frame {f}: track #{tid} confirmed", "INFO") for tid in record.confirmations.tolist()]
+        lines += [
+            (f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", "WARN" if d.reason == "max_age" else "DEBUG")
+            for d in record.deaths
+        ]
+        if lines:
+            self._add(L.LIFECYCLE, rr.TextLog, len(lines), text=[t for t, _ in lines], level=[lv for _, lv in lines])
 
     def _log_events(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> None:
         """Events against ground truth: WARN lines, structured rows, fading markers and counters."""
         new = self.events.update(frame, desc, record)
+        if new:
+            self._add(L.EVENTS, rr.TextLog, len(new), text=[e.line() for e in new], level=["WARN"] * len(new))
+            self._add(L.EVENT_LIST, rr.AnyValues, len(new), **{k: [getattr(e, k) for e in new] for k in EVENT_FIELDS}, tracker=[self.tracker] * len(new))
         for e in new:
-            self.log(L.EVENTS, rr.TextLog(e.line(), level="WARN"))
-            self.log(L.EVENT_LIST, rr.AnyValues(kind=e.kind, gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=e.other_gt, cause=e.cause, tracker=self.tracker))
             if e.kind in self._counts:
                 self._counts[e.kind] += 1
         if frame.truth is not None:
@@ -351,11 +399,9 @@ class RecordingSink:
         """Mark this lane's ID switches that other trackers avoided, at the frames they happened."""
         self.cols.flush()
         for e, others in switches:
-            self.rec.set_time("frame", sequence=e.frame)
-            self.rec.set_time("time", duration=(e.frame - self.info.first_frame) / self.info.fps)
             text = f"frame {e.frame}: ID switch of gt {e.gt_id} (#{e.old_track} -> #{e.track}) that {', '.join(others)} avoided"
-            self.log(L.EVENTS, rr.TextLog(text, level="WARN"))
-            self.log(L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
+            self._log_at(e.frame, L.EVENTS, rr.TextLog(text, level="WARN"))
+            self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def close(self) -> None:
         self.cols.flush()

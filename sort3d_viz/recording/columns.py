@@ -12,7 +12,36 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
+
+
+@dataclass(frozen=True)
+class Strips:
+    """One frame's line strips as one flat ``(K, 2|3)`` point array and each strip's length.
+
+    Rerun converts a list of strips one strip at a time; these go out as a single Arrow array.
+    """
+
+    points: np.ndarray
+    lengths: np.ndarray
+
+    @staticmethod
+    def segments(starts: np.ndarray, ends: np.ndarray) -> Strips:
+        """Two-point strips from ``starts[i]`` to ``ends[i]``."""
+        pts = np.stack([starts, ends], axis=1).reshape(-1, starts.shape[-1]) if len(starts) else np.empty((0, starts.shape[-1]))
+        return Strips(pts, np.full(len(starts), 2, np.int32))
+
+
+def _strips_array(chunks: list[Strips]) -> pa.Array:
+    dim = chunks[0].points.shape[1]
+    kind = rr.components.LineStrip2DBatch if dim == 2 else rr.components.LineStrip3DBatch
+    arrow_type = kind._ARROW_DATATYPE
+    points = np.concatenate([c.points for c in chunks]).astype(np.float32).ravel()
+    lengths = np.concatenate([c.lengths for c in chunks]).astype(np.int32)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(points, pa.float32()), type=arrow_type.value_type)
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=arrow_type)
 
 
 @dataclass
@@ -31,12 +60,15 @@ class ColumnBuffer:
         self._entities: dict[str, _Entity] = {}
 
     def add(self, frame: int, path: str, archetype: Any, n: int, **components: Any) -> None:
-        """One frame's ``n`` instances; each component is a sequence of ``n`` values (or an (n, k) array)."""
-        e = self._entities.setdefault(path, _Entity(archetype))
+        """One frame's ``n`` instances; each component is a sequence of ``n`` values, an (n, k) array or :class:`Strips`."""
+        e = self._entities.get(path)
+        if e is None:
+            e = self._entities[path] = _Entity(archetype, components={name: [] for name in components})
         e.frames.append(frame)
         e.lengths.append(n)
+        comps = e.components
         for name, values in components.items():
-            e.components.setdefault(name, []).append(values)
+            comps[name].append(values)
 
     def flush(self) -> None:
         for path, e in self._entities.items():
@@ -44,7 +76,9 @@ class ColumnBuffer:
                 continue
             cols = {}
             for name, chunks in e.components.items():
-                if chunks and isinstance(chunks[0], np.ndarray):
+                if chunks and isinstance(chunks[0], Strips):
+                    cols[name] = _strips_array(chunks)
+                elif chunks and isinstance(chunks[0], np.ndarray):
                     cols[name] = np.concatenate(chunks)
                 else:
                     cols[name] = [v for chunk in chunks for v in chunk]

@@ -17,13 +17,14 @@ def cost_markdown(record: StepRecord) -> str:
         header = "| track \\ det | " + " | ".join(f"d{int(d)}" for d in stage.det_indices) + " |"
         rule = "|---|" + "---|" * len(stage.det_indices)
         rows = [header, rule]
-        for r, tid in enumerate(stage.track_ids.tolist()):
+        dets = stage.det_indices.tolist()
+        for tid, costs, allowed in zip(stage.track_ids.tolist(), stage.cost.tolist(), stage.allowed.tolist()):
             cells = []
-            for c, det in enumerate(stage.det_indices.tolist()):
-                value = f"{stage.cost[r, c]:.2f}"
+            for det, cost, ok in zip(dets, costs, allowed):
+                value = f"{cost:.2f}"
                 if (tid, det) in chosen:
                     cells.append(f"**{value} ✓**")
-                elif not stage.allowed[r, c]:
+                elif not ok:
                     cells.append(f"~~{value}~~")
                 else:
                     cells.append(value)

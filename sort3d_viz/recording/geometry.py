@@ -5,7 +5,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from ..camera import PinholeCamera
@@ -23,19 +22,17 @@ def boxes_in_camera(camera: PinholeCamera, boxes: np.ndarray) -> tuple[np.ndarra
     The image box is back-projected at the middle of its depth range; rows without depth are NaN.
     """
     boxes = np.asarray(boxes, float).reshape(-1, 6)
-    z = (boxes[:, 2] + boxes[:, 5]) / 2.0
-    u = (boxes[:, 0] + boxes[:, 3]) / 2.0
-    v = (boxes[:, 1] + boxes[:, 4]) / 2.0
-    centres = camera.backproject(u, v, z)
-    half = np.stack(
-        [
-            (boxes[:, 3] - boxes[:, 0]) * z / camera.fx / 2.0,
-            (boxes[:, 4] - boxes[:, 1]) * z / camera.fy / 2.0,
-            np.maximum((boxes[:, 5] - boxes[:, 2]) / 2.0, 0.05),
-        ],
-        axis=1,
-    )
-    return centres.reshape(-1, 3), half
+    x1, y1, z1, x2, y2, z2 = boxes.T
+    z = (z1 + z2) / 2.0
+    centres = np.empty((len(boxes), 3))
+    centres[:, 0] = ((x1 + x2) / 2.0 - camera.cx) * z / camera.fx
+    centres[:, 1] = ((y1 + y2) / 2.0 - camera.cy) * z / camera.fy
+    centres[:, 2] = z
+    half = np.empty((len(boxes), 3))
+    half[:, 0] = (x2 - x1) * z / (2.0 * camera.fx)
+    half[:, 1] = (y2 - y1) * z / (2.0 * camera.fy)
+    np.maximum((z2 - z1) / 2.0, 0.05, out=half[:, 2])
+    return centres, half
 
 
 def covariance_ellipsoids(
@@ -58,10 +55,36 @@ def covariance_ellipsoids(
     flip = np.linalg.det(vecs) < 0
     vecs[flip, :, 0] *= -1  # a proper rotation
     half = np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3)
-    quats = Rotation.from_matrix(vecs).as_quat()
+    quats = quaternions_xyzw(vecs)
     return camera.backproject(u, v, d), half, quats
 
 
 def ellipse_half_sizes(covs_uv: np.ndarray, confidence: float) -> np.ndarray:
     """Axis-aligned half sizes of 2D confidence ellipses (the image models keep u and v independent)."""
     return np.sqrt(np.stack([covs_uv[:, 0, 0], covs_uv[:, 1, 1]], axis=1)) * chi_scale(confidence, 2)
+
+
+def quaternions_xyzw(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(N, 4)`` as ``xyzw`` of proper rotation matrices ``(N, 3, 3)``.
+
+    Shepperd's method, vectorised without branches: all four candidate quaternions are formed and,
+    per matrix, the one built from the largest component is kept, so nothing divides by a small
+    number. For the few matrices drawn per frame this is far cheaper than scipy's conversion.
+    """
+    R = np.asarray(R, float).reshape(-1, 3, 3)
+    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
+    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
+    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
+    tr = r00 + r11 + r22
+    # Row k: the quaternion (x, y, z, w) scaled by 4 * q_k, computed from the component q_k.
+    cand = np.array(
+        [
+            [1 + 2 * r00 - tr, r01 + r10, r02 + r20, r21 - r12],
+            [r01 + r10, 1 + 2 * r11 - tr, r12 + r21, r02 - r20],
+            [r02 + r20, r12 + r21, 1 + 2 * r22 - tr, r10 - r01],
+            [r21 - r12, r02 - r20, r10 - r01, 1 + tr],
+        ]
+    )  # (4 candidates, 4 components, N)
+    best = np.argmax(np.stack([r00, r11, r22, tr]), axis=0)
+    q = cand[best, :, np.arange(len(R))]
+    return q / np.linalg.norm(q, axis=1, keepdims=True)

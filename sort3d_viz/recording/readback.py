@@ -49,7 +49,10 @@ def event_rows(path: Path) -> list[dict[str, Any]]:
         names = batch.schema.names
         cols = {n: batch.column(n).to_pylist() for n in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause", "tracker") if n in names}
         for k in range(batch.num_rows):
-            row = {n: (v[k][0] if isinstance(v[k], list) else v[k]) for n, v in cols.items()}
-            if row.get("kind") is not None:
-                rows.append(row)
+            # A frame with several events holds them as instances of one row.
+            kinds = cols.get("kind", [None] * batch.num_rows)[k]
+            for i in range(len(kinds) if isinstance(kinds, list) else 1):
+                row = {n: (v[k][i] if isinstance(v[k], list) else v[k]) for n, v in cols.items()}
+                if row.get("kind") is not None:
+                    rows.append(row)
     return sorted(rows, key=lambda r: (r["frame"], r.get("tracker", "")))
