@@ -16,7 +16,7 @@ from pathlib import Path
 
 from benchmarks.common import machine_line
 from sort3d_viz.motchallenge import MOTSequence
-from sort3d_viz.pipeline import STAGES, ResultsWriter, run_tracker
+from sort3d_viz.pipeline import STAGES, run_tracker
 from sort3d_viz.recording import RecordingSink
 from sort3d_viz.runner import plan
 
@@ -70,7 +70,8 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 rrd = Path(tmp) / "run.rrd"
                 mem = Memory()
-                s = run_tracker(source, pl.tracker, [RecordingSink(rrd, src.info, args.tracker), ResultsWriter(Path(tmp) / "r.txt"), mem], pl.depth, pl.detector)
+                # What `sort3d-viz run SEQ` does by default: a recording, no results file.
+                s = run_tracker(source, pl.tracker, [RecordingSink(rrd, src.info, args.tracker), mem], pl.depth, pl.detector)
                 sizes.append(rrd.stat().st_size / 1e6 / s.frames)
                 memory = mem.samples
             runs.append(s)
@@ -79,7 +80,7 @@ def main() -> None:
         total = sum(med.values())
         print(f"\n{src.info.name}, {n} frames {src.info.width}x{src.info.height}, detector {detector}, depth {pl.depth.name}, tracker {args.tracker}; median of {args.repeats}")
         for st in STAGES:
-            label = {"sinks": "recording+results", "scoring": "truth scoring"}.get(st, st)
+            label = {"sinks": "recording", "scoring": "truth scoring"}.get(st, st)
             print(f"  {label:<18} {med[st]:8.2f} ms/frame  {100 * med[st] / total:5.1f} %")
         print(f"  {'total':<18} {total:8.2f} ms/frame  ({1000 / total:.0f} frames/s)")
         print(f"  recording size     {statistics.median(sizes):.3f} MB/frame")

@@ -36,6 +36,8 @@ _PALETTE = (
 )
 
 
+_GREY, _WHITE = (200, 200, 200), (255, 255, 255)  # detections, ground truth
+
 #: the fields of an event row in ``events/list`` (plus the tracker's name)
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause")
 
@@ -46,26 +48,37 @@ def _rows_of(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     return order[np.searchsorted(ids, wanted, sorter=order)]
 
 
-def _trails(history: deque[tuple[np.ndarray, np.ndarray]], alive: np.ndarray, dim: int) -> tuple[list[int], Strips]:
-    """Strips of the ``alive`` ids through their ``dim``-D positions in ``history`` (oldest first), two points or more."""
+def _trails(
+    history: deque[tuple[np.ndarray, np.ndarray, np.ndarray]], alive: np.ndarray
+) -> tuple[tuple[list[int], Strips], tuple[list[int], Strips]]:
+    """2D and 3D trails of the ``alive`` ids through ``history`` (per frame: ids, image feet, 3D centres or NaN).
+
+    Each trail runs oldest first and has at least two points.
+    """
     if not history:
-        return [], Strips(np.empty((0, dim)), np.empty(0, np.int32))
+        return ([], Strips(np.empty((0, 2)), np.empty(0, np.int32))), ([], Strips(np.empty((0, 3)), np.empty(0, np.int32)))
     ids = np.concatenate([h[0] for h in history])
-    pts = np.concatenate([h[1] for h in history])
+    feet = np.concatenate([h[1] for h in history])
+    centres = np.concatenate([h[2] for h in history])
     top = int(max(ids.max(initial=0), alive.max(initial=0))) + 1
     is_alive = np.zeros(top, bool)
     is_alive[alive] = True
-    keep = is_alive[ids]
-    ids, pts = ids[keep], pts[keep]
-    order = np.argsort(ids, kind="stable")  # stable: each id's points stay oldest first
-    ids, pts = ids[order], pts[order]
+    order = np.flatnonzero(is_alive[ids])
+    order = order[np.argsort(ids[order], kind="stable")]  # stable: each id's points stay oldest first
+    ids, feet, centres = ids[order], feet[order], centres[order]
+    with_z = np.isfinite(centres).all(axis=1)
+    return _group(ids, feet), _group(ids[with_z], centres[with_z])
+
+
+def _group(ids: np.ndarray, points: np.ndarray) -> tuple[list[int], Strips]:
+    """Runs of equal ids in sorted ``ids`` as strips of their ``points`` (runs of two points or more)."""
     new_id = np.empty(len(ids), bool)
     new_id[:1] = True
     np.not_equal(ids[1:], ids[:-1], out=new_id[1:])
     starts = np.flatnonzero(new_id)
     counts = np.diff(starts, append=len(ids))
     long_enough = counts >= 2
-    return ids[starts[long_enough]].tolist(), Strips(pts[np.repeat(long_enough, counts)], counts[long_enough].astype(np.int32))
+    return ids[starts[long_enough]].tolist(), Strips(points[np.repeat(long_enough, counts)], counts[long_enough].astype(np.int32))
 
 
 def track_colour(track_id: int) -> tuple[int, int, int]:
@@ -153,8 +166,8 @@ class RecordingSink:
         self.events = EventDetector()
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
-        self._trail_2d: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
-        self._trail_3d: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
+        # per frame: reported ids, their image feet and 3D centres (NaN without depth)
+        self._trail: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres: np.ndarray | None = None
@@ -186,13 +199,13 @@ class RecordingSink:
             self.log(f"{L.STATS}/{name}", rr.SeriesLines(names=f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")), static=True)
         # Styling that never changes is static; the per-frame data goes out as columns.
         styles = {
-            L.DETECTIONS_2D: rr.Boxes2D.from_fields(radii=0.75, show_labels=False),
-            L.TRUTH_2D: rr.Boxes2D.from_fields(radii=0.5, show_labels=False),
+            L.DETECTIONS_2D: rr.Boxes2D.from_fields(radii=0.75, show_labels=False, colors=_GREY),
+            L.TRUTH_2D: rr.Boxes2D.from_fields(radii=0.5, show_labels=False, colors=_WHITE),
             L.PREDICTIONS_2D: rr.Boxes2D.from_fields(radii=0.5, show_labels=False),
             L.TRACKS_2D: rr.Boxes2D.from_fields(radii=1.5),
             L.COVARIANCE_2D: rr.Ellipses2D.from_fields(show_labels=False),
-            L.DETECTIONS_3D: rr.Boxes3D.from_fields(show_labels=False),
-            L.TRUTH_3D: rr.Boxes3D.from_fields(radii=0.004, show_labels=False),
+            L.DETECTIONS_3D: rr.Boxes3D.from_fields(show_labels=False, colors=_GREY),
+            L.TRUTH_3D: rr.Boxes3D.from_fields(radii=0.004, show_labels=False, colors=_WHITE),
             L.PREDICTIONS_3D: rr.Boxes3D.from_fields(radii=0.005, show_labels=False),
             L.TRACKS_3D: rr.Boxes3D.from_fields(radii=0.01),
             L.COVARIANCE_3D: rr.Ellipsoids3D.from_fields(show_labels=False, fill_mode="MajorWireframe"),
@@ -253,30 +266,29 @@ class RecordingSink:
         self.cols.add(self._frame, self._p(path), archetype, n, **components)
 
     def _log_detections(self, desc: np.ndarray) -> None:
-        labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6])]
+        labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6].tolist())]
         centres, half = xyxy(desc[:, [0, 1, 3, 4]])
-        grey = colours_array([(200, 200, 200)] * len(desc))
-        self._add(L.DETECTIONS_2D, rr.Boxes2D, len(desc), centers=centres, half_sizes=half, colors=grey, labels=labels)
+        self._add(L.DETECTIONS_2D, rr.Boxes2D, len(desc), centers=centres, half_sizes=half, labels=labels)  # grey: static style
         has_z = np.isfinite(desc[:, [2, 5]]).all(axis=1)
         all_c3, all_h3 = boxes_in_camera(self.camera, desc[:, :6])
         self._det_centres = all_c3  # the match lines start from these
         c3, h3 = all_c3[has_z], all_h3[has_z]
-        self._add(L.DETECTIONS_3D, rr.Boxes3D, int(has_z.sum()), centers=c3, half_sizes=h3, colors=grey[has_z], labels=[labels[i] for i in np.flatnonzero(has_z)])
+        labels_3d = labels if has_z.all() else [labels[i] for i in np.flatnonzero(has_z)]
+        self._add(L.DETECTIONS_3D, rr.Boxes3D, int(has_z.sum()), centers=c3, half_sizes=h3, labels=labels_3d)
 
     def _log_truth(self, frame: Frame) -> None:
         if frame.truth is None:
             return
         t = frame.truth
         centres, half = xyxy(t.boxes)
-        labels = [f"gt {int(i)} vis {v:.2f}" for i, v in zip(t.ids, t.visibility)]
-        white = colours_array([(255, 255, 255)] * len(t.ids))
-        self._add(L.TRUTH_2D, rr.Boxes2D, len(t.ids), centers=centres, half_sizes=half, colors=white, labels=labels)
+        labels = [f"gt {i} vis {v:.2f}" for i, v in zip(t.ids.tolist(), t.visibility.tolist())]
+        self._add(L.TRUTH_2D, rr.Boxes2D, len(t.ids), centers=centres, half_sizes=half, labels=labels)  # white: static style
         if t.centres_cam is not None and len(t.centres_cam) == len(t.ids):
             # Ground truth in 3D: the annotated box back-projected at the person's true depth.
             z = t.centres_cam[:, 2]
             boxes = np.column_stack([t.boxes[:, 0], t.boxes[:, 1], z - 0.25, t.boxes[:, 2], t.boxes[:, 3], z + 0.25])
             c3, h3 = boxes_in_camera(self.camera, boxes)
-            self._add(L.TRUTH_3D, rr.Boxes3D, len(t.ids), centers=c3, half_sizes=h3, colors=white, labels=labels)
+            self._add(L.TRUTH_3D, rr.Boxes3D, len(t.ids), centers=c3, half_sizes=h3, labels=labels)
 
     def _log_predictions(self, record: StepRecord) -> None:
         opt = self.options
@@ -334,12 +346,13 @@ class RecordingSink:
         self._add(L.TRACKS_3D, rr.Boxes3D, int(has_z.sum()), centers=centres, half_sizes=half, class_ids=self._class_ids(ids[has_z]))
         # Trailing trajectories over the last ``trail_frames`` frames of the tracks still alive.
         feet = np.stack([(boxes[:, 0] + boxes[:, 3]) / 2, boxes[:, 4]], axis=1)
-        self._trail_2d.append((ids.copy(), feet))
-        self._trail_3d.append((ids[has_z].copy(), centres))
+        centres_all = np.full((len(ids), 3), np.nan)
+        centres_all[has_z] = centres
+        self._trail.append((ids.copy(), feet, centres_all))
         alive = np.concatenate([record.predicted_ids, record.births])
         alive = alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
-        for path, history, kind, dim in ((L.TRAJECTORIES_2D, self._trail_2d, rr.LineStrips2D, 2), (L.TRAJECTORIES_3D, self._trail_3d, rr.LineStrips3D, 3)):
-            tids, strips = _trails(history, alive, dim)
+        trails = _trails(self._trail, alive)
+        for path, kind, (tids, strips) in zip((L.TRAJECTORIES_2D, L.TRAJECTORIES_3D), (rr.LineStrips2D, rr.LineStrips3D), trails):
             self._add(path, kind, len(tids), strips=strips, class_ids=self._class_ids(np.asarray(tids, np.int64)))
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:

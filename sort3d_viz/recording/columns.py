@@ -44,6 +44,14 @@ def _strips_array(chunks: list[Strips]) -> pa.Array:
     return pa.ListArray.from_arrays(pa.array(offsets), inner, type=arrow_type)
 
 
+def _blobs_array(blobs: list[bytes]) -> pa.Array:
+    """Encoded images (bytes) as one Arrow ``list<u8>`` array: one join instead of one array per blob."""
+    lengths = np.fromiter((len(b) for b in blobs), np.int64, len(blobs))
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    data = pa.array(np.frombuffer(b"".join(blobs), np.uint8), pa.uint8())
+    return pa.ListArray.from_arrays(pa.array(offsets), data, type=rr.components.BlobBatch._ARROW_DATATYPE)
+
+
 @dataclass
 class _Entity:
     archetype: Any
@@ -82,6 +90,8 @@ class ColumnBuffer:
                     cols[name] = np.concatenate(chunks)
                 else:
                     cols[name] = [v for chunk in chunks for v in chunk]
+                    if name == "blob" and all(isinstance(v, bytes) for v in cols[name]):
+                        cols[name] = _blobs_array(cols[name])
             frames = np.array(e.frames)
             self.rec.send_columns(
                 path,

@@ -76,15 +76,15 @@ def quaternions_xyzw(R: np.ndarray) -> np.ndarray:
     r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
     r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
     tr = r00 + r11 + r22
-    # Row k: the quaternion (x, y, z, w) scaled by 4 * q_k, computed from the component q_k.
-    cand = np.array(
-        [
-            [1 + 2 * r00 - tr, r01 + r10, r02 + r20, r21 - r12],
-            [r01 + r10, 1 + 2 * r11 - tr, r12 + r21, r02 - r20],
-            [r02 + r20, r12 + r21, 1 + 2 * r22 - tr, r10 - r01],
-            [r21 - r12, r02 - r20, r10 - r01, 1 + tr],
-        ]
-    )  # (4 candidates, 4 components, N)
-    best = np.argmax(np.stack([r00, r11, r22, tr]), axis=0)
-    q = cand[best, :, np.arange(len(R))]
+    # cand[:, k]: the quaternion (x, y, z, w) scaled by 4 * q_k, computed from the component q_k.
+    n = len(R)
+    cand = np.empty((n, 4, 4))
+    sx, sy, sz = r21 - r12, r02 - r20, r10 - r01
+    pxy, pxz, pyz = r01 + r10, r02 + r20, r12 + r21
+    cand[:, 0, 0], cand[:, 0, 1], cand[:, 0, 2], cand[:, 0, 3] = 1 + 2 * r00 - tr, pxy, pxz, sx
+    cand[:, 1, 0], cand[:, 1, 1], cand[:, 1, 2], cand[:, 1, 3] = pxy, 1 + 2 * r11 - tr, pyz, sy
+    cand[:, 2, 0], cand[:, 2, 1], cand[:, 2, 2], cand[:, 2, 3] = pxz, pyz, 1 + 2 * r22 - tr, sz
+    cand[:, 3, 0], cand[:, 3, 1], cand[:, 3, 2], cand[:, 3, 3] = sx, sy, sz, 1 + tr
+    best = np.argmax(np.stack([r00, r11, r22, tr], axis=1), axis=1)
+    q = cand[np.arange(n), best]
     return q / np.linalg.norm(q, axis=1, keepdims=True)
