@@ -9,8 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 #: Cost given to pairs outside the gate so the solver never prefers them.
 _FORBIDDEN = 1e9
@@ -30,15 +28,16 @@ def _empty() -> np.ndarray:
     return np.empty(0, dtype=np.intp)
 
 
-#: above this many pairs, assignment is solved per connected component of the candidate pairs
-SPARSE_PAIRS = 20_000
+#: above this many pairs, assignment works on the candidate (or allowed) pairs only
+SPARSE_PAIRS = 5_000
 
 
 def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
     """Minimum-cost one-to-one matching among the allowed pairs; disallowed pairs never match.
 
-    With many tracks and detections but few allowed pairs, each connected component of the
-    allowed pairs is solved on its own: the same optimum as the whole matrix, for far less work.
+    With many tracks and detections but few allowed pairs, a pair that is its row's and its
+    column's only allowed pair is taken directly and the solver runs on the rest alone (see
+    :func:`_split_simple`): the same optimum as the whole matrix, for far less work.
     """
     n, m = cost.shape
     if n == 0 or m == 0 or not allowed.any():
@@ -46,9 +45,9 @@ def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
     if n * m > SPARSE_PAIRS:
         r, c = np.nonzero(allowed)
         if len(r) < n * m // 4:
-            simple, blocks = _components(n, m, r, c)
+            simple, trks, dets = _split_simple(n, m, r, c)
             rows, cols = [r[simple]], [c[simple]]
-            for trks, dets, _ in blocks:
+            if len(trks):
                 sub_allowed = allowed[np.ix_(trks, dets)]
                 a, b = linear_sum_assignment(np.where(sub_allowed, cost[np.ix_(trks, dets)], _FORBIDDEN))
                 ok = sub_allowed[a, b]
@@ -64,25 +63,17 @@ def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
     return Assignment(rows, cols, np.flatnonzero(free_rows), np.flatnonzero(free_cols))
 
 
-def _components(
-    n_rows: int, n_cols: int, r: np.ndarray, c: np.ndarray
-) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-    """Split the bipartite graph of pairs ``(r, c)`` into its connected components.
+def _split_simple(n_rows: int, n_cols: int, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs ``(r, c)`` that are alone in their row and their column, and the rows and columns of the rest.
 
-    Returns a mask of the pairs that are a component on their own (one row, one column) and, for
-    every larger component, its sorted rows, sorted columns and the indices of its pairs.
+    A lone pair is a connected component by itself, so an optimal assignment always takes it.
+    Every other pair joins rows and columns of the rest only, so one solver run on the sub-matrix
+    of those rows and columns finds the optimum of each remaining component at once: entries
+    between different components are zero (SORT) or forbidden (gated), which no optimum needs
+    (exact float ties aside).
     """
-    graph = coo_matrix((np.ones(len(r)), (r, n_rows + c)), shape=(n_rows + n_cols, n_rows + n_cols))
-    n_comp, label = connected_components(graph, directed=False)
-    row_label, col_label = label[:n_rows], label[n_rows:]
-    edge_label = row_label[r]
-    simple = (np.bincount(row_label, minlength=n_comp)[edge_label] == 1) & (
-        np.bincount(col_label, minlength=n_comp)[edge_label] == 1
-    )
-    hard = np.flatnonzero(~simple)
-    hard = hard[np.argsort(edge_label[hard], kind="stable")]
-    groups = np.split(hard, np.flatnonzero(np.diff(edge_label[hard])) + 1) if len(hard) else []
-    return simple, [(np.unique(r[g]), np.unique(c[g]), g) for g in groups]
+    lone = (np.bincount(r, minlength=n_rows)[r] == 1) & (np.bincount(c, minlength=n_cols)[c] == 1)
+    return lone, np.unique(r[~lone]), np.unique(c[~lone])
 
 
 def _leftovers(track_rows: np.ndarray, det_cols: np.ndarray, n_trk: int, n_det: int, sort_by: str) -> Assignment:
@@ -135,8 +126,8 @@ def sparse_sort_assignment(
 
     The shortcut only looks at pairs above the threshold. For the solver, an optimal assignment of
     the whole matrix restricted to its positive entries is a maximum-IoU matching of the graph of
-    positive pairs, so each connected component of that graph is solved on its own (most are one
-    track and one detection). That is SORT's result whenever the optimum is unique (exact float
+    positive pairs: lone pairs are taken directly and the rest solved together (see
+    :func:`_split_simple`). That is SORT's result whenever the optimum is unique (exact float
     ties aside). The leftover order is SORT's only when every detection gets assigned, that is with
     no more detections than tracks; otherwise the dense solver decides which stay out, so ``None``.
     """
@@ -152,12 +143,13 @@ def sparse_sort_assignment(
         return None
     positive = values > 0
     r, c, v = rows[positive], cols[positive], values[positive]
-    simple, blocks = _components(n_trk, n_det, r, c)
+    simple, trks, dets = _split_simple(n_trk, n_det, r, c)
     kept = simple & (v >= iou_threshold)
     keep_r, keep_c = [r[kept]], [c[kept]]
-    for trks, dets, edges in blocks:
+    if len(trks):
+        rest = ~simple
         neg = np.zeros((len(dets), len(trks)))  # SORT's -IoU, detections x tracks
-        neg[np.searchsorted(dets, c[edges]), np.searchsorted(trks, r[edges])] = -v[edges]
+        neg[np.searchsorted(dets, c[rest]), np.searchsorted(trks, r[rest])] = -v[rest]
         a, b = linear_sum_assignment(neg)
         ok = -neg[a, b] >= iou_threshold
         keep_r.append(trks[b[ok]])

@@ -7,7 +7,7 @@ from scipy.spatial.distance import cdist
 
 
 #: above this many pairs, only boxes whose x-ranges overlap are compared (the rest are exactly 0)
-SPARSE_PAIRS = 20_000
+SPARSE_PAIRS = 5_000
 
 
 def iou_2d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
