@@ -175,3 +175,10 @@ def test_trails_follow_each_live_track_over_the_last_frames_and_leave_with_it(cr
             np.testing.assert_allclose(got[t], np.array(pts), atol=1e-3)
             checked += 1
     assert checked > 50
+
+
+def test_depth_is_stored_in_whole_millimetres_with_unknown_as_zero():
+    from sort3d_viz.recording import depth_millimetres
+
+    d = np.array([[1.2344, 1.2346, np.nan], [np.inf, -3.0, 70.0]], np.float32)
+    assert depth_millimetres(d).tolist() == [[1234, 1235, 0], [65535, 0, 65535]]

@@ -42,6 +42,16 @@ _GREY, _WHITE = (200, 200, 200), (255, 255, 255)  # detections, ground truth
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause")
 
 
+def depth_millimetres(depth: np.ndarray) -> np.ndarray:
+    """Depth in metres -> 16-bit millimetres (unknown 0, beyond 65.535 m clipped), in float32 passes."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        mm = np.multiply(depth, np.float32(1000.0), dtype=np.float32)
+    np.nan_to_num(mm, copy=False, nan=0.0, posinf=65535.0, neginf=0.0)
+    np.clip(mm, 0.0, 65535.0, out=mm)
+    np.rint(mm, out=mm)
+    return mm.astype(np.uint16)
+
+
 def _rows_of(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     """Positions in ``ids`` of each of ``wanted`` (all present)."""
     order = np.argsort(ids, kind="stable")
@@ -236,8 +246,7 @@ class RecordingSink:
         if opt.log_depth and frame.depth is not None and frame.depth is not self._last_depth:
             self._last_depth = frame.depth  # a map that did not change (geometry) is stored once
             # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
-            mm = np.clip(np.round(np.nan_to_num(frame.depth) * 1000.0), 0, 65535).astype(np.uint16)
-            ok, png = cv2.imencode(".png", mm)
+            ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
             if ok:
                 self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
         self._log_detections(descriptors)
