@@ -293,5 +293,13 @@ class DepthModel:
 
 
 def _sub(matrix: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """``matrix[np.ix_(rows, cols)]``, taken one axis at a time (about twice as fast on large matrices)."""
-    return matrix.take(rows, axis=0).take(cols, axis=1)
+    """``matrix[np.ix_(rows, cols)]`` for ascending index arrays, taken one axis at a time.
+
+    An axis whose indices are all of it is not copied (the first stage usually sees every
+    detection), which matters when the matrices are large.
+    """
+    if len(rows) != matrix.shape[0]:
+        matrix = matrix.take(rows, axis=0)
+    if len(cols) != matrix.shape[1]:
+        matrix = matrix.take(cols, axis=1)
+    return matrix
