@@ -18,6 +18,8 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -47,15 +49,21 @@ def scene(n_objects: int, frames: int, seed: int = 0) -> list[np.ndarray]:
     return out
 
 
-def time_per_frame(step, frames: list[np.ndarray], repeats: int, make) -> float:
-    runs = []
+def time_per_frame(variants: dict[str, tuple[Callable[[], Any], Callable[[Any, np.ndarray], Any]]], frames: list[np.ndarray], repeats: int) -> dict[str, float]:
+    """Median seconds per frame of each ``(make, step)`` variant over ``repeats`` runs.
+
+    The variants take turns within every repeat, so a slow spell of the machine (this is a
+    shared VM) falls on all of them alike instead of skewing one ratio.
+    """
+    runs: dict[str, list[float]] = {name: [] for name in variants}
     for _ in range(repeats):
-        t = make()
-        start = time.perf_counter()
-        for d in frames:
-            step(t, d)
-        runs.append((time.perf_counter() - start) / len(frames))
-    return statistics.median(runs)
+        for name, (make, step) in variants.items():
+            t = make()
+            start = time.perf_counter()
+            for d in frames:
+                step(t, d)
+            runs[name].append((time.perf_counter() - start) / len(frames))
+    return {name: statistics.median(r) for name, r in runs.items()}
 
 
 def pin_to_one_core() -> str:
@@ -76,7 +84,7 @@ def main() -> None:
     args = p.parse_args()
     print(machine_line())
     print(pin_to_one_core())
-    print(f"median of {args.repeats} runs x {args.frames} frames (half the runs at 1000 objects); ms per frame")
+    print(f"median of {args.repeats} interleaved runs x {args.frames} frames (half the runs at 1000 objects); ms per frame")
     header = (
         f"{'objects':>7} | {'tracker':<9} | {'batched':>8} | {'frames/s':>8} | {'per-track filterpy':>18} | {'speed-up':>8}"
         f" | {'original SORT loop':>18} | {'speed-up':>8}"
@@ -87,12 +95,18 @@ def main() -> None:
         frames = scene(n, args.frames)
         reps = args.repeats if n <= 200 else max(1, args.repeats // 2)
         for name in args.trackers:
-            ours = time_per_frame(lambda t, d: t.step(d), frames, reps, lambda: make_tracker(name))
-            loop = time_per_frame(lambda t, d: t.step(d), frames, reps, lambda: make_tracker(name, kalman_filter=PerTrackFilterpy()))
-            line = f"{n:>7} | {name:<9} | {ours * 1e3:8.3f} | {1 / ours:8.0f} | {loop * 1e3:18.3f} | {loop / ours:7.1f}x"
+            step = lambda t, d: t.step(d)  # noqa: E731
+            variants = {
+                "ours": (lambda: make_tracker(name), step),
+                "loop": (lambda: make_tracker(name, kalman_filter=PerTrackFilterpy()), step),
+            }
             if name == "sort2d":
-                ref = time_per_frame(lambda t, d: t.update(d[:, [0, 1, 3, 4, 6]]), frames, reps, FilterpySort)
-                line += f" | {ref * 1e3:18.3f} | {ref / ours:7.1f}x"
+                variants["sort"] = (FilterpySort, lambda t, d: t.update(d[:, [0, 1, 3, 4, 6]]))
+            med = time_per_frame(variants, frames, reps)
+            ours, loop = med["ours"], med["loop"]
+            line = f"{n:>7} | {name:<9} | {ours * 1e3:8.3f} | {1 / ours:8.0f} | {loop * 1e3:18.3f} | {loop / ours:7.1f}x"
+            if "sort" in med:
+                line += f" | {med['sort'] * 1e3:18.3f} | {med['sort'] / ours:7.1f}x"
             print(line, flush=True)
 
 
