@@ -98,6 +98,7 @@ class Job:
     variant: Variant
     detector: str
     out: str  #: where the results file goes
+    recording: str = ""  #: where the run's .rrd goes, written where the job runs ("" for none)
 
 
 @dataclass(frozen=True)
@@ -117,18 +118,28 @@ def run_job(job: Job) -> JobResult:
     src = open_job_source(job)
     p = plan(src, job.variant.tracker, dict(job.variant.overrides), job.detector, job.variant.depth)
     out = Path(job.out)
-    summary = run_tracker(src, p.tracker, [ResultsWriter(out, p.results_format, src.info.camera)], p.depth, p.detector)
+    sinks: list = [ResultsWriter(out, p.results_format, src.info.camera)]
+    if job.recording:
+        from .recording import RecordingSink  # only runs that record need the Rerun sink
+
+        sinks.append(RecordingSink(Path(job.recording), src.info, job.variant.label))
+    summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector)
     seq = job.seq or src.info.name
     return JobResult(job.variant.label, seq, out.read_text(), summary)
 
 
-def jobs_for(sources: Sequence[Source], variants: Sequence[Variant], workdir: Path, detector: str = "auto") -> list[Job]:
+def jobs_for(
+    sources: Sequence[Source], variants: Sequence[Variant], workdir: Path, detector: str = "auto", record: bool = False
+) -> list[Job]:
+    """One job per (sequence, variant); with ``record``, each also writes ``recordings/<variant>/<sequence>.rrd``."""
     jobs = []
     for src in prepare(sources, workdir):
         kind, path, seq = ("kitti", str(src.root), src.seq) if isinstance(src, KittiSequence) else ("mot", str(src.folder), "")
         name = seq or src.info.name
         for v in variants:
-            jobs.append(Job(kind, path, seq, v, detector, str(workdir / "results" / v.label.replace("/", "-") / f"{name}.txt")))
+            folder = v.label.replace("/", "-")
+            rrd = str(workdir / "recordings" / folder / f"{name}.rrd") if record else ""
+            jobs.append(Job(kind, path, seq, v, detector, str(workdir / "results" / folder / f"{name}.txt"), rrd))
     return jobs
 
 
@@ -139,13 +150,14 @@ def run_bench(
     detector: str = "auto",
     on_run: Callable[[str, str, RunSummary], None] | None = None,
     map_jobs: Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]] = map,
+    record: bool = False,
 ) -> BenchResult:
     """Run every variant on every source (through ``map_jobs``: in turn, or on workers), then score with TrackEval."""
     result = BenchResult()
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
     roots: dict[str, Path] = {}  # sequence -> the folder TrackEval reads its ground truth from
-    jobs = jobs_for(sources, variants, workdir, detector)
+    jobs = jobs_for(sources, variants, workdir, detector, record)
     for job in jobs:
         src = open_job_source(job)
         seq = job.seq or src.info.name

@@ -416,6 +416,7 @@ def sweep(
     out: Path = typer.Option(Path("sweep"), "--out", "-o", help="Folder for sweep.md, sweep.csv and the results files."),
     workers: int = typer.Option(1, help="Local worker processes."),
     cluster: str = typer.Option(None, help="Address of an existing Dask distributed scheduler (e.g. tcp://10.0.0.5:8786)."),
+    record: bool = typer.Option(False, "--record", help="Also write one recording per run, OUT/recordings/<setting>/<sequence>.rrd (a folder the workers share, on a cluster)."),
 ) -> None:
     """Run sequences x tracker settings, locally or on a Dask cluster, into one metrics table."""
     import time
@@ -434,7 +435,7 @@ def sweep(
     _check_writable(out / "sweep.md")
     start = time.perf_counter()
     try:
-        result = run_sweep(g, out, workers, cluster, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True))
+        result = run_sweep(g, out, workers, cluster, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True), record=record)
     except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
         fail(str(exc))
     md, csv_path = write_tables(result, g.variants, out)
@@ -443,6 +444,8 @@ def sweep(
     typer.echo(md.read_text())
     where = f"cluster {cluster}" if cluster else f"{workers} local process{'es' if workers > 1 else ''}"
     typer.echo(f"{len(g.variants)} settings on {where} in {time.perf_counter() - start:.1f} s; tables: {md}, {csv_path}")
+    if record:
+        typer.echo(f"recordings: {out / 'recordings'} (one per run)")
 
 
 @app.command("trackers")

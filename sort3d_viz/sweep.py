@@ -103,11 +103,15 @@ def dask_map(address: Any) -> Callable[[Callable[[Job], JobResult], list[Job]], 
     return run
 
 
-def run_sweep(grid: Grid, out: Path, workers: int = 1, cluster: Any = None, on_run=None) -> BenchResult:
-    """Run the grid and score it; results are the same whichever way the jobs ran."""
+def run_sweep(grid: Grid, out: Path, workers: int = 1, cluster: Any = None, on_run=None, record: bool = False) -> BenchResult:
+    """Run the grid and score it; results are the same whichever way the jobs ran.
+
+    With ``record``, every run also writes its recording under ``out/recordings`` from where it
+    runs (on a multi-machine cluster, ``out`` must be storage the workers share).
+    """
     try:
         sources = [s for spec in grid.sources for s in open_sources(spec)]
     except SequenceError as exc:
         raise SweepError(str(exc)) from None
     mapper = dask_map(cluster) if cluster is not None else process_map(workers)
-    return run_bench(sources, grid.variants, out, grid.detector, on_run=on_run, map_jobs=mapper)
+    return run_bench(sources, grid.variants, out, grid.detector, on_run=on_run, map_jobs=mapper, record=record)

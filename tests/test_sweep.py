@@ -43,3 +43,18 @@ def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     assert local.scores == pool.scores == remote.scores
     assert set(local.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}
     assert local.scores["depth,max_age=30"]["synthetic-crossing"]["IDSW"] <= local.scores["sort2d"]["synthetic-crossing"]["IDSW"]
+
+
+def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
+    from sort3d_viz.recording import layout as L
+    from sort3d_viz.recording.readback import component_by_frame
+
+    grid = load_grid(_grid(tmp_path, 'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\n'
+                                     '[[trackers]]\nname = "depth"\nmax_age = [10, 30]\n'))
+    result = run_sweep(grid, tmp_path / "out", workers=2, record=True)
+    files = sorted((tmp_path / "out" / "recordings").rglob("*.rrd"))
+    assert [f.parent.name for f in files] == ["depth,max_age=10", "depth,max_age=30", "sort2d"]
+    for f in files:
+        tracks = component_by_frame(f, L.TRACKS_2D, "Boxes2D:labels")
+        assert len(tracks) > 50, f
+    assert set(result.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}
