@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import tempfile
 from pathlib import Path
@@ -26,6 +27,11 @@ DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "MOT15" / "t
 def rss_mb() -> float:
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def peak_rss_mb() -> float:
+    """The process's peak resident memory so far."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3  # kB on Linux
 
 
 class Memory:
@@ -85,6 +91,7 @@ def main() -> None:
         print(f"  {'total':<18} {total:8.2f} ms/frame  ({1000 / total:.0f} frames/s)")
         print(f"  recording size     {statistics.median(sizes):.3f} MB/frame")
         print("  resident memory    " + ", ".join(f"f{f}: {m:.0f} MB" for f, m in memory))
+        print(f"  peak memory        {peak_rss_mb():.0f} MB (the process so far: every run above)")
 
 
 if __name__ == "__main__":
