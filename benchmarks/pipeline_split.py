@@ -31,7 +31,7 @@ def rss_mb() -> float:
 
 def peak_rss_mb() -> float:
     """The process's peak resident memory so far."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3  # kB on Linux
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6  # KiB on Linux
 
 
 class Memory:
