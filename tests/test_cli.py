@@ -15,7 +15,7 @@ def test_run_default_writes_a_recording_and_results(tmp_path):
     r = runner.invoke(app, ["run", "--out", str(out), "--results", str(res)])
     assert r.exit_code == 0, r.output
     assert "ID switches" in r.output and "sort3d-viz view" in r.output
-    frames = component_by_frame(out, "world/camera/image/tracks", "Boxes2D:labels")
+    frames = component_by_frame(out, "world/camera/image/tracks", "Boxes2D:class_ids")
     assert max(frames) == 90
     rows = read_rows(res, 10)
     assert len(rows) > 100 and set(rows[:, 0]) <= set(range(1, 91))

@@ -65,9 +65,9 @@ def test_ellipsoids_match_the_covariance_of_that_frame(crossing_run):
 
 def test_tracks_in_the_file_are_the_tracks_reported_and_dead_ones_disappear(crossing_run):
     path, records, _ = crossing_run
-    labels = component_by_frame(path, L.TRACKS_2D, "Boxes2D:labels")
+    ids = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")  # labelled "#id" by the annotation context
     for k, rec in records.items():
-        assert labels.get(k, []) == [f"#{i}" for i in rec.output_ids], f"frame {k}"
+        assert ids.get(k, []) == rec.output_ids.tolist(), f"frame {k}"
     # A track deleted in frame k has no prediction logged after it.
     pred_ids = component_by_frame(path, L.PREDICTIONS_2D, "Boxes2D:class_ids")
     assert pred_ids[30] == records[30].predicted_ids.tolist()
@@ -140,7 +140,7 @@ def test_an_interrupted_run_leaves_a_readable_recording(tmp_path):
     src = Interrupted(12)
     with pytest.raises(KeyboardInterrupt):
         run_tracker(src, make_tracker("depth"), [RecordingSink(path, src.info, "depth")])
-    frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:labels")
+    frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")
     assert max(frames) == 12
 
 

@@ -69,7 +69,7 @@ def test_missing_corrupt_and_wrongly_sized_frames_are_named(sequence, tmp_path):
     msg = _error(["run", str(seq), "-o", str(tmp_path / "c.rrd")])
     assert "120x100" in msg and "seqinfo.ini says 768x576" in msg
     # The recording still holds the frames before the bad one.
-    frames = component_by_frame(tmp_path / "c.rrd", "world/camera/image/tracks", "Boxes2D:labels")
+    frames = component_by_frame(tmp_path / "c.rrd", "world/camera/image/tracks", "Boxes2D:class_ids")
     assert max(frames) == 6
 
 
@@ -86,7 +86,7 @@ def test_frames_without_detections_just_coast(sequence, tmp_path):
     (seq / "det" / "det.txt").write_text("\n".join(rows) + "\n")
     r = runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "e.rrd")])
     assert r.exit_code == 0, r.output
-    labels = component_by_frame(tmp_path / "e.rrd", "world/camera/image/tracks", "Boxes2D:labels")
+    labels = component_by_frame(tmp_path / "e.rrd", "world/camera/image/tracks", "Boxes2D:class_ids")
     assert all(labels.get(k, []) == [] for k in range(30, 35))
     assert labels[40]
 

@@ -55,6 +55,6 @@ def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
     files = sorted((tmp_path / "out" / "recordings").rglob("*.rrd"))
     assert [f.parent.name for f in files] == ["depth,max_age=10", "depth,max_age=30", "sort2d"]
     for f in files:
-        tracks = component_by_frame(f, L.TRACKS_2D, "Boxes2D:labels")
+        tracks = component_by_frame(f, L.TRACKS_2D, "Boxes2D:class_ids")
         assert len(tracks) > 50, f
     assert set(result.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}

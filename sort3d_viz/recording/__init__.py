@@ -346,10 +346,9 @@ class RecordingSink:
     def _log_tracks(self, desc: np.ndarray, record: StepRecord) -> None:
         cam = self.camera
         ids = record.output_ids
-        labels = [f"#{i}" for i in ids]
         boxes = self._output_boxes_with_depth(desc, record)
         centres2, half2 = xyxy(boxes[:, [0, 1, 3, 4]])
-        self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, labels=labels, class_ids=self._class_ids(ids))
+        self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, class_ids=self._class_ids(ids))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(cam, boxes[has_z])
         self._add(L.TRACKS_3D, rr.Boxes3D, int(has_z.sum()), centers=centres, half_sizes=half, class_ids=self._class_ids(ids[has_z]))
