@@ -41,20 +41,16 @@ def _error(args) -> str:
     return lines[0]
 
 
-def test_det_file_with_too_few_columns_names_file_and_line(sequence, tmp_path):
+@pytest.mark.parametrize("index, line, message", [
+    (3, "4,-1,10,20,30", "det.txt:4: expected at least 7 columns"),
+    (0, "1,-1,nan,20,30,60,0.9,-1,-1,-1", "det.txt:1: NaN"),
+], ids=["too-few-columns", "nan"])
+def test_bad_det_file_lines_are_named_by_file_and_line(sequence, tmp_path, index, line, message):
     seq = _copy(sequence, tmp_path)
     lines = (seq / "det" / "det.txt").read_text().splitlines()
-    lines[3] = "4,-1,10,20,30"
+    lines[index] = line
     (seq / "det" / "det.txt").write_text("\n".join(lines) + "\n")
-    assert "det.txt:4: expected at least 7 columns" in _error(["run", str(seq), "-o", str(tmp_path / "x.rrd")])
-
-
-def test_nan_in_det_file_names_file_and_line(sequence, tmp_path):
-    seq = _copy(sequence, tmp_path)
-    lines = (seq / "det" / "det.txt").read_text().splitlines()
-    lines[0] = "1,-1,nan,20,30,60,0.9,-1,-1,-1"
-    (seq / "det" / "det.txt").write_text("\n".join(lines) + "\n")
-    assert "det.txt:1: NaN" in _error(["run", str(seq), "-o", str(tmp_path / "x.rrd")])
+    assert message in _error(["run", str(seq), "-o", str(tmp_path / "x.rrd")])
 
 
 def test_missing_corrupt_and_wrongly_sized_frames_are_named(sequence, tmp_path):

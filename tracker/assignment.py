@@ -56,11 +56,7 @@ def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
             return _leftovers(np.concatenate(rows), np.concatenate(cols), n, m, sort_by="rows")
     rows, cols = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
     keep = allowed[rows, cols]
-    rows, cols = rows[keep], cols[keep]  # the solver returns rows in ascending order
-    free_rows, free_cols = np.ones(n, bool), np.ones(m, bool)
-    free_rows[rows] = False
-    free_cols[cols] = False
-    return Assignment(rows, cols, np.flatnonzero(free_rows), np.flatnonzero(free_cols))
+    return _leftovers(rows[keep], cols[keep], n, m, sort_by="rows")
 
 
 def _split_simple(n_rows: int, n_cols: int, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

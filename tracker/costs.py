@@ -37,35 +37,27 @@ def iou_2d_candidates(tracks: np.ndarray, dets: np.ndarray) -> tuple[np.ndarray,
     return rows, order[np.arange(len(rows)) + starts]
 
 
-def iou_2d(tracks: np.ndarray, dets: np.ndarray, candidates: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """Image IoU of ``[x1, y1, x2, y2]`` boxes; ``(N, 4)`` x ``(M, 4)`` -> ``(N, M)``.
 
     Same arithmetic as the original SORT's ``iou_batch`` so that thresholds decide identically.
-    For many boxes only the ``candidates`` pairs (by default from :func:`iou_2d_candidates`) are
-    computed; every other entry is exactly the 0 the dense formula would give.
+    For many boxes only the pairs from :func:`iou_2d_candidates` are computed; every other entry
+    is exactly the 0 the dense formula would give.
     """
     n, m = len(tracks), len(dets)
-    if candidates is None:
-        if n * m <= SPARSE_PAIRS:
-            return iou_2d_pairs(tracks[:, None, :], dets[None, :, :])
-        candidates = iou_2d_candidates(tracks, dets)
-    rows, cols = candidates
+    if n * m <= SPARSE_PAIRS:
+        return iou_2d_pairs(tracks[:, None, :], dets[None, :, :])
+    rows, cols = iou_2d_candidates(tracks, dets)
     out = np.zeros((n, m))
     out[rows, cols] = iou_2d_pairs(tracks[rows], dets[cols])
     return out
 
 
-def iou_3d(tracks: np.ndarray, dets: np.ndarray, candidates: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def iou_3d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """Volume IoU of axis-aligned ``[x1, y1, z1, x2, y2, z2]`` boxes (the seed's descriptor box).
 
     A box with no extent along an axis has zero volume; two such boxes have IoU 0, not NaN.
-    With ``candidates`` (rows, cols), only those pairs are computed and the rest are 0.
     """
-    if candidates is not None:
-        rows, cols = candidates
-        out = np.zeros((len(tracks), len(dets)))
-        out[rows, cols] = iou_3d_pairs(tracks[rows], dets[cols])
-        return out
     return iou_3d_pairs(tracks[:, None, :], dets[None, :, :])
 
 
@@ -103,7 +95,7 @@ def depth_consistency(
     """Normalised squared depth difference ``(z_t - z_d)^2 / (var_t + var_d)``, ``(N, M)``.
 
     It is a 1-dof chi-square statistic when both variances are honest, so it can gate directly.
-    Given ``rows`` and ``cols``, only those pairs are computed and returned as a flat array.
+    Given index arrays ``rows`` and ``cols``, it is computed for ``(rows[k], cols[k])`` (broadcast).
     """
     if rows is not None and cols is not None:
         diff = pred_z[rows] - det_z[cols]

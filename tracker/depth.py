@@ -202,22 +202,17 @@ class DepthModel:
         c = self.config
         tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
         shape = (len(tracks), len(boxes))
-        det_var = self._det_depth_var(dets) if c.use_depth else None
-        if shape[0] * shape[1] <= costs.SPARSE_PAIRS or c.iou_threshold <= 0:
-            sim = costs.iou_2d(tracks, boxes)
-            allowed = sim >= c.iou_threshold
-            if c.use_depth:
-                q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var)
-                allowed &= q <= self.depth_gate
-                sim = sim * np.exp(-0.5 * q)
-            return 1.0 - sim, allowed
-        rows, cols = costs.iou_2d_candidates(tracks, boxes)
+        dense = shape[0] * shape[1] <= costs.SPARSE_PAIRS or c.iou_threshold <= 0
+        # Every pair (index arrays that broadcast to N x M) or only the candidates (flat).
+        rows, cols = (np.arange(shape[0])[:, None], np.arange(shape[1])[None, :]) if dense else costs.iou_2d_candidates(tracks, boxes)
         sim = costs.iou_2d_pairs(tracks[rows], boxes[cols])
         ok = sim >= c.iou_threshold
         if c.use_depth:
-            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], det_var, rows, cols)
+            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets), rows, cols)
             ok &= q <= self.depth_gate
             sim = sim * np.exp(-0.5 * q)
+        if dense:
+            return 1.0 - sim, ok
         cost = np.ones(shape)
         cost[rows, cols] = 1.0 - sim
         allowed = np.zeros(shape, bool)

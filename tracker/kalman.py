@@ -7,6 +7,8 @@ step for step (Joseph-form covariance update) so a track gives the same numbers 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 
@@ -22,22 +24,24 @@ def project(x: np.ndarray, P: np.ndarray, H: np.ndarray, R: np.ndarray) -> tuple
     return x @ H.T, H @ P @ H.T + R
 
 
-_SELECTION_CACHE: dict[int, tuple[np.ndarray, bool]] = {}
+#: answers about model matrices, by array; only read-only arrays (the models') are remembered
+_STRUCTURE_CACHE: dict[tuple[str, int], tuple[np.ndarray, bool]] = {}
+
+
+def _remembered(question: str, array: np.ndarray, answer: Callable[[np.ndarray], bool]) -> bool:
+    """``answer(array)``, looked up instead of recomputed when ``array`` is a read-only model matrix."""
+    hit = _STRUCTURE_CACHE.get((question, id(array)))
+    if hit is not None and hit[0] is array:
+        return hit[1]
+    result = answer(array)
+    if not array.flags.writeable:
+        _STRUCTURE_CACHE[(question, id(array))] = (array, result)
+    return result
 
 
 def _selection(H: np.ndarray) -> bool:
-    """True when H just picks the first ``m`` state components (then products with H are slices).
-
-    Models pass the same (read-only) H every step, so the answer is remembered per array.
-    """
-    hit = _SELECTION_CACHE.get(id(H))
-    if hit is not None and hit[0] is H:
-        return hit[1]
-    m, n = H.shape
-    result = m <= n and np.array_equal(H, np.eye(m, n))
-    if not H.flags.writeable:
-        _SELECTION_CACHE[id(H)] = (H, result)
-    return result
+    """True when H just picks the first ``m`` state components (then products with H are slices)."""
+    return _remembered("selection", H, lambda a: a.shape[0] <= a.shape[1] and np.array_equal(a, np.eye(*a.shape)))
 
 
 def update(
@@ -73,19 +77,10 @@ def update(
     return x_new, P_new
 
 
-_DIAGONAL_CACHE: dict[int, tuple[np.ndarray, bool]] = {}
-
-
 def _diagonal(R: np.ndarray) -> bool:
-    """True when every noise matrix in ``R`` is diagonal; remembered for read-only (model) arrays."""
-    hit = _DIAGONAL_CACHE.get(id(R))
-    if hit is not None and hit[0] is R:
-        return hit[1]
+    """True when every noise matrix in ``R`` is diagonal."""
     d = R.shape[-1]
-    result = not np.any(R.reshape(-1, d * d)[:, ~np.eye(d, dtype=bool).ravel()])
-    if not R.flags.writeable:
-        _DIAGONAL_CACHE[id(R)] = (R, result)
-    return result
+    return _remembered("diagonal", R, lambda a: not np.any(a.reshape(-1, d * d)[:, ~np.eye(d, dtype=bool).ravel()]))
 
 
 def mahalanobis_sq(z: np.ndarray, mean_z: np.ndarray, S: np.ndarray) -> np.ndarray:

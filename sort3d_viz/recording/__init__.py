@@ -180,7 +180,7 @@ class RecordingSink:
         self._trail: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
-        self._pred_centres: np.ndarray | None = None
+        self._pred_centres = np.empty((0, 3))
         self._context_size = 0  # track ids the annotation context describes so far
         self._batched = 0
         self._frame = info.first_frame if info is not None else 1
@@ -303,7 +303,6 @@ class RecordingSink:
         opt = self.options
         ids = record.predicted_ids
         n = len(ids)
-        self._pred_centres = None
         cls = self._class_ids(ids)  # colour and "#id" label come from the annotation context
         boxes = record.predicted_boxes
         centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
@@ -312,11 +311,11 @@ class RecordingSink:
         means = record.predicted_means[:, ax] if n else np.empty((0, len(ax)))
         covs = record.predicted_covariances[:, ax][:, :, ax] if n else np.empty((0, len(ax), len(ax)))
         self._add(L.COVARIANCE_2D, rr.Ellipses2D, n, centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), class_ids=cls)
+        c3, h3 = boxes_in_camera(self.camera, boxes)
+        self._pred_centres = c3  # the match lines end at these (NaN without depth)
         if len(ax) == 3:
             c, h, q = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
             self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, class_ids=cls)
-            c3, h3 = boxes_in_camera(self.camera, boxes)
-            self._pred_centres = c3
             self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)
 
     def _class_ids(self, ids: np.ndarray) -> np.ndarray:
@@ -372,7 +371,7 @@ class RecordingSink:
         names = [st.name for st in record.stages]
         labels = [f"#{t}->d{di} {names[st]} {c:.2f}" for t, di, c, st in zip(record.matched_track_ids.tolist(), dets.tolist(), record.matched_costs.tolist(), record.matched_stage.tolist())]
         self._add(L.MATCHES_2D, rr.LineStrips2D, len(rows), strips=Strips.segments(centre(p), centre(d)), colors=colours, labels=labels)
-        pred_centres = (boxes_in_camera(self.camera, record.predicted_boxes)[0] if self._pred_centres is None else self._pred_centres)[rows]
+        pred_centres = self._pred_centres[rows]
         det_centres = self._det_centres[dets]
         ok = np.isfinite(pred_centres).all(axis=1) & np.isfinite(det_centres).all(axis=1)
         self._add(L.MATCHES_3D, rr.LineStrips3D, int(ok.sum()), strips=Strips.segments(pred_centres[ok], det_centres[ok]), colors=colours[ok])

@@ -29,27 +29,28 @@ class Strips:
     @staticmethod
     def segments(starts: np.ndarray, ends: np.ndarray) -> Strips:
         """Two-point strips from ``starts[i]`` to ``ends[i]``."""
-        pts = np.stack([starts, ends], axis=1).reshape(-1, starts.shape[-1]) if len(starts) else np.empty((0, starts.shape[-1]))
-        return Strips(pts, np.full(len(starts), 2, np.int32))
+        return Strips(np.stack([starts, ends], axis=1).reshape(-1, starts.shape[-1]), np.full(len(starts), 2, np.int32))
+
+
+def _list_array(values: pa.Array, lengths: np.ndarray, arrow_type: pa.DataType) -> pa.Array:
+    """One Arrow list array of consecutive runs of ``values`` with the given ``lengths``."""
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    return pa.ListArray.from_arrays(pa.array(offsets), values, type=arrow_type)
 
 
 def _strips_array(chunks: list[Strips]) -> pa.Array:
+    """A batch of frames' strips as Rerun's 2D or 3D line-strip array."""
     dim = chunks[0].points.shape[1]
-    kind = rr.components.LineStrip2DBatch if dim == 2 else rr.components.LineStrip3DBatch
-    arrow_type = kind._ARROW_DATATYPE
+    arrow_type = (rr.components.LineStrip2DBatch if dim == 2 else rr.components.LineStrip3DBatch)._ARROW_DATATYPE
     points = np.concatenate([c.points for c in chunks]).astype(np.float32).ravel()
-    lengths = np.concatenate([c.lengths for c in chunks]).astype(np.int32)
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
     inner = pa.FixedSizeListArray.from_arrays(pa.array(points, pa.float32()), type=arrow_type.value_type)
-    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=arrow_type)
+    return _list_array(inner, np.concatenate([c.lengths for c in chunks]), arrow_type)
 
 
 def _blobs_array(blobs: list[bytes]) -> pa.Array:
     """Encoded images (bytes) as one Arrow ``list<u8>`` array: one join instead of one array per blob."""
-    lengths = np.fromiter((len(b) for b in blobs), np.int64, len(blobs))
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
     data = pa.array(np.frombuffer(b"".join(blobs), np.uint8), pa.uint8())
-    return pa.ListArray.from_arrays(pa.array(offsets), data, type=rr.components.BlobBatch._ARROW_DATATYPE)
+    return _list_array(data, np.fromiter(map(len, blobs), np.int64, len(blobs)), rr.components.BlobBatch._ARROW_DATATYPE)
 
 
 @dataclass
@@ -89,9 +90,9 @@ class ColumnBuffer:
                 elif chunks and isinstance(chunks[0], np.ndarray):
                     cols[name] = np.concatenate(chunks)
                 else:
-                    cols[name] = [v for chunk in chunks for v in chunk]
-                    if name == "blob" and all(isinstance(v, bytes) for v in cols[name]):
-                        cols[name] = _blobs_array(cols[name])
+                    flat = [v for chunk in chunks for v in chunk]
+                    # Byte strings (encoded images) become one binary list array.
+                    cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
             frames = np.array(e.frames)
             self.rec.send_columns(
                 path,
