@@ -8,6 +8,8 @@ from benchmarks.filterpy_filter import PerTrackFilterpy
 from tracker import kalman, make_tracker
 from tracker.depth import DepthModel
 from tracker.sort2d import Sort2DModel
+from tracker.tracker import Measurement
+from tracker.view import NO_VIEW
 
 from .walkers import walking_descriptors
 
@@ -25,7 +27,7 @@ def test_batched_filter_equals_filterpy_over_long_sequences():
     model = Sort2DModel()
     n_tracks, steps = 12, 300
     z0 = np.column_stack([rng.uniform(0, 700, n_tracks), rng.uniform(0, 500, n_tracks), rng.uniform(800, 9000, n_tracks), rng.uniform(0.3, 0.6, n_tracks)])
-    x, P = model.initiate(z0)
+    x, P = model.initiate(Measurement(z0, model.motion.R), np.arange(n_tracks))
     refs = [_filterpy(model, x[i], P[i]) for i in range(n_tracks)]
     for ref in refs:
         ref.Q, ref.R = model.motion.Q.copy(), model.motion.R.copy()
@@ -45,23 +47,30 @@ def test_batched_filter_equals_filterpy_over_long_sequences():
 
 
 def test_per_track_noise_matches_filterpy():
-    """The depth model's noise differs per track (height- and depth-scaled); still filterpy's numbers."""
+    """The depth model's noise differs per track and per detection (size-scaled pixels carried into
+    metres, white-noise acceleration); still filterpy's numbers."""
     rng = np.random.default_rng(3)
     model = DepthModel()
     n = 6
-    z0 = np.column_stack([rng.uniform(100, 600, n), rng.uniform(100, 400, n), rng.uniform(0.3, 0.5, n), rng.uniform(60, 250, n), rng.uniform(3, 20, n)])
-    x, P = model.initiate(z0)
+
+    def descriptors(u, v, h, z):
+        w = 0.4 * h
+        return np.column_stack([u - w / 2, v - h / 2, z - 0.2, u + w / 2, v + h / 2, z + 0.2, np.full(len(u), 0.9)])
+
+    u, v, h, z = rng.uniform(100, 600, n), rng.uniform(100, 400, n), rng.uniform(60, 250, n), rng.uniform(3, 20, n)
+    x, P = model.initiate(model.measure(descriptors(u, v, h, z), NO_VIEW), np.arange(n))
     refs = [_filterpy(model, x[i], P[i]) for i in range(n)]
     for _ in range(100):
         Q = model.process_noise(x)
         x, P = kalman.predict(x, P, model.motion.F, Q)
         for i, ref in enumerate(refs):
             ref.predict(Q=Q[i])
-        z = x[:, :5] + rng.normal(0, [3, 3, 0.01, 3, 0.3], (n, 5))
-        R = model.measurement_noise(x)
-        x, P = kalman.update(x, P, z, model.motion.H, R)
+        u, v = x[:, 0] + rng.normal(0, 3, n), x[:, 1] + rng.normal(0, 3, n)
+        meas = model.measure(descriptors(u, v, np.maximum(x[:, 3], 20) + rng.normal(0, 3, n), np.maximum(z + rng.normal(0, 0.3, n), 1.0)), NO_VIEW)
+        assert meas.R.shape == (n, model.motion.dim_z, model.motion.dim_z) and (meas.R[:, 4:, 4:] != 0).any()
+        x, P = kalman.update(x, P, meas.z, model.motion.H, meas.R)
         for i, ref in enumerate(refs):
-            ref.update(z[i].reshape(-1, 1), R=R[i])
+            ref.update(meas.z[i].reshape(-1, 1), R=meas.R[i])
     for i, ref in enumerate(refs):
         np.testing.assert_allclose(x[i], ref.x[:, 0], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(P[i], ref.P, rtol=1e-9, atol=1e-9)

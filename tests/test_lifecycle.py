@@ -38,15 +38,23 @@ def test_sort2d_deletes_after_max_age_and_records_deaths():
 
 
 def test_depth_tracker_coasts_through_an_occlusion_and_keeps_the_id():
-    t = make_tracker("depth", max_age=10)
+    t = make_tracker("depth", max_age_seconds=0.5)  # 15 frames at the default 30 fps
     seq = [[_det(100 + 5 * k)] for k in range(8)] + [[] for _ in range(6)] + [[_det(100 + 5 * k)] for k in range(14, 20)]
     ids = []
     for k, dets in enumerate(seq):
         rec = t.step(np.array(dets).reshape(-1, 7))
         ids.append(rec.output_ids.tolist())
     assert ids[1] == [] and ids[2] == [1]  # confirmed on its third detection
-    assert all(i == [] for i in ids[8:14])  # coasting tracks are not reported
-    assert ids[14] == [1]  # recovered after 6 missed frames, same id, reported at once
+    assert all(i == [] for i in ids[8:14])  # coasting tracks are not reported (nothing hides them)
+    assert ids[14] == [1]  # recovered after 6 missed frames, same id, reported at once (no other track wanted it)
+
+
+def test_depth_tracker_deletes_a_track_lost_longer_than_max_age_seconds():
+    t = make_tracker("depth", max_age_seconds=0.2, frame_rate=10.0)  # 2 frames
+    for k in range(4):
+        t.step(np.array([_det(100 + 5 * k)]))
+    reasons = [[(d.track_id, d.reason) for d in t.step(np.empty((0, 7))).deaths] for _ in range(3)]
+    assert reasons == [[], [], [(1, "max_age")]]
 
 
 def test_depth_tracker_drops_unconfirmed_tracks_on_first_miss():
@@ -75,10 +83,14 @@ def test_step_record_describes_the_decision():
         rec = t.step(np.array([_det(100 + 3 * k), _det(400 - 3 * k, z=12.0)]))
     assert rec.predicted_ids.tolist() == [1, 2]
     mean, cov = rec.prediction(2)
-    assert mean.shape == (10,) and cov.shape == (10, 10)
+    # [u, v, w, h] in the image and [x, y, z] in metres, each with a velocity
+    assert rec.state_names[:7] == ("u", "v", "w", "h", "x", "y", "z") and mean.shape == (14,) and cov.shape == (14, 14)
     assert rec.stages[0].cost.shape == (2, 2)
     assert sorted(zip(rec.matched_track_ids.tolist(), rec.matched_det_indices.tolist())) == [(1, 0), (2, 1)]
-    assert rec.state_names[rec.position_axes[2]] == "d"
+    assert sorted(zip(rec.output_ids.tolist(), rec.output_det_indices.tolist())) == [(1, 0), (2, 1)]
+    # Where each track is, in camera metres: the far one 12 m away, the near one 8 m.
+    assert rec.predicted_points.shape == (2, 3)
+    np.testing.assert_allclose(rec.predicted_points[:, 2], [8.0, 12.0], atol=0.3)
 
 
 def test_bad_descriptors_raise_a_clear_error():

@@ -1,72 +1,125 @@
-"""``depth``: the default tracker — SORT with metric depth as a first-class, honestly-noised state.
+"""``depth``: the default tracker — SORT with each person located in metres, associated by score.
 
-Why it beats the seed's variants: pixels and metres are never added together. The image part
-``[u, v, a, h]`` (centre, aspect, height) uses DeepSORT's height-proportional noise; depth ``d``
-(metres) gets its own noise model, proportional to depth as every depth source's error is, plus
-the depth spread seen inside the box (a partly hidden person's box mixes in the occluder).
-A detection's depth is read at the far end of its robust range, since what hides a person
-stands in front of them. Association runs in stages:
+The state has an image part ``[u, v, w, h]`` (box centre and size, BoT-SORT's layout and
+height-proportional noise) and, with depth, a metric part: the person's position on the ground
+plane ``[x, y]`` (feet through the frame's ground homography, as UCMCTrack) or in 3D
+``[x, y, z]`` (the box centre at its measured depth, in a world frame when the camera pose is
+known), both with velocities. A detection's pixel noise is carried into metres through the
+projection's Jacobian, so a far person is uncertain along the viewing ray and a near one is not;
+people move with white-noise acceleration in metres per second squared, whatever the frame rate.
+The acceleration noise adapts: when confident one-frame matches are less likely than the model
+says (a moving camera, a bad calibration), it grows until they are not.
 
-1. ``iou+depth`` — cost ``1 - IoU * exp(-q/2)`` where ``q`` is the normalised squared depth
-   difference (a 1-dof chi-square); pairs need IoU above a threshold *and* ``q`` inside the
-   chi-square gate, so a person passing in front of another cannot steal the other's track.
-   Tracks matched in the previous frame choose first, then the coasting ones (DeepSORT's cascade).
-2. ``mahalanobis`` — confirmed tracks that found nothing (typically coasting through an
-   occlusion, their predicted box drifted off) compete for the leftover confident detections by
-   Mahalanobis distance over the image measurement plus the depth term, chi-square gated.
+Association follows ByteTrack's use of scores, over these costs:
 
-Confirmed tracks survive ``max_age`` missed frames, so an occluded person keeps their id.
-With ``use_depth=False`` it is its own 2D twin: same motion in the image, same lifecycle.
+1. ``confirmed`` — confirmed tracks against the confident detections. With depth the cost mixes
+   ``1 - IoU`` with the metric Mahalanobis distance plus ``log det S`` (UCMCTrack's), and a pair
+   must pass the metric gate: a person crossing in front of another cannot take their track.
+2. ``low score`` — tracks matched a frame ago and still free, against the low-score detections
+   (an occluded person scores low): such boxes continue tracks, never start one.
+3. ``tentative`` — new tracks against the confident detections left, by IoU.
+4. The confident detections still left start tracks when they score high enough.
+
+Confirmed tracks survive ``max_age_seconds`` unmatched, longer while a nearer track hides them.
+With ``use_depth=False`` it is its own 2D twin: the image part alone, the same stages and lifecycle.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
-from scipy.stats import chi2
 
-from . import costs, kalman
+from . import costs
 from .assignment import gated_assignment
 from .lifecycle import LifecycleConfig
-from .motion import constant_velocity
+from .motion import acceleration_block, constant_velocity
 from .record import StageRecord
 from .sort2d import with_depth
-from .tracker import Association, Predicted
+from .tracker import Association, Measurement, Predicted
+from .view import CameraPose, View
+
+Position = Literal["ground", "camera"]
+ReportBox = Literal["filtered", "detection"]
+
+#: metric variance of a track that has not been located in metres yet
+_UNKNOWN_VAR = 1e8
+#: the camera assumed when descriptors carry depth but the frame's view has no calibrated camera:
+#: a 1000-pixel focal length, so positions are roughly metres and depth is exactly the descriptors'
+NOMINAL_CAMERA = CameraPose(np.array([[1000.0, 0.0, 0.0], [0.0, 1000.0, 0.0], [0.0, 0.0, 1.0]]))
+#: a box whose bottom lies this close to the image's bottom edge (a fraction of the image height) is cut off there
+BORDER_FRACTION = 0.005
 
 
 @dataclass(frozen=True)
 class DepthConfig:
-    """Parameters of the depth-aware tracker; defaults tuned on the synthetic scenes."""
+    """Parameters of the depth-aware tracker.
+
+    Chosen on MOT17 train with its public FRCNN detections (4 sequences); checked, unchanged, on
+    MOT15 train, MOT17 with YOLOX detections and calibrated cameras, KITTI val pedestrians and the
+    synthetic scenes. Nothing in it names a dataset: the frame rate and the depth source's noise
+    come from the sequence.
+    """
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
-    #: tracks matched last frame choose first (DeepSORT's cascade), so a coasting track cannot
-    #: take the detection of a person who is still in view
-    prioritise_recent: bool = True
-    #: confirmed tracks (recent, then coasting, then by Mahalanobis) before tentative ones
-    confirmed_first: bool = True
-    iou_threshold: float = 0.2  #: stage 1 rejects pairs with image IoU below this
-    depth_gate_confidence: float = 0.99  #: chi-square (1 dof) confidence of the depth gate
-    mahalanobis_gate_confidence: float = 0.90  #: chi-square confidence of the stage 2 gate
-    #: only detections this confident may re-acquire a coasting track in the Mahalanobis stage
-    #: (ByteTrack's high-score threshold): a stray low-score box must not capture a lost identity
-    recovery_min_score: float = 0.6
-    max_age: int = 15  #: frames a confirmed track may miss in the open before deletion
-    #: frames a confirmed track may coast while a nearer matched track covers it (depth order
-    #: tells who hides whom); the 2D twin has no depth order and uses ``max_age`` only
-    max_age_occluded: int = 30
+    #: where the metric part lives: ``camera`` (3D from the descriptors' depth, through the frame's camera
+    #: or a nominal one) or ``ground`` (feet through the frame's ground plane; without one, image only)
+    position: Position = "camera"
+    frame_rate: float = 30.0  #: frames per second of the sequence (sets time-based limits and noise)
+    high_score: float = 0.6  #: detections at least this confident associate first (ByteTrack)
+    low_score: float = 0.1  #: detections below this are ignored; between the two they only continue tracks
+    birth_score: float = 0.7  #: an unmatched detection starts a track only when at least this confident
+    iou_threshold: float = 0.2  #: confirmed stage, image cost only: pairs need this IoU
+    low_score_iou_threshold: float = 0.5  #: low-score stage: pairs need this IoU
+    tentative_iou_threshold: float = 0.3  #: tentative stage: pairs need this IoU
+    #: coasting tracks still unmatched then try the confident detections left against the box they were
+    #: last seen with (OC-SORT's recovery), pairs needing this IoU; ``None``: no such stage
+    recovery_iou_threshold: float | None = 0.3
+    #: in that stage, pairs judged in metres need this IoU with the last-seen box
+    recovery_metric_min_iou: float = 0.0
+    #: metric gate on squared Mahalanobis distance plus ``log det S`` (UCMCTrack's threshold)
+    metric_gate: float = 10.0
+    metric_weight: float = 0.7  #: share of the metric term in a pair's cost (the rest is ``1 - IoU``)
+    metric_min_iou: float = 0.2  #: pairs judged in metres still need this image IoU
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed
-    std_position: float = 1.0 / 20.0  #: position noise as a fraction of box height
-    std_velocity: float = 1.0 / 160.0  #: velocity noise as a fraction of box height
-    depth_noise_relative: float = 0.05  #: depth measurement std as a fraction of depth
-    depth_noise_absolute: float = 0.10  #: depth measurement std floor, metres
-    depth_process_std: float = 0.05  #: depth random walk per frame, metres
-    depth_velocity_std: float = 0.02  #: depth velocity random walk per frame, metres/frame
-    #: where in a detection's depth range [z_min, z_max] the person is taken to be: 0.5 is the
-    #: centre; towards 1 favours the far side, since what hides part of a person stands in front
-    depth_reference: float = 1.0
-    #: how much the depth spread inside a box (occluder and person mixed) adds to its depth variance
-    depth_spread_weight: float = 1.0
+    #: a track found again after missing is reported once matched this many frames running (as OC-SORT)
+    report_after_gap: int = 2
+    #: a track hidden behind a nearer matched one is still reported at its prediction this long (0: never)
+    report_hidden_seconds: float = 0.2
+    max_age_seconds: float = 1.5  #: a confirmed track may go unmatched this long in the open
+    #: and this long while a nearer matched track covers it (depth order tells who hides whom)
+    max_age_occluded_seconds: float = 3.0
+    std_position: float = 1.0 / 20.0  #: image position noise as a fraction of box size
+    std_velocity: float = 1.0 / 160.0  #: image velocity noise as a fraction of box size
+    acceleration_std: float = 1.0  #: metres per second squared: how abruptly people change speed
+    initial_speed_std: float = 0.3  #: metres per second: a new track's speed uncertainty
+    #: how fast the acceleration noise follows confident matches that fit worse than it predicts (0: fixed)
+    noise_adaptation: float = 0.3
+    max_noise_scale: float = 1e4  #: the adaptive acceleration variance grows at most this many times
+
+    foot_noise: float = 0.05  #: pixel noise of a box's foot (or centre) point, as a fraction of its height
+    depth_noise_relative: float = 0.05  #: measured depth's std as a fraction of depth (the depth source's)
+    depth_noise_absolute: float = 0.10  #: measured depth's std floor, metres
+    #: where in a detection's depth range [z_min, z_max] the person is taken to be (1: far side,
+    #: since what hides part of a person stands in front of them)
+    depth_reference: float = 0.5
+    depth_spread_weight: float = 1.0  #: how much the depth spread inside a box adds to its depth variance
+    report_box: ReportBox = "filtered"  #: report the track's filtered box or the matched detection's
+    #: a track found again after coasting is re-filtered through the gap from a straight-line path
+    #: between its last and new detections (OC-SORT), so coasting does not leave its velocity wrong
+    reupdate_after_gap: bool = True
+
+    def __post_init__(self) -> None:
+        if self.position not in ("ground", "camera"):
+            raise ValueError(f"position must be 'ground' or 'camera', got {self.position!r}")
+        if self.report_box not in ("filtered", "detection"):
+            raise ValueError(f"report_box must be 'filtered' or 'detection', got {self.report_box!r}")
+        if not self.low_score <= self.high_score <= self.birth_score:
+            raise ValueError("scores must satisfy low_score <= high_score <= birth_score")
+        if self.frame_rate <= 0:
+            raise ValueError("frame_rate must be positive")
 
 
 class DepthModel:
@@ -74,39 +127,41 @@ class DepthModel:
 
     def __init__(self, config: DepthConfig = DepthConfig()) -> None:
         self.config = config
-        self.uses_depth = config.use_depth
-        measured = ["u", "v", "a", "h"] + (["d"] if config.use_depth else [])
-        self.position_names = ("u", "v", "d") if config.use_depth else ("u", "v")
+        c = config
+        self.uses_depth = c.use_depth
+        self.reupdate_after_gap = c.reupdate_after_gap
+        self.metric_dim = (2 if c.position == "ground" else 3) if c.use_depth else 0
+        metric = ["x", "y", "z"][: self.metric_dim]
+        measured = ["u", "v", "w", "h"] + metric
+        self.position_names = ("u", "v")
         ones = {name: 1.0 for name in measured + ["v" + m for m in measured]}
-        # Noise here is per track (it scales with box height and depth); the builder's
-        # unit matrices only fix the structure.
-        self.motion = constant_velocity(measured, measured, measurement_var=ones, process_var=ones, initial_var=ones)
-        self.lifecycle = LifecycleConfig(
-            max_age=config.max_age, min_hits=config.min_hits, report_rule="confirmed", max_age_tentative=0,
-            max_age_occluded=config.max_age_occluded if config.use_depth else None,
+        # Image noise is per track (it scales with box size) and metric noise is white-noise
+        # acceleration; the builder's unit matrices fix the structure.
+        self.motion = constant_velocity(
+            measured, measured, measurement_var=ones, process_var=ones, initial_var=ones,
+            acceleration_var={m: 1.0 for m in metric},
         )
         self.dim_z = len(measured)
-        self.depth_gate = float(chi2.ppf(config.depth_gate_confidence, 1))
-        self.mahalanobis_gate = float(chi2.ppf(config.mahalanobis_gate_confidence, self.dim_z))
+        fps = c.frame_rate
+        self.lifecycle = LifecycleConfig(
+            max_age=max(1, round(c.max_age_seconds * fps)), min_hits=c.min_hits, report_rule="confirmed",
+            max_age_tentative=0,
+            max_age_occluded=max(1, round(c.max_age_occluded_seconds * fps)) if c.use_depth else None,
+            report_after_gap=c.report_after_gap,
+            report_hidden=round(c.report_hidden_seconds * fps) if c.use_depth else 0,
+        )
+        dt = 1.0 / fps
+        # Per-frame units: velocities in metres per frame, so the acceleration variance is per frame^4.
+        self._acc_var = (c.acceleration_std * dt * dt) ** 2
+        self._speed_var = (c.initial_speed_std * dt) ** 2
+        self.noise_scale = 1.0  #: current multiplier of the acceleration variance (adaptive)
+        self._m = slice(4, 4 + self.metric_dim)  #: metric block of the measurement
+        self._vm = slice(self.dim_z + 4, self.dim_z + 4 + self.metric_dim)  #: its velocities
+        self._median_chi2 = {1: 0.455, 2: 1.386, 3: 2.366}
 
     # -- noise -----------------------------------------------------------------------------
-    def _depth_std(self, d: np.ndarray) -> np.ndarray:
-        return self.config.depth_noise_relative * np.abs(d) + self.config.depth_noise_absolute
-
-    def _det_depth(self, dets: np.ndarray) -> np.ndarray:
-        """Depth of a detection from its descriptor range (see ``DepthConfig.depth_reference``)."""
-        w = self.config.depth_reference
-        return (1.0 - w) * dets[:, 2] + w * dets[:, 5]
-
-    def _det_depth_var(self, dets: np.ndarray) -> np.ndarray:
-        """Depth variance of detections: the source's noise plus the spread seen inside the box.
-
-        A partly occluded person's box mixes their depth with the occluder's; the wide range
-        that results makes that depth count for little instead of dragging the track forward.
-        """
-        d = self._det_depth(dets)
-        spread = (dets[:, 5] - dets[:, 2]) / 2.0
-        return self._depth_std(d) ** 2 + self.config.depth_spread_weight * spread**2
+    def _image_std(self, w: np.ndarray, h: np.ndarray, factor: float) -> list[np.ndarray]:
+        return [factor * w, factor * h, factor * w, factor * h]
 
     def _diag(self, stds: list[np.ndarray]) -> np.ndarray:
         s = np.stack(stds, axis=1) ** 2
@@ -115,186 +170,317 @@ class DepthModel:
         out[:, idx, idx] = s
         return out
 
-    def measurement_noise(self, x: np.ndarray, dets: np.ndarray | None = None) -> np.ndarray:
-        """Per-track R; with ``dets`` the depth part is each detection's own (spread-aware) variance."""
-        c, h = self.config, x[:, 3]
-        p = c.std_position * h
-        stds = [p, p, np.full_like(h, 1e-1), p]
-        if c.use_depth:
-            stds.append(self._depth_std(x[:, 4]) if dets is None else np.sqrt(self._det_depth_var(dets)))
-        return self._diag(stds)
-
     def process_noise(self, x: np.ndarray) -> np.ndarray:
-        c, h = self.config, x[:, 3]
-        p, v = c.std_position * h, c.std_velocity * h
-        pos = [p, p, np.full_like(h, 1e-2), p]
-        vel = [v, v, np.full_like(h, 1e-5), v]
-        if c.use_depth:
-            pos.append(np.full_like(h, c.depth_process_std))
-            vel.append(np.full_like(h, c.depth_velocity_std))
-        return self._diag(pos + vel)
+        c = self.config
+        w, h = x[:, 2], x[:, 3]
+        k = self.metric_dim
+        Q = self._diag(self._image_std(w, h, c.std_position) + [np.zeros_like(h)] * k
+                       + self._image_std(w, h, c.std_velocity) + [np.zeros_like(h)] * k)
+        if k:
+            block = acceleration_block(self._acc_var * self.noise_scale)
+            for a in range(k):
+                i, j = 4 + a, self.dim_z + 4 + a
+                Q[:, i, i], Q[:, i, j], Q[:, j, i], Q[:, j, j] = block[0, 0], block[0, 1], block[1, 0], block[1, 1]
+        return Q
 
-    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        c, h = self.config, z[:, 3]
-        x0 = np.zeros((len(z), self.motion.dim_x))
-        x0[:, : self.dim_z] = z
-        p, v = 2 * c.std_position * h, 10 * c.std_velocity * h
-        pos = [p, p, np.full_like(h, 1e-2), p]
-        vel = [v, v, np.full_like(h, 1e-5), v]
-        if c.use_depth:
-            pos.append(2 * self._depth_std(z[:, 4]))
-            vel.append(np.full_like(h, 10 * c.depth_velocity_std))
-        return x0, self._diag(pos + vel)
+    def _det_depth(self, dets: np.ndarray) -> np.ndarray:
+        w = self.config.depth_reference
+        return (1.0 - w) * dets[:, 2] + w * dets[:, 5]
 
-    # -- geometry --------------------------------------------------------------------------
-    def measure(self, dets: np.ndarray) -> np.ndarray:
+    def _det_depth_var(self, dets: np.ndarray) -> np.ndarray:
+        """The depth source's noise plus the spread seen inside the box (a partly hidden person mixes in the occluder)."""
+        c = self.config
+        d = self._det_depth(dets)
+        spread = (dets[:, 5] - dets[:, 2]) / 2.0
+        return (c.depth_noise_relative * np.abs(d) + c.depth_noise_absolute) ** 2 + c.depth_spread_weight * spread**2
+
+    # -- measurement -----------------------------------------------------------------------
+    def measure(self, dets: np.ndarray, view: View) -> Measurement:
+        c, m, k = self.config, len(dets), self.metric_dim
         w = dets[:, 3] - dets[:, 0]
         h = dets[:, 4] - dets[:, 1]
-        cols = [(dets[:, 0] + dets[:, 3]) / 2.0, (dets[:, 1] + dets[:, 4]) / 2.0, w / h, h]
-        if self.config.use_depth:
-            cols.append(self._det_depth(dets))
-        return np.stack(cols, axis=1) if len(dets) else np.empty((0, self.dim_z))
+        u = (dets[:, 0] + dets[:, 3]) / 2.0
+        z = np.full((m, self.dim_z), np.nan)
+        z[:, 0], z[:, 1], z[:, 2], z[:, 3] = u, (dets[:, 1] + dets[:, 4]) / 2.0, w, h
+        R = np.zeros((m, self.dim_z, self.dim_z))
+        idx = np.arange(4)
+        R[:, idx, idx] = np.stack(self._image_std(w, h, c.std_position), axis=1) ** 2
+        if k and m:
+            R[:, self._m, self._m] = np.eye(k)  # a placeholder where the position stays unknown (NaN in z)
+            pos, cov = self._locate(dets, u, h, view)
+            if pos is not None:
+                known = np.isfinite(pos).all(axis=1)
+                z[known, self._m] = pos[known]
+                R[known, self._m, self._m] = cov[known]
+        return Measurement(z, R)
+
+    def _locate(self, dets: np.ndarray, u: np.ndarray, h: np.ndarray, view: View) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Metric positions ``(M, k)`` and covariances of detections in this view (None: it cannot tell)."""
+        c = self.config
+        var_px = (c.foot_noise * h) ** 2
+        if c.position == "ground":
+            if view.ground is None:
+                return None, None
+            cov = np.zeros((len(u), 2, 2))
+            cov[:, 0, 0] = cov[:, 1, 1] = var_px
+            pos, cov, _ = view.ground.locate(u, dets[:, 4], cov)
+            if view.image_size is not None:
+                # A box cut off by the image's bottom edge does not show where the feet are.
+                height = view.image_size[1]
+                cut = np.abs(dets[:, 4] - height) <= BORDER_FRACTION * height
+                pos[cut] = np.nan
+            return pos, cov
+        v = (dets[:, 1] + dets[:, 4]) / 2.0
+        pos, cov, _ = (view.camera or NOMINAL_CAMERA).locate(u, v, self._det_depth(dets), var_px, var_px, self._det_depth_var(dets))
+        return pos, cov
+
+    def initiate(self, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c, k = self.config, self.metric_dim
+        z = meas.z[cols]
+        w, h = z[:, 2], z[:, 3]
+        x0 = np.zeros((len(z), self.motion.dim_x))
+        x0[:, : self.dim_z] = np.nan_to_num(z)
+        P0 = self._diag(self._image_std(w, h, 2 * c.std_position) + [np.ones_like(h)] * k
+                        + self._image_std(w, h, 10 * c.std_velocity) + [np.ones_like(h)] * k)
+        if k:
+            R = meas.noise(cols)
+            known = np.isfinite(z[:, self._m]).all(axis=1)
+            P0[:, self._m, self._m] = np.where(known[:, None, None], R[:, self._m, self._m], _UNKNOWN_VAR * np.eye(k))
+            P0[:, self._vm, self._vm] = self._speed_var * np.eye(k)
+        return x0, P0
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
-        """Stop a shrinking box from reaching a non-positive height."""
+        """Stop a shrinking box from reaching a non-positive size."""
         x = x.copy()
-        vh = self.dim_z + 3
-        x[x[:, 3] + x[:, vh] <= 1.0, vh] = 0.0
+        for q in (2, 3):
+            vq = self.dim_z + q
+            x[x[:, q] + x[:, vq] <= 1.0, vq] = 0.0
         return x
 
-    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
-        w = x[:, 2] * x[:, 3]
-        b = np.stack([x[:, 0] - w / 2, x[:, 1] - x[:, 3] / 2, x[:, 0] + w / 2, x[:, 1] + x[:, 3] / 2], axis=1)
-        if not self.config.use_depth:
-            nan = np.full(len(x), np.nan)
-            return with_depth(b, nan, nan)
+    # -- camera motion ---------------------------------------------------------------------
+    def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
+        """Carry predictions along with the camera: the image motion (GMC) and, in 3D, the camera pose."""
+        k = self.metric_dim
+        if view.image_motion is not None and len(x):
+            A, t = view.image_motion[:, :2], view.image_motion[:, 2]
+            scale = math.sqrt(abs(np.linalg.det(A)))
+            T = np.eye(self.motion.dim_x)
+            for base in (0, self.dim_z):  # centre and its velocity turn with the image; sizes scale
+                T[base:base + 2, base:base + 2] = A
+                T[base + 2, base + 2] = T[base + 3, base + 3] = scale
+            x = x @ T.T
+            x[:, :2] += t
+            P = T @ P @ T.T
+            if k and self.config.position == "ground" and view.ground is not None:
+                x, P = self._warp_ground(x, P, view, A, t)
+        if k and self.config.position == "camera" and view.camera is not None and len(x):
+            # The image box goes where its 3D position projects: the camera may have moved.
+            known = np.flatnonzero(P[:, 4, 4] < _UNKNOWN_VAR / 10)
+            if len(known):
+                uv, depth = view.camera.project(x[known][:, self._m])
+                ok = np.isfinite(uv).all(axis=1) & (depth > 0)
+                rows = known[ok]
+                x = x.copy()
+                x[rows, 0:2] = uv[ok]
+                x[rows, self.dim_z:self.dim_z + 2] = 0.0
+        return x, P
+
+    def _warp_ground(self, x: np.ndarray, P: np.ndarray, view: View, A: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Move ground positions by the image motion (project the feet, warp, locate again), as UCMCTrack does."""
+        g = view.ground
+        known = np.flatnonzero(P[:, 4, 4] < _UNKNOWN_VAR / 10)
+        if len(known) == 0:
+            return x, P
+        xy = x[known][:, self._m]
+        uv, depth = g.project(xy)
+        uv2 = uv @ A.T + t
+        new, _, ok = g.locate(uv2[:, 0], uv2[:, 1], np.zeros((len(uv2), 2, 2)))
+        ok &= np.isfinite(uv).all(axis=1) & (depth > 0)
+        rows = known[ok]
+        if len(rows) == 0:
+            return x, P
+        J = np.linalg.inv(g.project_jacobian(new[ok])) @ A[None] @ g.project_jacobian(xy[ok])  # d(new)/d(old)
+        T = np.repeat(np.eye(self.motion.dim_x)[None], len(rows), axis=0)
+        T[:, self._m, self._m] = J
+        T[:, self._vm, self._vm] = J
+        x = x.copy()
+        x[rows, self._vm] = np.einsum("nij,nj->ni", J, x[rows, self._vm])
+        x[rows, self._m] = new[ok]
+        P = P.copy()
+        P[rows] = T @ P[rows] @ np.swapaxes(T, 1, 2)
+        return x, P
+
+    # -- geometry --------------------------------------------------------------------------
+    def _image_boxes(self, x: np.ndarray) -> np.ndarray:
+        w, h = x[:, 2], x[:, 3]
+        return np.stack([x[:, 0] - w / 2, x[:, 1] - h / 2, x[:, 0] + w / 2, x[:, 1] + h / 2], axis=1)
+
+    def camera_depth(self, x: np.ndarray, view: View) -> np.ndarray:
+        """Each track's distance along the optical axis, NaN where unknown."""
+        out = np.full(len(x), np.nan)
+        if not self.metric_dim:
+            return out
+        pos = x[:, self._m]
+        if self.config.position == "ground" and view.ground is not None:
+            out = view.ground.depth(pos)
+        elif self.config.position == "camera":
+            out = (view.camera or NOMINAL_CAMERA).depth(pos)
+        return out
+
+    def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None:
+        """Each track's metric position and covariance in camera metres, for a debugger to draw (None: unknown)."""
+        if not self.metric_dim:
+            return None
+        m = self._m
+        pos, cov = x[:, m], P[:, m, m]
+        out = None
+        if self.config.position == "ground" and view.ground is not None:
+            out = view.ground.to_camera(pos, cov)
+        elif self.config.position == "camera":
+            out = (view.camera or NOMINAL_CAMERA).to_camera(pos, cov)
+        if out is not None:
+            unknown = P[:, 4, 4] >= _UNKNOWN_VAR / 10
+            out[0][unknown] = np.nan
+        return out
+
+    def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
+        b = self._image_boxes(x)
+        d = self.camera_depth(x, view)
         half = (last_dets[:, 5] - last_dets[:, 2]) / 2.0
         half = np.where(np.isfinite(half), half, 0.25)
-        return with_depth(b, x[:, 4] - half, x[:, 4] + half)
+        return with_depth(b, d - half, d + half)
 
-    def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray) -> np.ndarray:
+    def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
+        boxes = self.boxes(x, last_dets, view)
+        if self.config.report_box == "detection":
+            boxes[:, [0, 1, 3, 4]] = last_dets[:, [0, 1, 3, 4]]
+        return boxes
+
+    def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:
         """Which missed tracks are hidden: half their predicted box covered by a matched track nearer by 0.5 m."""
-        if not self.config.use_depth or len(matched) == 0:
+        if not self.uses_depth or len(matched) == 0:
             return np.zeros(len(missed), bool)
-        boxes = self.boxes(x, last_dets)
-        a, b = boxes[missed][:, [0, 1, 3, 4]], boxes[matched][:, [0, 1, 3, 4]]
+        a, b = self._image_boxes(x[missed]), self._image_boxes(x[matched])
+        depth = self.camera_depth(x, view)
         w = np.maximum(0, np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]))
         h = np.maximum(0, np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]))
         cover = w * h / np.maximum((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]), 1e-9)[:, None]
-        nearer = x[matched, 4][None, :] < x[missed, 4][:, None] - 0.5
+        nearer = depth[matched][None, :] < depth[missed][:, None] - 0.5
         return ((cover >= 0.5) & nearer).any(axis=1)
 
     # -- association -----------------------------------------------------------------------
-    def _stage(self, name: str, label: str, gate: str, pred: Predicted, rows: np.ndarray, cols: np.ndarray,
-               cost: np.ndarray, allowed: np.ndarray) -> tuple[StageRecord, np.ndarray, np.ndarray]:
-        """Assign ``rows`` (tracks) to ``cols`` (detections) on the given sub-matrices; returns the record and pairs."""
-        a = gated_assignment(cost, allowed)
-        record = StageRecord(name, label, pred.ids[rows], cols, cost, allowed, gate,
-                             pred.ids[rows[a.track_rows]], cols[a.det_cols], cost[a.track_rows, a.det_cols])
-        return record, rows[a.track_rows], cols[a.det_cols]
+    def _metric_cost(self, pred: Predicted, rows: np.ndarray, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Squared Mahalanobis distance, ``log det S`` and which pairs both have a metric position, ``(N, M)`` each."""
+        m = self._m
+        known_t = pred.P[rows, 4, 4] < _UNKNOWN_VAR / 10
+        known_d = np.isfinite(meas.z[cols][:, m]).all(axis=1)
+        valid = known_t[:, None] & known_d[None, :]
+        shape = (len(rows), len(cols))
+        if not valid.any():
+            return np.zeros(shape), np.zeros(shape), valid
+        mean = pred.x[rows][:, m]
+        S = pred.P[rows][:, m, m][:, None] + meas.noise(cols)[:, m, m][None]  # (N, M, k, k)
+        diff = np.nan_to_num(meas.z[cols][:, m])[None, :, :] - mean[:, None, :]
+        S = np.where(valid[:, :, None, None], S, np.eye(self.metric_dim))
+        L = np.linalg.cholesky(S)
+        sol = np.linalg.solve(L, diff[..., None])[..., 0]
+        d2 = np.sum(sol * sol, axis=-1)
+        logdet = 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)
+        return d2, logdet, valid
 
-    def _overlap_costs(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cost ``1 - IoU [* exp(-q/2)]`` and gate of every track/detection pair, ``(N, M)`` each.
-
-        Pairs whose boxes do not overlap along x have IoU 0, so cost 1 and outside the gate; with
-        many boxes only the overlapping pairs are scored (the same matrices as scoring them all).
-        """
+    def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
+               iou_threshold: float, boxes: np.ndarray | None = None, metric_min_iou: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``."""
         c = self.config
-        tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
-        shape = (len(tracks), len(boxes))
-        dense = shape[0] * shape[1] <= costs.SPARSE_PAIRS or c.iou_threshold <= 0
-        # Every pair (index arrays that broadcast to N x M) or only the candidates (flat).
-        rows, cols = (np.arange(shape[0])[:, None], np.arange(shape[1])[None, :]) if dense else costs.iou_2d_candidates(tracks, boxes)
-        sim = costs.iou_2d_pairs(tracks[rows], boxes[cols])
-        ok = sim >= c.iou_threshold
-        if c.use_depth:
-            q = costs.depth_consistency(pred.x[:, 4], pred.P[:, 4, 4], z[:, 4], self._det_depth_var(dets), rows, cols)
-            ok &= q <= self.depth_gate
-            sim = sim * np.exp(-0.5 * q)
-        if dense:
-            return 1.0 - sim, ok
-        cost = np.ones(shape)
-        cost[rows, cols] = 1.0 - sim
-        allowed = np.zeros(shape, bool)
-        allowed[rows, cols] = ok
+        boxes = pred.boxes if boxes is None else boxes
+        iou = costs.iou_2d(boxes[rows][:, [0, 1, 3, 4]], dets[cols][:, [0, 1, 3, 4]])
+        cost, allowed = 1.0 - iou, iou >= iou_threshold
+        if self.metric_dim and len(rows) and len(cols):
+            d2, logdet, valid = self._metric_cost(pred, rows, meas, cols)
+            dist = d2 + logdet
+            g = c.metric_gate
+            hybrid = (1.0 - c.metric_weight) * (1.0 - iou) + c.metric_weight * np.clip(dist, -g, g) / g
+            cost = np.where(valid, hybrid, cost)
+            min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
+            allowed = np.where(valid, (dist <= g) & (iou >= min_iou), allowed)
         return cost, allowed
 
-    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+    def _label(self) -> str:
+        """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
+        if self.metric_dim:
+            c = self.config
+            return f"{1 - c.metric_weight:g}(1 - IoU) + {c.metric_weight:g} d/{c.metric_gate:g}, d = Mahalanobis^2 + log det S in metres"
+        return "1 - IoU"
+
+    def _gate(self, iou_threshold: float, metric_min_iou: float | None) -> str:
+        """The gate of a stage, as the debugger shows it."""
+        if not self.metric_dim:
+            return f"IoU >= {iou_threshold:g}"
+        c = self.config
+        min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
+        return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}; not located: IoU >= {iou_threshold:g}"
+
+    def _adapt_noise(self, pred: Predicted, rows: np.ndarray, meas: Measurement, cols: np.ndarray, iou: np.ndarray) -> None:
+        """Scale the acceleration noise so confident one-frame matches fit as well as the model says."""
+        c = self.config
+        if not self.metric_dim or c.noise_adaptation <= 0 or len(rows) == 0:
+            return
+        sure = (pred.time_since_update[rows] == 1) & (iou >= 0.5)
+        if not sure.any():
+            return
+        r, k = rows[sure], cols[sure]
+        d2, _, valid = self._metric_cost(pred, r, meas, k)
+        nis = np.diagonal(d2)[np.diagonal(valid)]
+        expected = self._median_chi2[self.metric_dim]
+        for v in nis:  # multiplicative steps towards the expected value, one per match
+            self.noise_scale = float(np.clip(self.noise_scale * (min(v, 50.0) / expected) ** c.noise_adaptation, 1.0, c.max_noise_scale))
+
+    def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
         c = self.config
         n, m = len(pred.ids), len(dets)
-        gate, label, name = f"IoU >= {c.iou_threshold:g}", "1 - IoU", "iou"
-        if c.use_depth:
-            gate += f" and depth chi2 <= {self.depth_gate:.2f}"
-            label, name = "1 - IoU * exp(-q/2)", "iou+depth"
-        cost, allowed = self._overlap_costs(pred, dets, z)
-
-        stages, rows_out, cols_out, costs_out, stage_of = [], [], [], [], []
+        label = self._label()
+        score = dets[:, 6]
+        high = score >= c.high_score
+        low = (score >= c.low_score) & ~high
         free = np.ones(m, dtype=bool)
         taken = np.zeros(n, dtype=bool)
+        stages: list[StageRecord] = []
+        rows_out, cols_out, costs_out, stage_of, contested = [], [], [], [], []
 
-        def keep(record: StageRecord, r: np.ndarray, k: np.ndarray) -> None:
+        def stage(name: str, rows: np.ndarray, cols: np.ndarray, iou_threshold: float, boxes: np.ndarray | None = None,
+                  metric_min_iou: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+            cost, allowed = self._costs(pred, rows, dets, meas, cols, iou_threshold, boxes, metric_min_iou)
+            a = gated_assignment(cost, allowed)
+            r, k = rows[a.track_rows], cols[a.det_cols]
+            # Another track was in the gate of the same detection, or this track had another detection in its gate.
+            contested.append((allowed.sum(axis=0)[a.det_cols] > 1) | (allowed.sum(axis=1)[a.track_rows] > 1))
+            matched = cost[a.track_rows, a.det_cols]
             stage_of.append(np.full(len(r), len(stages), np.int64))
-            stages.append(record)
+            stages.append(StageRecord(name, label, pred.ids[rows], cols, cost, allowed, self._gate(iou_threshold, metric_min_iou),
+                                      pred.ids[r], k, matched))
             rows_out.append(r)
             cols_out.append(k)
-            costs_out.append(record.matched_costs)
+            costs_out.append(matched)
             free[k] = False
             taken[r] = True
+            return r, k
 
-        def overlap_stage(stage_name: str, rows: np.ndarray) -> None:
-            cols = np.flatnonzero(free)
-            keep(*self._stage(stage_name, label, gate, pred, rows, cols, _sub(cost, rows, cols), _sub(allowed, rows, cols)))
-
-        def recovery_stage() -> None:
-            # Confirmed tracks still unmatched (their predicted box has usually drifted during an
-            # occlusion) against the confident detections left, by Mahalanobis distance.
-            rows = np.flatnonzero(~taken & pred.confirmed)
-            cols = np.flatnonzero(free & (dets[:, 6] >= c.recovery_min_score))
-            if len(rows) == 0 or len(cols) == 0:
-                empty = np.zeros((len(rows), len(cols)))
-                keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
-                                  pred, rows, cols, empty, empty.astype(bool)))
-                return
-            k = 4  # image part of the measurement: u, v, a, h
-            R_img = self.measurement_noise(pred.x[rows])[:, :k, :k]
-            mean_z, S = kalman.project(pred.x[rows], pred.P[rows], self.motion.H[:k], R_img)
-            d2 = kalman.mahalanobis_sq(z[cols, :k], mean_z, S)
-            if c.use_depth:
-                # The depth term uses each detection's own variance, so a box whose depth is mixed
-                # with an occluder's weighs little, while a clean depth still separates people.
-                d2 = d2 + costs.depth_consistency(pred.x[rows, 4], pred.P[rows, 4, 4], z[cols, 4], self._det_depth_var(dets[cols]))
-            keep(*self._stage("mahalanobis", "squared Mahalanobis distance", f"d2 <= {self.mahalanobis_gate:.2f}",
-                              pred, rows, cols, d2, d2 <= self.mahalanobis_gate))
-
-        recent = pred.time_since_update <= 1
-        if c.confirmed_first:
-            # Known people first: a person coming back from an occlusion is offered to their old
-            # track before a tentative track born from their first re-detection can take them.
-            overlap_stage(f"{name} recent", np.flatnonzero(recent & pred.confirmed))
-            overlap_stage(f"{name} coasting", np.flatnonzero(~recent & pred.confirmed))
-            recovery_stage()
-            overlap_stage(f"{name} tentative", np.flatnonzero(~pred.confirmed))
-        elif c.prioritise_recent:
-            overlap_stage(f"{name} recent", np.flatnonzero(recent))
-            overlap_stage(f"{name} coasting", np.flatnonzero(~recent))
-            recovery_stage()
-        else:
-            overlap_stage(name, np.arange(n))
-            recovery_stage()
+        r, k = stage("confirmed", np.flatnonzero(pred.confirmed), np.flatnonzero(high), c.iou_threshold)
+        if len(r):
+            iou = costs.iou_2d_pairs(pred.boxes[r][:, [0, 1, 3, 4]], dets[k][:, [0, 1, 3, 4]])
+            self._adapt_noise(pred, r, meas, k, iou)
+        recent = pred.confirmed & ~taken & (pred.time_since_update <= 1)
+        stage("low score", np.flatnonzero(recent), np.flatnonzero(low & free), c.low_score_iou_threshold)
+        if c.recovery_iou_threshold is not None and pred.last_boxes is not None:
+            lost = pred.confirmed & ~taken & (pred.time_since_update > 1)
+            stage("last seen", np.flatnonzero(lost), np.flatnonzero(high & free), c.recovery_iou_threshold, pred.last_boxes,
+                  c.recovery_metric_min_iou)
+        stage("tentative", np.flatnonzero(~pred.confirmed), np.flatnonzero(high & free), c.tentative_iou_threshold)
+        unmatched = np.flatnonzero(free & (score >= c.low_score))
+        births = np.flatnonzero(free & (score >= c.birth_score))
         return Association(
             tuple(stages), np.concatenate(rows_out), np.concatenate(cols_out), np.concatenate(costs_out),
-            np.concatenate(stage_of), np.flatnonzero(free),
+            np.concatenate(stage_of), unmatched, births=births, contested=np.concatenate(contested),
+            diagnostics={"motion_noise_scale": self.noise_scale} if self.metric_dim else None,
         )
 
-
-def _sub(matrix: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """``matrix[np.ix_(rows, cols)]`` for ascending index arrays, taken one axis at a time.
-
-    An axis whose indices are all of it is not copied (the first stage usually sees every
-    detection), which matters when the matrices are large.
-    """
-    if len(rows) != matrix.shape[0]:
-        matrix = matrix.take(rows, axis=0)
-    if len(cols) != matrix.shape[1]:
-        matrix = matrix.take(cols, axis=1)
-    return matrix

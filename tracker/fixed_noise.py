@@ -4,18 +4,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from .tracker import Measurement
+
 from .lifecycle import LifecycleConfig
 from .motion import MotionModel
+from .view import View
 
 
 class FixedNoiseModel:
-    """Q, R and P0 are the motion model's own, the same for every track (as in the original SORT)."""
+    """Q, R and P0 are the motion model's own, the same for every track (as in the original SORT).
+
+    These models work in the image alone: a frame's ``View`` changes nothing for them.
+    """
 
     motion: MotionModel
     lifecycle: LifecycleConfig
 
-    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def measure_z(self, dets: np.ndarray) -> np.ndarray:
+        """The measurement vector of each detection (each model defines it)."""
+        raise NotImplementedError
+
+    def measure(self, dets: np.ndarray, view: View) -> Measurement:
+        return Measurement(self.measure_z(dets), self.motion.R)
+
+    def initiate(self, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """New tracks start at their measurement with zero velocity."""
+        z = meas.z[cols]
         x0 = np.zeros((len(z), self.motion.dim_x))
         x0[:, : z.shape[1]] = z
         return x0, np.repeat(self.motion.P0[None], len(z), axis=0)
@@ -23,8 +37,18 @@ class FixedNoiseModel:
     def process_noise(self, x: np.ndarray) -> np.ndarray:
         return self.motion.Q
 
-    def measurement_noise(self, x: np.ndarray, dets: np.ndarray) -> np.ndarray:
-        return self.motion.R
-
     def before_predict(self, x: np.ndarray) -> np.ndarray:
         return x
+
+    def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
+        return x, P
+
+    def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
+        return self.image_boxes(x, last_dets)
+
+    def image_boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+        """Descriptor boxes ``(N, 6)`` of states (each model defines it)."""
+        raise NotImplementedError
+
+    def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
+        return self.image_boxes(x, last_dets)

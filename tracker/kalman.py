@@ -77,6 +77,28 @@ def update(
     return x_new, P_new
 
 
+#: variance given to a measurement component that was not observed (its prior mean stands in)
+UNOBSERVED_VAR = 1e12
+
+
+def unobserved_as_prior(z: np.ndarray, R: np.ndarray, prior_z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Measurements ``z (N, m)`` whose NaN components are replaced by the prior ``H x`` with no weight.
+
+    A component that was not seen (a foot above the horizon, a pixel without depth) then leaves
+    the state as it was, while the seen ones update it as usual. ``R`` comes back per row if needed.
+    """
+    missing = ~np.isfinite(z)
+    if not missing.any():
+        return z, R
+    z = np.where(missing, prior_z, z)
+    R = np.array(np.broadcast_to(R, (len(z),) + R.shape[-2:]))
+    r, k = np.nonzero(missing)
+    R[r, k, :] = 0.0
+    R[r, :, k] = 0.0
+    R[r, k, k] = UNOBSERVED_VAR
+    return z, R
+
+
 def _diagonal(R: np.ndarray) -> bool:
     """True when every noise matrix in ``R`` is diagonal."""
     d = R.shape[-1]

@@ -29,6 +29,13 @@ class LifecycleConfig:
     #: frames a confirmed track may stay unmatched in all while hidden behind a nearer track
     #: (misses in the open still count against ``max_age``); ``None`` means ``max_age``
     max_age_occluded: int | None = None
+    #: a confirmed track found again after missing, where another track could have taken the same
+    #: detection, is reported only once matched this many frames in a row (SORT and OC-SORT make every
+    #: re-found track earn its hits again); 1: at once
+    report_after_gap: int = 1
+    #: a confirmed track hidden behind a nearer one since it was last matched is still reported, at its
+    #: prediction, for up to this many frames (0: only matched tracks are reported)
+    report_hidden: int = 0
 
     def __post_init__(self) -> None:
         if self.max_age < 0 or self.min_hits < 0:
@@ -47,7 +54,9 @@ class Counters:
         self.hit_streak = np.empty(0, dtype=np.int64)
         self.time_since_update = np.empty(0, dtype=np.int64)
         self.open_misses = np.empty(0, dtype=np.int64)  #: unmatched frames not explained by an occluder
+        self.hidden_run = np.empty(0, dtype=np.int64)  #: unmatched frames in a row spent behind a nearer track
         self.confirmed = np.empty(0, dtype=bool)  #: reached ``min_hits`` at least once
+        self.doubt = np.empty(0, dtype=bool)  #: found again in a contested match, not yet matched often enough since
         self.reported_once = np.empty(0, dtype=bool)
 
     def __len__(self) -> int:
@@ -59,14 +68,19 @@ class Counters:
         self.hit_streak[self.time_since_update > 0] = 0
         self.time_since_update += 1
 
-    def on_update(self, rows: np.ndarray) -> None:
+    def on_update(self, rows: np.ndarray, contested: np.ndarray | None = None) -> None:
+        """Matched tracks; ``contested`` marks matches another track could have had (None: all could)."""
+        refound = self.time_since_update[rows] > 1
+        self.doubt[rows] |= refound if contested is None else refound & contested
         self.time_since_update[rows] = 0
         self.open_misses[rows] = 0
+        self.hidden_run[rows] = 0
         self.hits[rows] += 1
         self.hit_streak[rows] += 1
 
     def add(self, new_ids: np.ndarray) -> None:
         k = len(new_ids)
+        self.doubt = np.concatenate([self.doubt, np.zeros(k, dtype=bool)])
         zeros = np.zeros(k, dtype=np.int64)
         self.ids = np.concatenate([self.ids, new_ids.astype(np.int64)])
         self.age = np.concatenate([self.age, zeros])
@@ -74,30 +88,40 @@ class Counters:
         self.hit_streak = np.concatenate([self.hit_streak, zeros])
         self.time_since_update = np.concatenate([self.time_since_update, zeros])
         self.open_misses = np.concatenate([self.open_misses, zeros])
+        self.hidden_run = np.concatenate([self.hidden_run, zeros])
         self.confirmed = np.concatenate([self.confirmed, np.zeros(k, dtype=bool)])
         self.reported_once = np.concatenate([self.reported_once, np.zeros(k, dtype=bool)])
 
     def keep(self, mask: np.ndarray) -> None:
-        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "open_misses", "confirmed", "reported_once"):
+        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "open_misses", "hidden_run", "confirmed", "reported_once", "doubt"):
             setattr(self, name, getattr(self, name)[mask])
 
     def on_miss(self, rows: np.ndarray, occluded: np.ndarray) -> None:
         """Unmatched tracks this frame; those hidden behind a nearer track do not miss in the open."""
         self.open_misses[rows[~occluded]] += 1
+        self.hidden_run[rows[occluded]] += 1
+        self.hidden_run[rows[~occluded]] = 0
 
     def refresh_confirmed(self, config: LifecycleConfig) -> None:
         """Mark tracks that have now been seen often enough (births count as a detection)."""
         if config.report_rule == "sort":
-            self.confirmed |= self.hit_streak >= config.min_hits
+            ready = self.hit_streak >= config.min_hits
         else:
-            self.confirmed |= self.hits + 1 >= config.min_hits
+            ready = self.hits + 1 >= config.min_hits
+        self.confirmed |= ready
 
     def reported(self, config: LifecycleConfig, frame_count: int) -> np.ndarray:
         """Which tracks are output this frame."""
         fresh = self.time_since_update < 1
         if config.report_rule == "sort":
             return fresh & ((self.hit_streak >= config.min_hits) | (frame_count <= config.min_hits))
-        return fresh & self.confirmed
+        shown = fresh & self.confirmed
+        if config.report_hidden > 0:
+            # hidden every frame since the last match, and not for too long
+            shown |= self.confirmed & (self.hidden_run == self.time_since_update) & (self.hidden_run >= 1) & (self.hidden_run <= config.report_hidden)
+        self.doubt &= self.hit_streak < config.report_after_gap
+        shown &= ~self.doubt
+        return shown
 
     def expired(self, config: LifecycleConfig) -> tuple[np.ndarray, np.ndarray]:
         """Tracks to delete now: (too old while confirmed, missed while still tentative)."""

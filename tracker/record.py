@@ -52,7 +52,7 @@ class StepRecord:
     matched_det_indices: np.ndarray  #: (K,)
     matched_costs: np.ndarray  #: (K,) cost in the stage that matched the pair
     matched_stage: np.ndarray  #: (K,) index into ``stages``
-    unmatched_det_indices: np.ndarray
+    unmatched_det_indices: np.ndarray  #: detections no track took (some start tracks: ``birth_det_indices``)
     unmatched_track_ids: np.ndarray
     births: np.ndarray  #: ids created this frame
     birth_det_indices: np.ndarray  #: detection each new track started from
@@ -61,6 +61,16 @@ class StepRecord:
     output_ids: np.ndarray  #: (R,) tracks reported this frame
     output_boxes: np.ndarray  #: (R, 6) reported boxes
     output_scores: np.ndarray = field(default_factory=lambda: np.empty(0))  #: (R,) confidence of the matched detection
+    #: (R,) the detection each reported track was matched to (or born from) this frame
+    output_det_indices: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    #: (N, 3) each predicted track's position in camera metres, from a metric state (NaN: not located yet)
+    predicted_points: np.ndarray | None = None
+    #: (N, 3, 3) covariances of ``predicted_points``
+    predicted_point_covariances: np.ndarray | None = None
+    #: tracks found again after coasting whose filter was re-run through the gap (OC-SORT's re-update)
+    reupdated_ids: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    #: figures of the tracker's own state worth plotting (e.g. ``motion_noise_scale``), by name
+    diagnostics: dict[str, float] = field(default_factory=dict)
 
     def prediction(self, track_id: int) -> tuple[np.ndarray, np.ndarray]:
         """Prior mean and covariance of one track, by its id."""

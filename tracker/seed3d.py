@@ -19,7 +19,7 @@ from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
 from .sort2d import area_aspect_to_box, iou_box_stage, with_depth
-from .tracker import Association, Predicted
+from .tracker import Association, Measurement, Predicted
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ class IoU3DModel(_SeedModel):
         self._build(measured, moving, {"x": 1.0, "y": 1.0, "z": 10.0, "s": 10.0, "r": 10.0, "d": 10.0}, slow)
         self._i = {name: self.motion.index(name) for name in self.motion.state_names}
 
-    def measure(self, dets: np.ndarray) -> np.ndarray:
+    def measure_z(self, dets: np.ndarray) -> np.ndarray:
         c = _centres(dets)
         w = dets[:, 3] - dets[:, 0]
         h = dets[:, 4] - dets[:, 1]
@@ -94,7 +94,7 @@ class IoU3DModel(_SeedModel):
             x[x[:, v] + x[:, i] <= 0, v] = 0.0
         return x
 
-    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+    def image_boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
         i = self._i
         b = area_aspect_to_box(x[:, i["x"]], x[:, i["y"]], x[:, i["s"]], x[:, i["r"]])
         if not self.config.use_depth:
@@ -103,7 +103,7 @@ class IoU3DModel(_SeedModel):
         half = np.abs(x[:, i["d"]]) / 2.0
         return with_depth(b, x[:, i["z"]] - half, x[:, i["z"]] + half)
 
-    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+    def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
         return iou_box_stage(pred, dets, self.config.iou_threshold, volume=self.config.use_depth)
 
 
@@ -117,10 +117,10 @@ class Euclid3DModel(_SeedModel):
         self._k = len(axes)
         self._build(axes, axes, {"x": 1.0, "y": 1.0, "z": 10.0}, None)
 
-    def measure(self, dets: np.ndarray) -> np.ndarray:
+    def measure_z(self, dets: np.ndarray) -> np.ndarray:
         return _centres(dets)[:, : self._k]
 
-    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+    def image_boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
         half = (last_dets[:, 3:6] - last_dets[:, 0:3]) / 2.0
         centre = _centres(last_dets)
         centre[:, : self._k] = x[:, : self._k]
@@ -128,9 +128,9 @@ class Euclid3DModel(_SeedModel):
             centre[:, 2] = np.nan
         return np.concatenate([centre - half, centre + half], axis=1)
 
-    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+    def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
         centres = _centres(pred.boxes)[:, : self._k]
-        dist = costs.euclidean(centres, z)
+        dist = costs.euclidean(centres, meas.z)
         allowed = dist <= self.config.max_distance
         a = gated_assignment(dist, allowed)
         matched = dist[a.track_rows, a.det_cols]

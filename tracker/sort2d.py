@@ -16,7 +16,7 @@ from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
-from .tracker import Association, Predicted
+from .tracker import Association, Measurement, Predicted
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,7 @@ class Sort2DModel(FixedNoiseModel):
             initial_var={"u": 10.0, "v": 10.0, "s": 10.0, "r": 10.0, "vu": 1e4, "vv": 1e4, "vs": 1e4},
         )
 
-    def measure(self, dets: np.ndarray) -> np.ndarray:
+    def measure_z(self, dets: np.ndarray) -> np.ndarray:
         return box_to_area_aspect(dets[:, [0, 1, 3, 4]])
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
@@ -157,9 +157,9 @@ class Sort2DModel(FixedNoiseModel):
         x[x[:, 6] + x[:, 2] <= 0, 6] = 0.0
         return x
 
-    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
+    def image_boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray:
         out = np.full((len(x), 6), np.nan)
         return area_aspect_to_box(x[:, 0], x[:, 1], x[:, 2], x[:, 3], out=out)
 
-    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association:
+    def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
         return iou_box_stage(pred, dets, self.config.iou_threshold, volume=False)

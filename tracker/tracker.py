@@ -1,7 +1,8 @@
-"""The tracking loop shared by every tracker: predict, associate, update, birth, report, delete.
+"""The tracking loop shared by every tracker: predict, compensate, associate, update, birth, report, delete.
 
 What differs between trackers (measurement, noise, box conversion, association) lives in a
-``TrackModel``; the loop itself knows only arrays. Each ``step`` returns a ``StepRecord``.
+``TrackModel``; the loop itself knows only arrays and the frame's ``View`` (its geometry, if any).
+Each ``step`` returns a ``StepRecord``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from . import kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
 from .record import Death, StageRecord, StepRecord
+from .view import NO_VIEW, View
 
 #: Columns of a detection descriptor row, as in the seed report.
 DESCRIPTOR_COLUMNS = ("x_min", "y_min", "z_min", "x_max", "y_max", "z_max", "confidence")
@@ -30,6 +32,22 @@ class Predicted:
     boxes: np.ndarray  #: (N, 6) predicted descriptor boxes
     time_since_update: np.ndarray
     confirmed: np.ndarray
+    last_boxes: np.ndarray | None = None  #: (N, 6) each track's last matched detection
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """The detections in a model's measurement space: ``z`` (M, m) and its noise ``R``.
+
+    ``R`` is shared (m, m) or per detection (M, m, m). A NaN component of ``z`` is not observed
+    (a foot above the horizon, a pixel without depth): updates leave that part of the state alone.
+    """
+
+    z: np.ndarray
+    R: np.ndarray
+
+    def noise(self, cols: np.ndarray) -> np.ndarray:
+        return self.R if self.R.ndim == 2 else self.R[cols]
 
 
 @dataclass(frozen=True)
@@ -42,6 +60,12 @@ class Association:
     costs: np.ndarray
     stage_of_match: np.ndarray
     unmatched_dets: np.ndarray  #: in the order new tracks are created
+    #: the unmatched detections that start tracks, in that order; None: all of ``unmatched_dets``
+    births: np.ndarray | None = None
+    #: figures the model wants a debugger to plot (e.g. an adaptive noise scale), by name
+    diagnostics: dict[str, float] | None = None
+    #: per match, whether another track could have had that detection (None: unknown, treat as yes)
+    contested: np.ndarray | None = None
 
 
 class TrackModel(Protocol):
@@ -52,13 +76,14 @@ class TrackModel(Protocol):
     uses_depth: bool
     position_names: tuple[str, ...]
 
-    def measure(self, dets: np.ndarray) -> np.ndarray: ...
-    def initiate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    def measure(self, dets: np.ndarray, view: View) -> Measurement: ...
+    def initiate(self, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
     def process_noise(self, x: np.ndarray) -> np.ndarray: ...
-    def measurement_noise(self, x: np.ndarray, dets: np.ndarray) -> np.ndarray: ...
     def before_predict(self, x: np.ndarray) -> np.ndarray: ...
-    def boxes(self, x: np.ndarray, last_dets: np.ndarray) -> np.ndarray: ...
-    def associate(self, pred: Predicted, dets: np.ndarray, z: np.ndarray) -> Association: ...
+    def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]: ...
+    def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
+    def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
+    def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association: ...
 
 
 class KalmanFilter(Protocol):
@@ -85,6 +110,9 @@ class Tracker:
         self.x = np.empty((0, n))
         self.P = np.empty((0, n, n))
         self.last_dets = np.empty((0, 7))
+        # Each track's posterior and measurement at its last update, for re-updates through a gap.
+        self.obs_x, self.obs_P = np.empty((0, n)), np.empty((0, n, n))
+        self.obs_z = np.empty((0, model.motion.dim_z))
         self.counters = Counters()
         self.frame_count = 0
         self._next_id = 1
@@ -110,21 +138,28 @@ class Tracker:
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
         return dets
 
-    def step(self, dets: np.ndarray, frame: int | None = None) -> StepRecord:
-        """Advance one frame with ``dets`` (M, 7) descriptors and return what was decided."""
+    def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
+        """Advance one frame with ``dets`` (M, 7) descriptors and return what was decided.
+
+        ``view`` is what is known of the camera in this frame (ground plane, pose, image motion).
+        """
         self.frame_count += 1
         frame = self.frame_count if frame is None else frame
         dets = self._validate(dets, frame)
+        view = NO_VIEW if view is None else view
         model, c = self.model, self.counters
         deaths: list[Death] = []
 
-        # Predict every live track together.
+        # Predict every live track together, then carry the predictions along with the camera.
         if len(c):
             x = model.before_predict(self.x)
             self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x))
+            self.x, self.P = model.compensate(self.x, self.P, view)
+            if self.reupdates:
+                self._compensate_observations(view)
             c.on_predict()
         with np.errstate(invalid="ignore"):
-            pred_boxes = model.boxes(self.x, self.last_dets)
+            pred_boxes = model.boxes(self.x, self.last_dets, view)
         invalid = ~np.isfinite(pred_boxes[:, [0, 1, 3, 4]]).all(axis=1)
         if invalid.any():
             deaths += [
@@ -132,35 +167,44 @@ class Tracker:
             ]
             self._keep(~invalid)
             pred_boxes = pred_boxes[~invalid]
-        pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy())
+        pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
+                         self.last_dets[:, :6].copy())
+        located = model.camera_points(pred.x, pred.P, view) if hasattr(model, "camera_points") else None
 
         # Associate and update the matched tracks.
-        z = model.measure(dets)
-        assoc = model.associate(pred, dets, z)
+        meas = model.measure(dets, view)
+        assoc = model.associate(pred, dets, meas)
         rows, cols = assoc.track_rows, assoc.det_cols
+        reupdated = np.empty(0, np.int64)
         if len(rows):
-            self.x[rows], self.P[rows] = self.kalman_filter.update(
-                self.x[rows], self.P[rows], z[cols], model.motion.H, model.measurement_noise(self.x[rows], dets[cols])
-            )
-            c.on_update(rows)
+            H = model.motion.H
+            z, R = kalman.unobserved_as_prior(meas.z[cols], meas.noise(cols), self.x[rows] @ H.T)
+            self.x[rows], self.P[rows] = self.kalman_filter.update(self.x[rows], self.P[rows], z, H, R)
+            if self.reupdates:
+                reupdated = self._reupdate(rows, pred.time_since_update[rows], meas.z[cols], meas.noise(cols))
+                self.obs_x[rows], self.obs_P[rows], self.obs_z[rows] = self.x[rows], self.P[rows], meas.z[cols]
+            c.on_update(rows, assoc.contested)
             self.last_dets[rows] = dets[cols]
         is_missed = np.ones(len(c), bool)
         is_missed[rows] = False
         missed = np.flatnonzero(is_missed)
         if len(missed):
             occluded = getattr(model, "occluded", None)
-            hidden = occluded(self.x, self.last_dets, rows, missed) if occluded else np.zeros(len(missed), bool)
+            hidden = occluded(self.x, self.last_dets, rows, missed, view) if occluded else np.zeros(len(missed), bool)
             c.on_miss(missed, hidden)
 
         # Births, in the association's order so that ids are handed out as the original SORT does.
-        born = assoc.unmatched_dets
+        born = assoc.unmatched_dets if assoc.births is None else assoc.births
         new_ids = np.arange(self._next_id, self._next_id + len(born), dtype=np.int64)
         self._next_id += len(born)
         if len(born):
-            x0, P0 = model.initiate(z[born])
+            x0, P0 = model.initiate(meas, born)
             self.x = np.concatenate([self.x, x0])
             self.P = np.concatenate([self.P, P0])
             self.last_dets = np.concatenate([self.last_dets, dets[born]])
+            if self.reupdates:
+                self.obs_x, self.obs_P = np.concatenate([self.obs_x, x0]), np.concatenate([self.obs_P, P0])
+                self.obs_z = np.concatenate([self.obs_z, meas.z[born]])
             c.add(new_ids)
 
         # Report, then delete what has expired.
@@ -169,9 +213,14 @@ class Tracker:
         confirmations = c.ids[reported & ~c.reported_once]
         c.reported_once |= reported
         order = np.flatnonzero(reported)[::-1]  # newest first, as SORT returns them
-        out_boxes = model.boxes(self.x[order], self.last_dets[order])
+        out_boxes = model.output_boxes(self.x[order], self.last_dets[order], view)
         out_scores = self.last_dets[order, 6]
         out_ids = c.ids[order]
+        # Which detection each reported track took this frame (reported tracks were all matched or born).
+        det_of_row = np.full(len(c), -1, np.int64)
+        det_of_row[rows] = cols
+        det_of_row[len(c) - len(born):] = born
+        out_dets = det_of_row[order]
         too_old, tentative = c.expired(model.lifecycle)
         for mask, reason in ((too_old, "max_age"), (tentative, "tentative_miss")):
             deaths += [Death(int(c.ids[i]), reason, int(c.age[i]), int(c.hits[i])) for i in np.flatnonzero(mask)]
@@ -192,7 +241,7 @@ class Tracker:
             matched_det_indices=cols,
             matched_costs=assoc.costs,
             matched_stage=assoc.stage_of_match,
-            unmatched_det_indices=born,
+            unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), cols),
             unmatched_track_ids=pred.ids[is_missed[: len(pred.ids)]],
             births=new_ids,
             birth_det_indices=born,
@@ -201,8 +250,51 @@ class Tracker:
             output_ids=out_ids,
             output_boxes=out_boxes,
             output_scores=out_scores,
+            output_det_indices=out_dets,
+            reupdated_ids=pred.ids[reupdated],
+            predicted_points=None if located is None else located[0],
+            predicted_point_covariances=None if located is None else located[1],
+            diagnostics=assoc.diagnostics or {},
         )
+
+    @property
+    def reupdates(self) -> bool:
+        """Whether tracks found again after a gap are re-updated through it (OC-SORT); the model says."""
+        return bool(getattr(self.model, "reupdate_after_gap", False))
+
+    def _compensate_observations(self, view: View) -> None:
+        """Carry the stored last observations along with the camera, so a re-update interpolates in today's frame."""
+        model, m = self.model, self.model.motion.dim_z
+        self.obs_x, self.obs_P = model.compensate(self.obs_x, self.obs_P, view)
+        as_state = np.zeros_like(self.obs_x)
+        as_state[:, :m] = self.obs_z
+        known = np.isfinite(as_state)
+        moved, _ = model.compensate(np.nan_to_num(as_state), self.obs_P, view)
+        self.obs_z = np.where(known[:, :m], moved[:, :m], np.nan)
+
+    def _reupdate(self, rows: np.ndarray, gaps: np.ndarray, z: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """OC-SORT's observation-centric re-update: a track matched after coasting ``g >= 2`` frames is
+        filtered again from its last observation through ``g - 1`` virtual observations on the straight
+        line to the new one, so its velocity is not the one coasting left it with. Returns the rows re-updated."""
+        model, kf, H = self.model, self.kalman_filter, self.model.motion.H
+        R = np.broadcast_to(R, (len(rows),) + R.shape[-2:])
+        done = []
+        for g in np.unique(gaps[gaps >= 2]):
+            sel = np.flatnonzero(gaps == g)
+            r = rows[sel]
+            x, P, z0, z1 = self.obs_x[r], self.obs_P[r], self.obs_z[r], z[sel]
+            for j in range(1, int(g) + 1):
+                x = model.before_predict(x)
+                x, P = kf.predict(x, P, model.motion.F, model.process_noise(x))
+                zj = z1 if j == g else z0 + (z1 - z0) * (j / g)
+                zj, Rj = kalman.unobserved_as_prior(zj, R[sel], x @ H.T)
+                x, P = kf.update(x, P, zj, H, Rj)
+            self.x[r], self.P[r] = x, P
+            done.append(r)
+        return np.concatenate(done) if done else np.empty(0, np.int64)
 
     def _keep(self, mask: np.ndarray) -> None:
         self.x, self.P, self.last_dets = self.x[mask], self.P[mask], self.last_dets[mask]
+        if self.reupdates:
+            self.obs_x, self.obs_P, self.obs_z = self.obs_x[mask], self.obs_P[mask], self.obs_z[mask]
         self.counters.keep(mask)
