@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tracker.view import CameraPose, GroundPlane
+
 
 @dataclass(frozen=True)
 class PinholeCamera:
@@ -74,3 +76,32 @@ class PinholeCamera:
         """World-frame ray directions (unnormalised, camera-z component 1) through pixels."""
         d_cam = np.stack([(us - self.cx) / self.fx, (vs - self.cy) / self.fy, np.ones_like(us, dtype=float)], axis=-1)
         return d_cam @ self.rotation
+
+    @property
+    def world_to_camera_matrix(self) -> np.ndarray:
+        """3x4 ``[R | t]`` taking world points to camera points."""
+        return np.hstack([self.rotation, (-self.rotation @ self.centre)[:, None]])
+
+    def ground_plane(self) -> GroundPlane:
+        """The tracker's view of this camera's ground plane (world ``z = 0``)."""
+        return GroundPlane.from_camera(self.K, self.world_to_camera_matrix)
+
+    def moved_to(self, camera_to_world: np.ndarray | None) -> PinholeCamera:
+        """The same camera standing at another pose (a 4x4 camera-to-world); itself when None."""
+        if camera_to_world is None:
+            return self
+        T = np.asarray(camera_to_world, float)
+        return PinholeCamera(self.fx, self.fy, self.cx, self.cy, self.width, self.height, rotation=T[:3, :3].T.copy(), centre=T[:3, 3].copy())
+
+    def pose(self, camera_to_world: np.ndarray | None = None) -> CameraPose:
+        """The tracker's view of this camera; ``camera_to_world`` places it in a world that stays put (default: its own frame)."""
+        return CameraPose(self.K, np.eye(4) if camera_to_world is None else camera_to_world)
+
+    @classmethod
+    def from_world_to_camera(cls, K: np.ndarray, R: np.ndarray, t: np.ndarray, width: int, height: int) -> PinholeCamera:
+        """A camera from intrinsics and the world-to-camera transform ``x_cam = R x_world + t``."""
+        R = np.asarray(R, float)
+        return cls(
+            fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]), width=width, height=height,
+            rotation=R, centre=-R.T @ np.asarray(t, float).reshape(3),
+        )

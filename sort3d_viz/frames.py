@@ -45,6 +45,10 @@ class Frame:
     detection_depth: np.ndarray | None = None
     #: set when the frame could not be read and is a gap (the run goes on without it)
     warning: str | None = None
+    #: (2, 3) affine carrying the previous frame's pixels into this one's, when the source knows it
+    image_motion: np.ndarray | None = None
+    #: (4, 4) camera-to-world pose of this frame, when the source knows it (a moving camera's ego-motion)
+    camera_to_world: np.ndarray | None = None
 
 
 class Source(Protocol):

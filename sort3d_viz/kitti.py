@@ -17,9 +17,10 @@ import numpy as np
 
 from .camera import PinholeCamera
 from .frames import Frame, GroundTruth, SequenceInfo
-from .motchallenge import SequenceError, read_rows
+from .motchallenge import SequenceError, read_poses, read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
+POSES_DIR = "ego_poses_orbslam3"
 DEFAULT_SIZE = (1242, 375)
 KITTI_FPS = 10.0
 
@@ -64,7 +65,10 @@ class KittiSequence:
 
     root: Path
     seq: str
-    min_score: float = 0.5  #: after the sigmoid; PointRCNN emits many low-score boxes
+    #: after the sigmoid. PointRCNN's pedestrian logits run far higher than image detectors' scores and
+    #: its false alarms score up to 0.9, so boxes below this are dropped; chosen on the KITTI train split
+    #: (the 10 labelled sequences outside evaluate_tracking.seqmap.val), checked on val
+    min_score: float = 0.85
 
     def __post_init__(self) -> None:
         self.root = Path(self.root)
@@ -88,6 +92,10 @@ class KittiSequence:
             im = cv2.imread(str(first_img))
             if im is not None:
                 height, width = im.shape[:2]
+        pose_file = self.root / POSES_DIR / f"{self.seq}.txt"
+        self._poses = read_poses(pose_file) if pose_file.exists() else None
+        if self._poses is not None and len(self._poses) < last + 1:
+            raise SequenceError(f"{pose_file}: {len(self._poses)} poses for {last + 1} frames")
         K = P2[:, :3]
         camera = PinholeCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], width=width, height=height)
         self.info = SequenceInfo(f"kitti-{self.seq}", KITTI_FPS, width, height, last + 1, camera, first_frame=0)
@@ -116,7 +124,8 @@ class KittiSequence:
                 if bgr is None:
                     raise SequenceError(f"{img_path}: unreadable image (frame {k})")
                 image = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-            yield Frame(index=k, detections=boxes, image=image, truth=self._truth(k), detection_depth=np.column_stack([z - half, z + half]))
+            yield Frame(index=k, detections=boxes, image=image, truth=self._truth(k), detection_depth=np.column_stack([z - half, z + half]),
+                        camera_to_world=None if self._poses is None else self._poses[k])
 
 
 def kitti_result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray, locations: np.ndarray | None = None) -> list[str]:

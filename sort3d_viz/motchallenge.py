@@ -46,6 +46,26 @@ def read_rows(path: Path, min_columns: int) -> np.ndarray:
     return np.array(rows, float).reshape(-1, width or min_columns)
 
 
+def read_poses(path: Path) -> np.ndarray:
+    """Camera-to-world poses ``(F, 4, 4)``, one per frame: 12 numbers a line, a row-major 3x4 matrix."""
+    poses = []
+    for lineno, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            values = [float(v) for v in line.split()]
+        except ValueError:
+            raise SequenceError(f"{path}:{lineno}: a pose line needs 12 numbers") from None
+        if len(values) != 12 or not all(np.isfinite(values)):
+            raise SequenceError(f"{path}:{lineno}: a pose line needs 12 finite numbers, found {len(values)}")
+        T = np.eye(4)
+        T[:3] = np.reshape(values, (3, 4))
+        if abs(np.linalg.det(T[:3, :3]) - 1.0) > 0.05:
+            raise SequenceError(f"{path}:{lineno}: the rotation part is not a rotation")
+        poses.append(T)
+    return np.array(poses).reshape(-1, 4, 4)
+
+
 def read_seqinfo(folder: Path) -> SequenceInfo | None:
     """``seqinfo.ini`` of a sequence folder (None if absent), with its optional ``camera.json``."""
     ini = folder / "seqinfo.ini"
@@ -61,10 +81,81 @@ def read_seqinfo(folder: Path) -> SequenceInfo | None:
         )
     except (KeyError, ValueError, configparser.Error) as exc:
         raise SequenceError(f"{ini}: malformed seqinfo ({exc})") from None
-    cam_file = folder / "camera.json"
+    cam_file, cam_para = folder / "camera.json", folder / CAM_PARA
     if cam_file.exists():
         info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_json(cam_file))
+    elif cam_para.exists():
+        info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_cam_para(cam_para, info.width, info.height))
     return info
+
+
+#: UCMCTrack's calibration file beside a sequence
+CAM_PARA = "cam_para.txt"
+#: the image motion between consecutive frames, precomputed from the frames (BoT-SORT / UCMCTrack)
+GMC_FILE = "gmc.txt"
+#: one camera-to-world pose per frame (12 numbers a line, row-major 3x4), for a moving calibrated camera
+POSES_FILE = "camera_poses.txt"
+
+
+def camera_from_cam_para(path: Path, width: int, height: int) -> PinholeCamera:
+    """UCMCTrack's ``cam_para.txt``: ``RotationMatrices`` R, ``TranslationVectors`` T (mm), ``IntrinsicMatrix`` K.
+
+    A world point X (metres, ground z = 0) is seen at ``K (R X + T / 1000)``.
+    """
+    blocks: dict[str, list[list[float]]] = {}
+    rows_of = {"RotationMatrices": 3, "TranslationVectors": 1, "IntrinsicMatrix": 3}
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    i = 0
+    while i < len(lines):
+        key = lines[i].strip()
+        if key in rows_of:
+            rows = []
+            for j in range(i + 1, i + 1 + rows_of[key]):
+                try:
+                    values = [float(v) for v in lines[j].split()]
+                except (IndexError, ValueError):
+                    raise SequenceError(f"{path}:{j + 1}: {key} needs {rows_of[key]} row(s) of 3 numbers") from None
+                if len(values) != 3 or not all(np.isfinite(values)):
+                    raise SequenceError(f"{path}:{j + 1}: {key} needs rows of 3 finite numbers, found {lines[j].strip()[:40]!r}")
+                rows.append(values)
+            blocks[key] = rows
+            i += 1 + rows_of[key]
+            continue
+        if key:
+            raise SequenceError(f"{path}:{i + 1}: unexpected line {key[:40]!r} (expected RotationMatrices, TranslationVectors or IntrinsicMatrix)")
+        i += 1
+    missing = [k for k in rows_of if k not in blocks]
+    if missing:
+        raise SequenceError(f"{path}: no {', '.join(missing)} block")
+    R, K = np.array(blocks["RotationMatrices"]), np.array(blocks["IntrinsicMatrix"])
+    if abs(np.linalg.det(R) - 1.0) > 0.05 or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise SequenceError(f"{path}: RotationMatrices is not a rotation or IntrinsicMatrix has no positive focal length")
+    if not (width and height):
+        width, height = int(round(2 * K[0, 2])), int(round(2 * K[1, 2]))
+    return PinholeCamera.from_world_to_camera(K, R, np.array(blocks["TranslationVectors"][0]) / 1000.0, width, height)
+
+
+def read_image_motion(path: Path, length: int) -> dict[int, np.ndarray]:
+    """``gmc.txt`` as BoT-SORT and UCMCTrack ship it: per line ``i a11 a12 a13 a21 a22 a23``, the affine
+    carrying the previous frame's pixels into 0-based frame ``i``.
+
+    Returns ``{MOT frame number (i + 1): (2, 3) affine}``.
+    """
+    out: dict[int, np.ndarray] = {}
+    for lineno, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+        parts = line.split()
+        if not parts:
+            continue
+        try:
+            index, values = int(parts[0]), [float(v) for v in parts[1:]]
+        except ValueError:
+            raise SequenceError(f"{path}:{lineno}: not a frame number and 6 numbers: {line.strip()[:60]!r}") from None
+        if len(values) != 6 or not all(np.isfinite(values)):
+            raise SequenceError(f"{path}:{lineno}: expected a frame number and 6 finite numbers, found {len(values)} values")
+        if not 0 <= index < max(length, 1):
+            raise SequenceError(f"{path}:{lineno}: frame {index} is outside the sequence (0..{length - 1})")
+        out[index + 1] = np.array(values).reshape(2, 3)
+    return out
 
 
 def camera_to_json(cam: PinholeCamera) -> dict:
@@ -103,16 +194,23 @@ def write_seqinfo(folder: Path, info: SequenceInfo, im_dir: str = "img1", im_ext
 
 
 def write_sequence(source: Source, folder: Path, progress: Iterable | None = None) -> SequenceInfo:
-    """Write a source as a MOTChallenge folder: seqinfo, img1/, depth/ (uint16 mm PNG), det/, gt/."""
+    """Write a source as a MOTChallenge folder: seqinfo, img1/, depth/ (uint16 mm PNG), det/, gt/;
+    for a moving camera also its poses and its exact image motion (``gmc.txt``, as an affine)."""
     info = source.info
     for sub in ("img1", "depth", "det", "gt"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     write_seqinfo(folder, info)
     if info.camera is not None:
         (folder / "camera.json").write_text(json.dumps(camera_to_json(info.camera), indent=2))
-    det_lines, gt_lines, world_lines = [], [], []
+    det_lines, gt_lines, world_lines, pose_lines, gmc_lines = [], [], [], [], []
     frames = source.frames() if progress is None else progress
+    exact_motion = getattr(source, "exact_image_motion", None)
     for fr in frames:
+        if fr.camera_to_world is not None:
+            pose_lines.append(" ".join(f"{v:.9f}" for v in fr.camera_to_world[:3].ravel()))
+        if exact_motion is not None:
+            A = exact_motion(fr.index)
+            gmc_lines.append(f"{fr.index - 1}\t" + "\t".join(f"{v:.6f}" for v in A.ravel()))
         name = f"{fr.index:06d}"
         if fr.image is not None:
             cv2.imwrite(str(folder / "img1" / f"{name}.jpg"), cv2.cvtColor(fr.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
@@ -132,6 +230,10 @@ def write_sequence(source: Source, folder: Path, progress: Iterable | None = Non
     (folder / "gt" / "gt.txt").write_text("\n".join(gt_lines) + "\n")
     if world_lines:
         (folder / "gt" / "gt_camera3d.txt").write_text("\n".join(world_lines) + "\n")
+    if pose_lines:
+        (folder / POSES_FILE).write_text("\n".join(pose_lines) + "\n")
+    if gmc_lines:
+        (folder / GMC_FILE).write_text("\n".join(gmc_lines) + "\n")
     return info
 
 
@@ -164,6 +266,12 @@ class MOTSequence:
         self._dets = dets[dets[:, 6] >= min_score]
         gt_file = self.folder / "gt" / "gt.txt"
         self._gt = read_rows(gt_file, 6) if gt_file.exists() else None
+        gmc = self.folder / GMC_FILE
+        self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
+        poses = self.folder / POSES_FILE
+        self.poses = read_poses(poses) if poses.exists() else None
+        if self.poses is not None and len(self.poses) < info.length:
+            raise SequenceError(f"{poses}: {len(self.poses)} poses for {info.length} frames")
 
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:
@@ -214,7 +322,8 @@ class MOTSequence:
             d = self._dets[self._dets[:, 0] == k]
             boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
             image, jpeg = self._image(k)
-            yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=self._depth(k), truth=self._gt_frame(k))
+            yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=self._depth(k), truth=self._gt_frame(k),
+                        image_motion=self.image_motion.get(k), camera_to_world=None if self.poses is None else self.poses[k - 1])
 
 
 def is_sequence_folder(path: Path) -> bool:

@@ -16,7 +16,9 @@ from typing import Protocol
 import numpy as np
 
 from tracker import StepRecord, Tracker
+from tracker.view import View
 
+from .camera_motion import ImageMotionEstimator
 from .clear_mot import IdentityMatcher
 from .depth import DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
@@ -91,7 +93,7 @@ class TruthScorer:
 
 #: Pipeline stages timed per run (seconds in total).
 #: ``scoring`` is the ground-truth CLEAR-MOT scorer every run has; ``sinks`` the caller's (recording, results)
-STAGES = ("read", "detect", "depth", "descriptors", "track", "scoring", "sinks")
+STAGES = ("read", "detect", "depth", "descriptors", "motion", "track", "scoring", "sinks")
 
 
 @dataclass
@@ -127,9 +129,10 @@ def run_tracker(
     depth: DepthSource | None = None,
     detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
+    estimate_motion: bool = True,
 ) -> RunSummary:
     """Track every frame of ``source`` with one tracker; always closes the sinks."""
-    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress)[0]
+    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress, estimate_motion)[0]
 
 
 def run_lanes(
@@ -138,23 +141,28 @@ def run_lanes(
     depth: DepthSource | None = None,
     detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
+    estimate_motion: bool = True,
 ) -> list[RunSummary]:
     """Track every frame of ``source`` with each lane's tracker on the same detections and depth.
 
     ``depth`` defaults to the frame's own depth map when it has one (else none); ``detector``
-    replaces the source's detections by running on its frames. Sinks are always closed.
+    replaces the source's detections by running on its frames. Frames that come without their
+    image motion get it estimated from the images (``estimate_motion``). Sinks are always closed.
     """
+    motion = ImageMotionEstimator() if estimate_motion else None
+    map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
     scorers = [TruthScorer() for _ in lanes]
     lane_sinks = [[*lane.sinks, scorer] for lane, scorer in zip(lanes, scorers)]  # closed together
     frames = 0
     ids: list[set[int]] = [set() for _ in lanes]
     completed = False
     timings = [dict.fromkeys(STAGES, 0.0) for _ in lanes]
-    shared = dict.fromkeys(STAGES[:4], 0.0)
+    shared = dict.fromkeys(STAGES[:5], 0.0)
     iterator: Iterable[Frame] = source.frames()
     if progress is not None:
         iterator = progress(iterator)
     clock = time.perf_counter
+    image_size = (source.info.width, source.info.height) if source.info.width and source.info.height else None
     try:
         it = iter(iterator)
         while True:
@@ -173,7 +181,7 @@ def run_lanes(
                 else:
                     raise DetectionError(f"frame {frame.index}: no image to run the detector on")
             t2 = clock()
-            source_depth = depth if depth is not None else _default_depth(frame)
+            source_depth = depth if depth is not None else (map_depth if frame.depth is not None else _NO_DEPTH)
             estimate = source_depth.estimate(dataclasses.replace(frame, detections=dets), dets)
             t3 = clock()
             desc = build_descriptors(dets, estimate.z_range)
@@ -182,9 +190,14 @@ def run_lanes(
             shared["depth"] += t3 - t2
             shared["descriptors"] += t4 - t3
             shown = dataclasses.replace(frame, detections=dets, depth=estimate.depth_map if estimate.depth_map is not None else frame.depth)
+            image_motion = frame.image_motion
+            if image_motion is None and motion is not None and frame.image is not None:
+                image_motion = motion.estimate(frame.image, dets)
+            shared["motion"] += clock() - t4
+            view = View(ground=estimate.ground, camera=estimate.camera, image_motion=image_motion, image_size=image_size)
             for k, lane in enumerate(lanes):
                 t5 = clock()
-                record = lane.tracker.step(desc, frame=frame.index)
+                record = lane.tracker.step(desc, frame=frame.index, view=view)
                 t6 = clock()
                 scorers[k].on_frame(shown, desc, record)
                 t7 = clock()
@@ -214,9 +227,4 @@ def run_lanes(
     ]
 
 
-def _default_depth(frame: Frame) -> DepthSource:
-    return _MAP_DEPTH if frame.depth is not None else _NO_DEPTH
-
-
-_MAP_DEPTH = MapDepth("gt")
 _NO_DEPTH = NoDepth()

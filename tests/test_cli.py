@@ -33,7 +33,7 @@ def test_run_writes_to_recordings_by_default(tmp_path, monkeypatch):
     [
         (["run", "synthetic:nowhere"], "unknown scenario"),
         (["run", "-t", "kalmanzilla"], "unknown tracker"),
-        (["run", "--set", "max_age=soon"], "not a valid int"),
+        (["run", "--set", "min_hits=soon"], "not a valid int"),
         (["run", "--set", "nonsense=1"], "expected NAME=VALUE"),
         (["run", "/no/such/sequence"], "no such file"),
         (["synth", "atlantis", "x"], "unknown scenario"),

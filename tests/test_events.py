@@ -10,6 +10,7 @@ from sort3d_viz.events import EventDetector, avoided_switches
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_by_frame, entity_paths, event_rows
+from sort3d_viz.runner import plan
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
 
@@ -28,8 +29,11 @@ class Events:
 
 
 def _events(tracker: str, scene: str = "crossing"):
+    """Events of a tracker set up as ``sort3d-viz run`` sets it up (the scene's frame rate and depth)."""
     sink = Events()
-    summary = run_tracker(SyntheticSource(scene), make_tracker(tracker), [sink])
+    source = SyntheticSource(scene)
+    p = plan(source, tracker, {})
+    summary = run_tracker(source, p.tracker, [sink], p.depth)
     return sink.detector.events, summary
 
 
@@ -64,7 +68,7 @@ def test_a_depth_gate_rejection_is_named_as_such():
         t.step(np.array([det(100 + 2 * k, 6.0)]))
     record = t.step(np.array([det(110, 14.0)]))  # same place in the image, 8 m further away
     why = EventDetector._assignment(record, old=1, new=2, det=0)
-    assert "rejected by the gate" in why and "depth chi2" in why
+    assert "rejected by the gate" in why and "in metres d <= 10" in why
 
 
 def test_avoided_switches_pair_up_trackers():

@@ -8,7 +8,7 @@ from rerun.chunk import RrdReader
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingSink
 from sort3d_viz.recording import layout as L
-from sort3d_viz.recording.geometry import covariance_ellipsoids
+from sort3d_viz.recording.geometry import ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
@@ -54,9 +54,11 @@ def test_ellipsoids_match_the_covariance_of_that_frame(crossing_run):
     checked = 0
     for k in (20, 45, 70):
         rec = records[k]
-        ax = list(rec.position_axes)
-        c, h, _ = covariance_ellipsoids(camera, rec.predicted_means[:, ax], rec.predicted_covariances[:, ax][:, :, ax], 0.95)
-        assert classes[k] == rec.predicted_ids.tolist()
+        # The depth tracker places each track in camera metres itself; the file draws that at 95 %.
+        located = np.isfinite(rec.predicted_points).all(axis=1)
+        c = rec.predicted_points[located]
+        h, _ = ellipsoid_axes(rec.predicted_point_covariances[located], 0.95)
+        assert classes[k] == rec.predicted_ids[located].tolist()
         np.testing.assert_allclose(np.array(halves[k]), h, rtol=1e-5)
         np.testing.assert_allclose(np.array(centres[k]), c, rtol=1e-5, atol=1e-5)
         checked += len(rec.predicted_ids)

@@ -13,9 +13,9 @@ def _grid(tmp_path, text):
 
 def test_grid_expands_lists_into_variants(tmp_path):
     g = load_grid(_grid(tmp_path, 'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\n'
-                                  '[[trackers]]\nname = "depth"\ndepth = ["auto", "none"]\nmax_age = [10, 30]\n'))
+                                  '[[trackers]]\nname = "depth"\ndepth = ["auto", "none"]\nmax_age_seconds = [1.0, 3.0]\n'))
     assert [v.label for v in g.variants] == [
-        "sort2d", "depth,max_age=10", "depth,max_age=30", "depth/none,max_age=10", "depth/none,max_age=30",
+        "sort2d", "depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0", "depth/none,max_age_seconds=1.0", "depth/none,max_age_seconds=3.0",
     ]
 
 
@@ -35,14 +35,14 @@ def test_bad_grids_are_named(tmp_path, text, needle):
 def test_local_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
     grid = Grid(["synthetic:crossing"], load_grid(_grid(tmp_path, 'sources = ["x"]\n[[trackers]]\nname = "sort2d"\n'
-                                                                   '[[trackers]]\nname = "depth"\nmax_age = [10, 30]\n')).variants)
+                                                                   '[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 3.0]\n')).variants)
     local = run_sweep(grid, tmp_path / "local", workers=1)
     pool = run_sweep(grid, tmp_path / "pool", workers=2)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         remote = run_sweep(grid, tmp_path / "dask", cluster=cluster.scheduler_address)
     assert local.scores == pool.scores == remote.scores
-    assert set(local.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}
-    assert local.scores["depth,max_age=30"]["synthetic-crossing"]["IDSW"] <= local.scores["sort2d"]["synthetic-crossing"]["IDSW"]
+    assert set(local.scores) == {"sort2d", "depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0"}
+    assert local.scores["depth,max_age_seconds=3.0"]["synthetic-crossing"]["IDSW"] <= local.scores["sort2d"]["synthetic-crossing"]["IDSW"]
 
 
 def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
@@ -50,11 +50,11 @@ def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
     from sort3d_viz.recording.readback import component_by_frame
 
     grid = load_grid(_grid(tmp_path, 'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\n'
-                                     '[[trackers]]\nname = "depth"\nmax_age = [10, 30]\n'))
+                                     '[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 3.0]\n'))
     result = run_sweep(grid, tmp_path / "out", workers=2, record=True)
     files = sorted((tmp_path / "out" / "recordings").rglob("*.rrd"))
-    assert [f.parent.name for f in files] == ["depth,max_age=10", "depth,max_age=30", "sort2d"]
+    assert [f.parent.name for f in files] == ["depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0", "sort2d"]
     for f in files:
         tracks = component_by_frame(f, L.TRACKS_2D, "Boxes2D:class_ids")
         assert len(tracks) > 50, f
-    assert set(result.scores) == {"sort2d", "depth,max_age=10", "depth,max_age=30"}
+    assert set(result.scores) == {"sort2d", "depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0"}

@@ -3,7 +3,9 @@
 ``gt`` / ``sensor``: a depth map that comes with the frame (synthetic ground truth, or ``depth/``
 images); ``geometry``: the ground-plane model; ``model:PATH.onnx``: a relative-depth network
 aligned to geometry; ``detections``: depth carried by the detections (KITTI 3D boxes); ``none``.
-Each source also states how noisy its depth is, which sets the depth tracker's noise model.
+Each source also states how noisy its depth is, which sets the depth tracker's noise model, and
+hands the tracker the geometry it measured with: the ground plane (``geometry``), or the camera
+with its pose (depth maps, the detections' own depth), so detections can be located in metres.
 """
 
 from __future__ import annotations
@@ -14,6 +16,9 @@ from typing import Protocol
 
 import numpy as np
 
+from tracker.view import CameraPose, GroundPlane
+
+from ..camera import PinholeCamera
 from ..descriptors import DescriptorConfig, depth_range
 from ..frames import Frame, SequenceInfo
 from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
@@ -30,14 +35,25 @@ class DepthError(ValueError):
 class DepthEstimate:
     z_range: np.ndarray  #: (M, 2) ``[z_min, z_max]`` per detection, NaN when unknown
     depth_map: np.ndarray | None = None  #: (H, W) metres, for display
+    ground: GroundPlane | None = None  #: the ground plane the depth came from (``geometry``)
+    camera: CameraPose | None = None  #: the camera the depth was measured with, placed by its pose when known
 
 
 class DepthSource(Protocol):
     name: str
     #: relative depth error of this source (std / depth), handed to the depth tracker's noise model
     noise_relative: float
+    #: where the depth tracker locates people with this source: ``ground`` (feet) or ``camera`` (3D)
+    position: str
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate: ...
+
+
+def camera_pose(camera: PinholeCamera | None, frame: Frame) -> CameraPose | None:
+    """The frame's camera for the tracker: the sequence's intrinsics, placed by the frame's pose when known."""
+    if camera is None:
+        return None
+    return camera.pose(frame.camera_to_world)
 
 
 def _check_finite(frame: Frame, z: np.ndarray, what: str) -> np.ndarray:
@@ -53,6 +69,7 @@ class NoDepth:
 
     name = "none"
     noise_relative = 0.0
+    position = "ground"
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
         return DepthEstimate(np.full((len(dets), 2), np.nan))
@@ -61,14 +78,17 @@ class NoDepth:
 class MapDepth:
     """A metric depth map that comes with each frame (``gt`` for synthetic scenes, ``sensor`` otherwise)."""
 
-    def __init__(self, name: str, config: DescriptorConfig = DescriptorConfig(), noise_relative: float = 0.05) -> None:
-        self.name, self.config, self.noise_relative = name, config, noise_relative
+    position = "camera"
+
+    def __init__(self, name: str, config: DescriptorConfig = DescriptorConfig(), noise_relative: float = 0.05,
+                 camera: PinholeCamera | None = None) -> None:
+        self.name, self.config, self.noise_relative, self.camera = name, config, noise_relative, camera
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
         if frame.depth is None:
             raise DepthError(f"frame {frame.index}: no depth map ({self.name} depth needs depth/{frame.index:06d}.png or .npy)")
         z = np.array([depth_range(frame.depth, b, self.config) for b in dets[:, :4]]).reshape(-1, 2)
-        return DepthEstimate(_check_finite(frame, z, f"the {self.name} depth map"), frame.depth)
+        return DepthEstimate(_check_finite(frame, z, f"the {self.name} depth map"), frame.depth, camera=camera_pose(self.camera, frame))
 
 
 class DetectionDepth:
@@ -76,11 +96,16 @@ class DetectionDepth:
 
     name = "detections"
     noise_relative = 0.02
+    position = "camera"
+
+    def __init__(self, camera: PinholeCamera | None = None) -> None:
+        self.camera = camera
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
         if frame.detection_depth is None:
             raise DepthError(f"frame {frame.index}: these detections carry no depth; choose another --depth")
-        return DepthEstimate(_check_finite(frame, frame.detection_depth, "the detections' own depth"))
+        z = _check_finite(frame, frame.detection_depth, "the detections' own depth")
+        return DepthEstimate(z, camera=camera_pose(self.camera, frame))
 
 
 class GeometryDepth:
@@ -89,6 +114,7 @@ class GeometryDepth:
     name = "geometry"
     #: self-calibrated ground-plane depth errs by ~20% (box bottoms jitter, the ground is not flat)
     noise_relative = 0.20
+    position = "ground"
 
     #: the self-calibrated display map is recomputed this often (it changes slowly; stored once per refresh)
     map_refresh_frames = 25
@@ -100,33 +126,41 @@ class GeometryDepth:
         self.min_score = min_score
         self.info = info
         self._map = calibrated_depth_map(info.camera) if info.camera is not None else None
+        self._ground = info.camera.ground_plane() if info.camera is not None else None
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
-        if self.camera is not None:
+        if self.camera is not None and frame.camera_to_world is not None:
+            camera = self.camera.moved_to(frame.camera_to_world)  # a moving, calibrated camera
+            z = calibrated_foot_depth(camera, dets[:, :4])
+            depth_map = calibrated_depth_map(camera)
+            ground = camera.ground_plane()
+        elif self.camera is not None:
             z = calibrated_foot_depth(self.camera, dets[:, :4])
             depth_map = self._map
+            ground = self._ground
         else:
             self.fit.add(dets[dets[:, 4] >= self.min_score, :4])
             z = self.fit.depth(dets[:, :4])
+            h = frame.image.shape[0] if frame.image is not None else self.info.height
+            w = frame.image.shape[1] if frame.image is not None else self.info.width
             if self._map is None or frame.index % self.map_refresh_frames == 0:
-                h = frame.image.shape[0] if frame.image is not None else self.info.height
-                w = frame.image.shape[1] if frame.image is not None else self.info.width
                 self._map = self.fit.depth_map(w, h) if w and h else None
             depth_map = self._map
+            ground = self.fit.ground_plane(w, h) if w and h else None
         # Feet above the horizon (a bad box) get the depth their height implies instead.
         by_height = self.fit.focal * self.fit.person_height / np.maximum(dets[:, 3] - dets[:, 1], 1.0)
         z = np.where(np.isfinite(z) & (z > 0), z, by_height)
-        return DepthEstimate(np.column_stack([z - BODY_HALF_DEPTH_M, z + BODY_HALF_DEPTH_M]), depth_map)
+        return DepthEstimate(np.column_stack([z - BODY_HALF_DEPTH_M, z + BODY_HALF_DEPTH_M]), depth_map, ground=ground)
 
 
 def make_depth_source(spec: str, info: SequenceInfo, config: DescriptorConfig = DescriptorConfig()) -> DepthSource:
     """A depth source by name: gt, sensor, geometry, detections, none or model:PATH.onnx."""
     if spec in ("gt", "sensor"):
-        return MapDepth(spec, config)
+        return MapDepth(spec, config, camera=info.camera)
     if spec == "geometry":
         return GeometryDepth(info)
     if spec == "detections":
-        return DetectionDepth()
+        return DetectionDepth(info.camera)
     if spec == "none":
         return NoDepth()
     if spec.startswith("model:"):

@@ -11,7 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
+
+from tracker.view import GroundPlane
 
 from ..camera import PinholeCamera
 
@@ -65,6 +69,18 @@ class GroundPlaneFit:
             return self.focal * self.person_height / np.maximum(boxes[:, 3] - boxes[:, 1], 1.0)
         below = np.maximum(boxes[:, 3] - self.horizon, 1.0)
         return self.focal * self.camera_height / below
+
+    def camera(self, width: int, height: int) -> PinholeCamera | None:
+        """The camera this fit implies: principal point at the image centre, no roll, pitched to the horizon."""
+        if not self.ready:
+            return None
+        pitch = math.degrees(math.atan((height / 2.0 - self.horizon) / self.focal))
+        return PinholeCamera.looking_at_ground(width, height, self.focal, self.camera_height, pitch)
+
+    def ground_plane(self, width: int, height: int) -> GroundPlane | None:
+        """The ground plane of :meth:`camera`, for the tracker (None until the fit is ready)."""
+        cam = self.camera(width, height)
+        return None if cam is None else cam.ground_plane()
 
     def depth_map(self, width: int, height: int) -> np.ndarray | None:
         """Planar depth of the ground below the horizon (0 above it), for display."""

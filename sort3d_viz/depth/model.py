@@ -62,6 +62,7 @@ class ModelDepth:
 
     name = "model"
     noise_relative = 0.10
+    position = "camera"
 
     def __init__(self, path: Path, reference, config: DescriptorConfig = DescriptorConfig(), input_size: int = 384) -> None:
         from ..depth import DepthError
@@ -105,10 +106,19 @@ class ModelDepth:
         ref = self.reference.estimate(frame, dets).z_range.mean(axis=1)
         sampled = np.array([np.mean(depth_range(disp, b, self.config)) for b in dets[:, :4]])
         self.alignment.update(sampled, ref)
+        camera = self._camera(frame)
         if not self.alignment.ready:
-            return DepthEstimate(np.column_stack([ref, ref]) + [-0.2, 0.2])
+            return DepthEstimate(np.column_stack([ref, ref]) + [-0.2, 0.2], camera=camera)
         metric = self.alignment.metric(disp)
         z = np.array([depth_range(metric, b, self.config) for b in dets[:, :4]]).reshape(-1, 2)
         bad = ~np.isfinite(z).all(axis=1)
         z[bad] = np.column_stack([ref, ref])[bad] + [-0.2, 0.2]
-        return DepthEstimate(z, metric)
+        return DepthEstimate(z, metric, camera=camera)
+
+    def _camera(self, frame: Frame):
+        """The calibrated camera, else the one the reference's ground-plane fit implies (None until it is ready)."""
+        from ..depth import camera_pose
+
+        ref = self.reference
+        cam = ref.camera if ref.camera is not None else ref.fit.camera(frame.image.shape[1], frame.image.shape[0])
+        return camera_pose(cam, frame)

@@ -24,7 +24,7 @@ from ..frames import Frame, SequenceInfo
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
-from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes
+from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes
 
 
 #: Twenty well-separated colours; consecutive ids never share one.
@@ -313,7 +313,13 @@ class RecordingSink:
         self._add(L.COVARIANCE_2D, rr.Ellipses2D, n, centers=means[:, :2].reshape(-1, 2), half_sizes=ellipse_half_sizes(covs[:, :2, :2], opt.confidence).reshape(-1, 2), class_ids=cls)
         c3, h3 = boxes_in_camera(self.camera, boxes)
         self._pred_centres = c3  # the match lines end at these (NaN without depth)
-        if len(ax) == 3:
+        if record.predicted_points is not None:
+            # A metric state: the tracker placed each track in camera metres with its covariance.
+            located = np.isfinite(record.predicted_points).all(axis=1)
+            h, q = ellipsoid_axes(record.predicted_point_covariances[located], opt.confidence)
+            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, int(located.sum()), centers=record.predicted_points[located], half_sizes=h, quaternions=q, class_ids=cls[located])
+            self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)
+        elif len(ax) == 3:
             c, h, q = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
             self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, class_ids=cls)
             self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)

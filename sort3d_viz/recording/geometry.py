@@ -45,18 +45,23 @@ def covariance_ellipsoids(
     ``(N, 4)`` as ``xyzw``.
     """
     means_uvd = np.asarray(means_uvd, float).reshape(-1, 3)
-    n = len(means_uvd)
-    if n == 0:
+    if len(means_uvd) == 0:
         return np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 4))
     u, v, d = means_uvd.T
     J = camera.backproject_jacobian(u, v, d)
-    cov = J @ covs_uvd @ np.swapaxes(J, 1, 2)
-    vals, vecs = np.linalg.eigh(cov)
+    half, quats = ellipsoid_axes(J @ covs_uvd @ np.swapaxes(J, 1, 2), confidence)
+    return camera.backproject(u, v, d), half, quats
+
+
+def ellipsoid_axes(covs: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    """Semi-axes ``(N, 3)`` at ``confidence`` (3-dof chi-square) and orientations ``(N, 4)`` ``xyzw`` of 3D covariances."""
+    covs = np.asarray(covs, float).reshape(-1, 3, 3)
+    if len(covs) == 0:
+        return np.empty((0, 3)), np.empty((0, 4))
+    vals, vecs = np.linalg.eigh(covs)
     flip = np.linalg.det(vecs) < 0
     vecs[flip, :, 0] *= -1  # a proper rotation
-    half = np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3)
-    quats = quaternions_xyzw(vecs)
-    return camera.backproject(u, v, d), half, quats
+    return np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3), quaternions_xyzw(vecs)
 
 
 def ellipse_half_sizes(covs_uv: np.ndarray, confidence: float) -> np.ndarray:

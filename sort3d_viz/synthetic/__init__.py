@@ -13,6 +13,7 @@ from .scenarios import DEFAULT_SCENARIO, SCENARIOS, DetectorNoise, Scenario, sce
 __all__ = ["DEFAULT_SCENARIO", "SCENARIOS", "Scenario", "SyntheticSource", "scenario", "simulate_detections"]
 
 
+
 def simulate_detections(rendered: RenderedFrame, noise: DetectorNoise, rng: np.random.Generator, width: int, height: int) -> np.ndarray:
     """Detections from ground truth: missed under occlusion, jittered, plus false positives.
 
@@ -60,4 +61,26 @@ class SyntheticSource:
             rng = np.random.default_rng([sc.seed, k])
             dets = simulate_detections(r, sc.noise, rng, self.info.width, self.info.height)
             truth = GroundTruth(ids=r.ids, boxes=r.boxes, visibility=r.visibility, centres_cam=r.centres_cam)
-            yield Frame(index=k, detections=dets, image=r.image, depth=r.depth, truth=truth)
+            yield Frame(index=k, detections=dets, image=r.image, depth=r.depth, truth=truth, camera_to_world=self.camera_to_world(k))
+
+    def exact_image_motion(self, frame: int) -> np.ndarray:
+        """The image motion into ``frame``: the affine closest to the exact homography over the image (identity when still)."""
+        sc = self.scenario
+        if sc.pan is None or frame <= 1:
+            return np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        H = sc.image_motion(frame)
+        us, vs = np.meshgrid(np.linspace(0, self.info.width, 9), np.linspace(0, self.info.height, 7))
+        src = np.column_stack([us.ravel(), vs.ravel(), np.ones(us.size)])
+        dst = src @ H.T
+        dst = dst[:, :2] / dst[:, 2:3]
+        A, *_ = np.linalg.lstsq(src, dst, rcond=None)
+        return A.T
+
+    def camera_to_world(self, frame: int) -> np.ndarray | None:
+        """The camera's pose at ``frame`` when it moves (None when it stands still: ``info.camera`` holds it)."""
+        if self.scenario.pan is None:
+            return None
+        cam = self.scenario.camera_at(frame)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = cam.rotation.T, cam.centre
+        return T

@@ -27,17 +27,23 @@ class RenderedFrame:
 
 
 class Renderer:
-    """Renders frames of one scenario; the static background is computed once."""
+    """Renders frames of one scenario; the background is computed once per camera pose."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         cam = scenario.camera
-        self.camera = cam
-        us, vs = np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5)
-        self._us, self._vs = us, vs
-        rays = cam.pixel_rays_world(us, vs)
-        self._rays = rays
-        self.background, self.background_depth = self._background(rays)
+        self._us, self._vs = np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5)
+        self._pose: tuple[bytes, bytes] | None = None
+        self._look(cam)
+
+    def _look(self, cam) -> None:
+        """Point the renderer through ``cam`` (rays and background are recomputed only when the pose changes)."""
+        pose = (cam.rotation.tobytes(), cam.centre.tobytes())
+        if pose == self._pose:
+            return
+        self._pose, self.camera = pose, cam
+        self._rays = cam.pixel_rays_world(self._us, self._vs)
+        self.background, self.background_depth = self._background(self._rays)
 
     def _background(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = self.camera.centre
@@ -95,7 +101,9 @@ class Renderer:
         return head | torso | legs, colour
 
     def render(self, frame: int) -> RenderedFrame:
-        sc, cam = self.scenario, self.camera
+        sc = self.scenario
+        self._look(sc.camera_at(frame))
+        cam = self.camera
         image = self.background.astype(np.float32).copy()
         depth = self.background_depth.copy()
         owner = np.zeros(depth.shape, np.int64)  # 0 background, -1 occluder, id of a person

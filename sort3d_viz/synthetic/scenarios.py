@@ -57,6 +57,21 @@ class DetectorNoise:
 
 
 @dataclass(frozen=True)
+class CameraPan:
+    """The camera turns about the vertical through its centre, ``amplitude_deg * sin(2 pi frame / period)``.
+
+    A turn about the centre moves the whole image by one homography (no parallax), so the image
+    motion between frames is known exactly, as is the pose of every frame.
+    """
+
+    amplitude_deg: float = 15.0
+    period_frames: float = 120.0
+
+    def yaw_deg(self, frame: int) -> float:
+        return self.amplitude_deg * float(np.sin(2.0 * np.pi * frame / self.period_frames))
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -69,6 +84,22 @@ class Scenario:
     )
     noise: DetectorNoise = DetectorNoise()
     seed: int = 0
+    pan: CameraPan | None = None  #: a moving camera (None: it stands still)
+
+    def camera_at(self, frame: int) -> PinholeCamera:
+        """The camera as it is at ``frame``: ``camera`` turned by the pan, if any."""
+        if self.pan is None:
+            return self.camera
+        a = np.radians(self.pan.yaw_deg(frame))
+        turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])  # about world z
+        cam = self.camera
+        return PinholeCamera(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, rotation=cam.rotation @ turn.T, centre=cam.centre)
+
+    def image_motion(self, frame: int) -> np.ndarray:
+        """The exact homography (3x3) carrying frame ``frame - 1``'s pixels into ``frame``'s."""
+        before, now = self.camera_at(frame - 1), self.camera_at(frame)
+        K = now.K
+        return K @ now.rotation @ before.rotation.T @ np.linalg.inv(K)
 
 
 _PALETTE = [
@@ -128,10 +159,22 @@ def crowd(seed: int = 0, people: int = 14, length: int = 150) -> Scenario:
     return Scenario("crowd", crowd.__doc__ or "", length, 10.0, tuple(walkers), seed=seed)
 
 
+def panning(seed: int = 0) -> Scenario:
+    """The camera pans left and right while people cross at different depths; its pose is known every frame."""
+    walkers = (
+        Walker(1, ((1, -4.0, 7.0), (120, 4.0, 7.5)), height=1.80, colour=_colour(0)),
+        Walker(2, ((1, 5.0, 11.0), (120, -5.0, 10.5)), height=1.70, colour=_colour(1)),
+        Walker(3, ((10, -6.0, 9.0), (70, 0.0, 9.0), (120, 1.5, 14.0)), height=1.66, colour=_colour(2)),
+        Walker(4, ((30, 3.0, 5.5), (120, -3.0, 5.5)), height=1.75, colour=_colour(3)),
+    )
+    return Scenario("panning", panning.__doc__ or "", 120, 10.0, walkers, (Occluder(-1.0, 8.5, 0.8, 2.4),), seed=seed, pan=CameraPan())
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "crossing": crossing,
     "crowd": crowd,
     "long-occlusion": long_occlusion,
+    "panning": panning,
 }
 DEFAULT_SCENARIO = "crossing"
 
