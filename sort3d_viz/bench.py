@@ -1,16 +1,21 @@
 """``sort3d-viz bench``: sequences x trackers, scored by TrackEval, in one table and one chart.
 
 Every depth-aware tracker also runs with ``--depth none`` (its 2D twin, same lifecycle), so the
-gain from depth shows apart from the gain from lifecycle settings. Synthetic scenes are first
-written as MOTChallenge folders so that the official evaluator reads them like any sequence.
+gain from depth shows apart from the gain from lifecycle settings; with the ``[peers]`` extra,
+roboflow's SORT, ByteTrack, OC-SORT and BoT-SORT run on the same detections. Synthetic scenes are
+first written as MOTChallenge folders so that the official evaluator reads them like any sequence.
+Sequences are grouped by where they come from (the folder holding them), and each group's row is
+TrackEval's own combination over its sequences, as peers report it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import math
-from collections.abc import Callable, Iterable, Sequence
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +28,7 @@ from .evaluation import evaluate, evaluate_kitti
 from .frames import Source
 from .kitti import KittiSequence
 from .motchallenge import MOTSequence, write_sequence
+from .peers import PEERS
 from .pipeline import ResultsWriter, RunSummary, run_tracker
 from .runner import plan
 from .synthetic import SyntheticSource
@@ -45,11 +51,11 @@ class Variant:
 
 
 def variants_with_ablation(trackers: Sequence[str], ablation: bool = True) -> list[Variant]:
-    """The trackers, each depth-aware one followed by its ``--depth none`` twin."""
+    """The trackers, each depth-aware one followed by its ``--depth none`` twin (peers have none)."""
     out = []
     for t in trackers:
         out.append(Variant(t))
-        if ablation and "use_depth" in {f.name for f in dataclasses.fields(TRACKERS[t][0])}:
+        if ablation and t in TRACKERS and "use_depth" in {f.name for f in dataclasses.fields(TRACKERS[t][0])}:
             out.append(Variant(t, "none"))
     return out
 
@@ -58,20 +64,31 @@ def variants_with_ablation(trackers: Sequence[str], ablation: bool = True) -> li
 class BenchResult:
     scores: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)  #: variant -> sequence -> metric
     timings: dict[str, dict[str, RunSummary]] = field(default_factory=dict)  #: variant -> sequence -> run
-    groups: dict[str, str] = field(default_factory=dict)  #: sequence -> benchmark group (MOT15, MOT17, KITTI)
+    groups: dict[str, str] = field(default_factory=dict)  #: sequence -> group, e.g. ``MOT17 train`` or ``KITTI``
+    #: group -> variant -> metric: TrackEval's combination over the group's sequences
+    combined: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
 
-def _group(source: Source) -> str:
+def _benchmark(source: Source) -> str:
+    """How TrackEval must read a source's ground truth: MOT15 (10 columns), MOT17 (9), KITTI; ``none`` without."""
     if isinstance(source, KittiSequence):
         return "KITTI"
     if isinstance(source, MOTSequence):
         gt = source.folder / "gt" / "gt.txt"
         if gt.exists():
-            if source.info.name.startswith("synthetic-"):
-                return "synthetic"
             first = gt.read_text().split("\n", 1)[0]
             return "MOT17" if len(first.split(",")) == 9 else "MOT15"
     return "none"
+
+
+def _group(source: Source) -> str:
+    """Sequences are grouped by benchmark and by the folder that holds them (``MOT17 train``, ``MOT17 yolox``)."""
+    kind = _benchmark(source)
+    if kind in ("none", "KITTI"):
+        return kind
+    if source.info.name.startswith("synthetic-"):
+        return "synthetic"
+    return f"{kind} {source.folder.parent.name}"
 
 
 def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
@@ -156,15 +173,17 @@ def run_bench(
     result = BenchResult()
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
-    roots: dict[str, Path] = {}  # sequence -> the folder TrackEval reads its ground truth from
+    folders: dict[str, Path] = {}  # sequence -> its ground-truth folder (the KITTI root for KITTI)
+    kinds: dict[str, str] = {}  # group -> benchmark
     jobs = jobs_for(sources, variants, workdir, detector, record)
     for job in jobs:
         src = open_job_source(job)
         seq = job.seq or src.info.name
-        roots[seq] = Path(job.path) if job.kind == "kitti" else Path(job.path).parent
-        result.groups[seq] = _group(src)
-        if result.groups[seq] != "none":
-            lengths.setdefault(result.groups[seq], {})[seq] = src.info.length
+        folders[seq] = Path(job.path)
+        result.groups[seq] = group = _group(src)
+        kinds[group] = _benchmark(src)
+        if group != "none":
+            lengths.setdefault(group, {})[seq] = src.info.length
     for job, done in zip(jobs, map_jobs(run_job, jobs)):
         out = Path(job.out)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -176,36 +195,44 @@ def run_bench(
         if group != "none":
             files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
     for group, per_variant in files.items():
-        # TrackEval evaluates one GT folder at a time; sequences of one group may live apart.
-        by_root: dict[Path, list[str]] = {}
-        for seq in lengths[group]:
-            by_root.setdefault(roots[seq], []).append(seq)
-        for root, seqs in by_root.items():
-            sub = {v: {s: per_variant[v][s] for s in seqs} for v in per_variant}
-            lens = {s: lengths[group][s] for s in seqs}
-            if group == "KITTI":
-                scores = evaluate_kitti(root, lens, sub)
-            else:
-                scores = evaluate(root, lens, sub, benchmark="MOT15" if group == "MOT15" else "MOT17")
-            for v, per_seq in scores.items():
-                for s, m in per_seq.items():
-                    if s != "COMBINED_SEQ":
-                        result.scores.setdefault(v, {})[s] = m
+        lens = lengths[group]
+        if kinds[group] == "KITTI":
+            roots = {folders[s] for s in lens}
+            if len(roots) != 1:
+                raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
+            scores = evaluate_kitti(roots.pop(), lens, per_variant)
+        else:
+            with _one_root({s: folders[s] for s in lens}) as root:
+                scores = evaluate(root, lens, per_variant, benchmark=kinds[group])
+        for v, per_seq in scores.items():
+            for s, m in per_seq.items():
+                if s == "COMBINED_SEQ":
+                    result.combined.setdefault(group, {})[v] = m
+                else:
+                    result.scores.setdefault(v, {})[s] = m
     return result
 
 
-def combined(result: BenchResult, variant: str, seqs: Sequence[str]) -> dict[str, float]:
-    """Metrics over several sequences: IDSW summed, HOTA/MOTA/IDF1 averaged per sequence."""
-    rows = [result.scores[variant][s] for s in seqs if s in result.scores.get(variant, {})]
-    if not rows:
-        return {}
-    out = {m: float(np.mean([r[m] for r in rows])) for m in ("HOTA", "MOTA", "IDF1")}
-    out["IDSW"] = float(sum(r["IDSW"] for r in rows))
-    return out
+@contextlib.contextmanager
+def _one_root(folders: dict[str, Path]) -> Iterator[Path]:
+    """A folder holding every sequence of a group by name (TrackEval reads one ground-truth root)."""
+    parents = {f.parent for f in folders.values()}
+    if len(parents) == 1 and all(f.name == s for s, f in folders.items()):
+        yield parents.pop()
+        return
+    with tempfile.TemporaryDirectory(prefix="sort3d-gt-") as tmp:
+        for seq, folder in folders.items():
+            (Path(tmp) / seq).symlink_to(folder.resolve(), target_is_directory=True)
+        yield Path(tmp)
+
+
+def combined(result: BenchResult, variant: str, group: str) -> dict[str, float]:
+    """A group's combined metrics for one variant (TrackEval's combination), empty if it was not scored."""
+    return result.combined.get(group, {}).get(variant, {})
 
 
 def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path) -> tuple[Path, Path]:
-    """``bench.md`` (per sequence and combined per group and overall) and ``bench.csv``."""
+    """``bench.md`` (per sequence, then each group combined by TrackEval) and ``bench.csv`` (both)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     seqs = sorted(result.groups, key=lambda s: (result.groups[s], s))
     labels = [v.label for v in variants]
@@ -221,29 +248,37 @@ def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path
                     continue
                 w.writerow([s, result.groups[s], lab, *(f"{m[k]:.3f}" for k in METRICS), f"{m['DetA']:.3f}", f"{m['AssA']:.3f}",
                             t.frames, f"{t.ms_per_frame('track'):.3f}", f"{t.ms_per_frame('detect'):.3f}", f"{t.ms_per_frame('depth'):.3f}"])
+        for g in sorted(result.combined):
+            for lab in labels:
+                m = combined(result, lab, g)
+                if m:
+                    runs = [result.timings[lab][s] for s in seqs if result.groups[s] == g and s in result.timings.get(lab, {})]
+                    frames = sum(t.frames for t in runs)
+                    ms = {st: 1000.0 * sum(t.timings.get(st, 0.0) for t in runs) / max(frames, 1) for st in ("track", "detect", "depth")}
+                    w.writerow([f"{g} combined", g, lab, *(f"{m[k]:.3f}" for k in METRICS), f"{m['DetA']:.3f}", f"{m['AssA']:.3f}",
+                                frames, f"{ms['track']:.3f}", f"{ms['detect']:.3f}", f"{ms['depth']:.3f}"])
     lines = ["| sequence | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
-    lines.insert(0, "Cells: HOTA / MOTA / IDF1 / IDSW (TrackEval). Combined rows: mean of HOTA, MOTA, IDF1; sum of IDSW.\n")
+    lines.insert(0, "Cells: HOTA / MOTA / IDF1 / IDSW (TrackEval). A group's row is TrackEval's combination over its sequences.\n")
 
     def cell(m: dict[str, float]) -> str:
         return f"{m['HOTA']:.1f} / {m['MOTA']:.1f} / {m['IDF1']:.1f} / {m['IDSW']:.0f}" if m else "–"
 
     for s in seqs:
         lines.append(f"| {s} | " + " | ".join(cell(result.scores.get(lab, {}).get(s, {})) for lab in labels) + " |")
-    groups = sorted(set(result.groups.values()) - {"none"})
-    for g in groups:
-        members = [s for s in seqs if result.groups[s] == g]
-        lines.append(f"| **{g} combined** | " + " | ".join(cell(combined(result, lab, members)) for lab in labels) + " |")
-    scored = [s for s in seqs if result.groups[s] != "none"]
-    lines.append("| **all combined** | " + " | ".join(cell(combined(result, lab, scored)) for lab in labels) + " |")
+    for g in sorted(result.combined):
+        lines.append(f"| **{g} combined** | " + " | ".join(cell(combined(result, lab, g)) for lab in labels) + " |")
     md_path.write_text("\n".join(lines) + "\n")
     return md_path, csv_path
 
 
 def radar_chart(result: BenchResult, variants: Sequence[Variant], path: Path, size: int = 640) -> Path:
-    """The seed's radar plot: HOTA, MOTA, IDF1 and (inverted, normalised) IDSW per tracker."""
-    seqs = [s for s in result.groups if result.groups[s] != "none"]
-    data = {v.label: combined(result, v.label, seqs) for v in variants}
-    data = {k: v for k, v in data.items() if v}
+    """The seed's radar plot: HOTA, MOTA, IDF1 and (inverted, normalised) IDSW per tracker, averaged over groups."""
+    data = {}
+    for v in variants:
+        per_group = [combined(result, v.label, g) for g in result.combined]
+        per_group = [m for m in per_group if m]
+        if per_group:
+            data[v.label] = {k: float(np.mean([m[k] for m in per_group])) for k in METRICS}
     max_sw = max((v["IDSW"] for v in data.values()), default=1.0) or 1.0
     img = np.full((size, size + 220, 3), 255, np.uint8)
     c, r = (size // 2, size // 2), size // 2 - 60

@@ -21,7 +21,8 @@ from .frames import Frame
 from .motchallenge import SequenceError, write_sequence
 from .pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from .recording import RecordingFile, RecordingOptions
-from .runner import PlanError, plan
+from .peers import PEERS, PeerError
+from .runner import PlanError, lane_names, plan
 from .sources import DEFAULT_SOURCE, open_sources, source_slug
 from .synthetic import SCENARIOS, SyntheticSource
 
@@ -84,7 +85,7 @@ def _progress(label: str, length: int):
 @app.command()
 def run(
     source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
-    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v[2]}" for k, v in TRACKERS.items()) + "."),
+    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v[2]}" for k, v in TRACKERS.items()) + "; and, with the [peers] extra, roboflow's " + ", ".join(PEERS) + "."),
     detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
     depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
     out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
@@ -103,8 +104,8 @@ def run(
     """
     names = [t.strip() for t in tracker.split(",") if t.strip()]
     for t in names:
-        if t not in TRACKERS:
-            fail(f"unknown tracker {t!r}; choose from {', '.join(TRACKERS)}")
+        if t not in lane_names():
+            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}")
     per_tracker = _settings_for(names, settings)
     if depth_statistic not in ("robust", "minmax"):
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
@@ -120,7 +121,7 @@ def run(
     for src in sources:
         try:
             plans = [plan(src, t, per_tracker[t], detector, depth, min_score, DescriptorConfig(statistic=depth_statistic)) for t in names]  # type: ignore[arg-type]
-        except (PlanError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+        except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
             fail(str(exc))
         slug = source_slug(src)
         rec_path = (out / f"{slug}-{label}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{slug}-{label}.rrd"
@@ -162,11 +163,14 @@ def run(
 def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, Any]]:
     """``--set`` values typed per tracker; a setting goes to every tracker that has it."""
     out: dict[str, dict[str, Any]] = {t: {} for t in names}
+    ours = [t for t in names if t in TRACKERS]
     for item in settings:
         name = item.partition("=")[0]
-        owners = [t for t in names if name in {f.name for f in dataclasses.fields(TRACKERS[t][0])}]
+        owners = [t for t in ours if name in {f.name for f in dataclasses.fields(TRACKERS[t][0])}]
         if not owners:
-            _parse_settings(names[0], [item])  # fails with the list of valid names
+            if not ours:
+                fail(f"--set {item!r}: the peer trackers run with their own defaults")
+            _parse_settings(ours[0], [item])  # fails with the list of valid names
         for t in owners:
             out[t].update(_parse_settings(t, [item]))
     return out
@@ -248,15 +252,19 @@ def bench(
     out: Path = typer.Option(Path("bench"), "--out", "-o", help="Folder for bench.md, bench.csv, radar.png and the results files."),
     detector: str = typer.Option("auto", help="As for run."),
     ablation: bool = typer.Option(True, help="Also run each depth-aware tracker with --depth none (its 2D twin)."),
+    peers: bool = typer.Option(True, help="Also run roboflow's SORT, ByteTrack, OC-SORT and BoT-SORT when the [peers] extra is installed."),
     seed: int = typer.Option(0, help="Seed of synthetic scenarios."),
 ) -> None:
     """Score trackers on sequences with TrackEval: one table (Markdown, CSV) and a radar chart."""
     from .bench import radar_chart, run_bench, variants_with_ablation, write_tables
+    from .peers import available
 
     names = [t.strip() for t in trackers.split(",") if t.strip()]
     for t in names:
-        if t not in TRACKERS:
-            fail(f"unknown tracker {t!r}; choose from {', '.join(TRACKERS)}")
+        if t not in lane_names():
+            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}")
+    if peers and available():
+        names += [p for p in PEERS if p not in names]
     specs = sources or [f"synthetic:{name}" for name in SCENARIOS]
     try:
         srcs = [s for spec in specs for s in open_sources(spec, seed=seed)]
@@ -267,7 +275,7 @@ def bench(
     typer.echo(f"{len(srcs)} sequences x {len(variants)} trackers", err=True)
     try:
         result = run_bench(srcs, variants, out, detector, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True))
-    except (PlanError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+    except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
         fail(str(exc))
     md, csv_path = write_tables(result, variants, out)
     png = radar_chart(result, variants, out / "radar.png")

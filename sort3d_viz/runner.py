@@ -19,6 +19,7 @@ from .detectors import Detector, make_detector
 from .frames import Source
 from .kitti import KittiSequence
 from .motchallenge import MOTSequence
+from .peers import PEERS, PeerTracker
 from .synthetic import SyntheticSource
 from .video import ImageFolderSource, VideoSource
 
@@ -33,7 +34,7 @@ class RunPlan:
     detector: Detector | None  #: None: the source's own detections
     detector_name: str
     depth: DepthSource
-    tracker: Tracker
+    tracker: Tracker | PeerTracker
     results_format: str  #: "mot" or "kitti"
 
 
@@ -59,6 +60,11 @@ def auto_depth(source: Source) -> str:
     return "geometry"
 
 
+def lane_names() -> list[str]:
+    """Every tracker a run can use: ours, then the peers (which need the ``[peers]`` extra)."""
+    return list(TRACKERS) + list(PEERS)
+
+
 def plan(
     source: Source,
     tracker: str,
@@ -82,17 +88,27 @@ def plan(
         det = make_detector(detector, score_threshold)
     depth = auto_depth(source) if depth == "auto" else depth
     depth_source = make_depth_source(depth, source.info, descriptor_config)
+    results_format = "kitti" if isinstance(source, KittiSequence) else "mot"
+    if tracker in PEERS:
+        if overrides:
+            raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
+        return RunPlan(source, det, detector, depth_source, PeerTracker(tracker, source.info.fps), results_format)
     config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker][0])}
     overrides = dict(overrides)
     if depth == "none" and "use_depth" in config_fields:
         overrides["use_depth"] = False  # the 2D twin: same motion in the image, same lifecycle
-    if "depth_noise_relative" in config_fields and "depth_noise_relative" not in overrides and depth != "none":
-        overrides["depth_noise_relative"] = depth_source.noise_relative
+    # What the sequence and its depth source say, unless the user said otherwise.
+    implied = {"depth_noise_relative": depth_source.noise_relative, "position": depth_source.position, "frame_rate": source.info.fps}
+    if depth == "none":
+        del implied["depth_noise_relative"], implied["position"]
+    for key, value in implied.items():
+        if key in config_fields and key not in overrides:
+            overrides[key] = value
     return RunPlan(
         source=source,
         detector=det,
         detector_name=detector,
         depth=depth_source,
         tracker=make_tracker(tracker, **overrides),
-        results_format="kitti" if isinstance(source, KittiSequence) else "mot",
+        results_format=results_format,
     )

@@ -38,14 +38,14 @@ def test_kitti_ground_truth_scored_as_results_is_perfect_in_2d_and_3d(tmp_path):
 
 
 def test_bench_writes_a_table_with_the_depth_ablation_and_a_chart(tmp_path):
-    r = runner.invoke(app, ["bench", "synthetic:crossing", "--trackers", "sort2d,depth", "-o", str(tmp_path)])
+    r = runner.invoke(app, ["bench", "synthetic:crossing", "--trackers", "sort2d,depth", "--no-peers", "-o", str(tmp_path)])
     assert r.exit_code == 0, r.output
-    rows = list(csv.DictReader(open(tmp_path / "bench.csv")))
+    rows = [row for row in csv.DictReader(open(tmp_path / "bench.csv")) if not row["sequence"].endswith("combined")]
     assert {row["tracker"] for row in rows} == {"sort2d", "depth", "depth/none"}
     by = {row["tracker"]: row for row in rows}
     assert float(by["depth"]["IDSW"]) < float(by["sort2d"]["IDSW"])
     md = (tmp_path / "bench.md").read_text()
-    assert "depth/none" in md and "all combined" in md
+    assert "depth/none" in md and "synthetic combined" in md
     assert (tmp_path / "radar.png").stat().st_size > 5000
 
 

@@ -1,0 +1,79 @@
+"""Trackers people already use, run on the same detections as ours: roboflow ``trackers`` (extra ``[peers]``).
+
+Each peer sits behind the same ``step`` as our trackers and returns a ``StepRecord`` of what it
+reported (ids, boxes, scores, the detection each id took), so a run, a bench or a recording treats
+it as one more lane. Peers are built with their constructor defaults and the sequence's frame rate;
+only the tracks they confirm (an id other than -1) are reported. BoT-SORT gets no frames, so it
+runs without camera-motion compensation, as in ``../shared/peers.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tracker import StepRecord
+from tracker.view import View
+
+#: lane name -> roboflow class name
+PEERS = {"rf-sort": "SORTTracker", "rf-bytetrack": "ByteTrackTracker", "rf-ocsort": "OCSORTTracker", "rf-botsort": "BoTSORTTracker"}
+
+
+class PeerError(ValueError):
+    """A peer tracker that cannot run here (the extra is not installed)."""
+
+
+def available() -> bool:
+    """Whether the ``[peers]`` extra (roboflow ``trackers``) is installed."""
+    try:
+        import supervision  # noqa: F401
+        import trackers  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _empty(shape: tuple[int, ...] = (0,), dtype: Any = float) -> np.ndarray:
+    return np.empty(shape, dtype)
+
+
+class PeerTracker:
+    """A roboflow tracker behind our ``step``: descriptors in, a ``StepRecord`` of its output back."""
+
+    def __init__(self, name: str, frame_rate: float = 30.0) -> None:
+        if name not in PEERS:
+            raise PeerError(f"unknown peer tracker {name!r}; choose from {', '.join(PEERS)}")
+        if not available():
+            raise PeerError(f"{name} needs roboflow trackers: pip install 'sort3d-viz[peers]'")
+        import trackers
+
+        self.name = name
+        self._impl = getattr(trackers, PEERS[name])(frame_rate=frame_rate)
+        self.frame_count = 0
+
+    def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
+        """Hand this frame's detections to the peer; its confirmed tracks come back as the record's output."""
+        import supervision as sv
+
+        self.frame_count += 1
+        frame = self.frame_count if frame is None else frame
+        dets = np.asarray(dets, float).reshape(-1, 7)
+        found = self._impl.update(sv.Detections(xyxy=dets[:, [0, 1, 3, 4]].copy(), confidence=dets[:, 6].copy(), data={"row": np.arange(len(dets))}))
+        ids = np.asarray(found.tracker_id if found.tracker_id is not None else np.full(len(found), -1), np.int64)
+        keep = ids >= 0
+        rows = np.asarray(found.data["row"], np.int64)[keep] if len(found) else _empty(dtype=np.int64)
+        out_ids = ids[keep] + 1  # roboflow numbers from 0; MOTChallenge ids start at 1
+        boxes = np.full((len(rows), 6), np.nan)
+        boxes[:, [0, 1, 3, 4]] = found.xyxy[keep] if len(found) else _empty((0, 4))
+        boxes[:, [2, 5]] = dets[rows][:, [2, 5]]
+        none = _empty(dtype=np.int64)
+        return StepRecord(
+            frame=frame, state_names=(), position_axes=(), predicted_ids=none, predicted_means=_empty((0, 0)),
+            predicted_covariances=_empty((0, 0, 0)), predicted_boxes=_empty((0, 6)), stages=(),
+            matched_track_ids=out_ids, matched_det_indices=rows, matched_costs=np.zeros(len(rows)),
+            matched_stage=np.zeros(len(rows), np.int64), unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), rows),
+            unmatched_track_ids=none, births=none, birth_det_indices=none, confirmations=none, deaths=(),
+            output_ids=out_ids, output_boxes=boxes, output_scores=dets[rows, 6] if len(rows) else _empty(),
+            output_det_indices=rows,
+        )
