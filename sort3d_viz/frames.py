@@ -20,6 +20,8 @@ class SequenceInfo:
     length: int  #: number of frames (frame numbers run 1..length)
     camera: PinholeCamera | None = None
     first_frame: int = 1  #: number of the first frame (MOTChallenge 1, KITTI 0)
+    #: the camera moves and each frame says where it stands (``Frame.camera_to_world``)
+    camera_moves: bool = False
 
 
 @dataclass(frozen=True)

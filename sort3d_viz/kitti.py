@@ -98,7 +98,8 @@ class KittiSequence:
             raise SequenceError(f"{pose_file}: {len(self._poses)} poses for {last + 1} frames")
         K = P2[:, :3]
         camera = PinholeCamera(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2], width=width, height=height)
-        self.info = SequenceInfo(f"kitti-{self.seq}", KITTI_FPS, width, height, last + 1, camera, first_frame=0)
+        self.info = SequenceInfo(f"kitti-{self.seq}", KITTI_FPS, width, height, last + 1, camera, first_frame=0,
+                                 camera_moves=self._poses is not None)
 
     def _truth(self, k: int) -> GroundTruth | None:
         if self._labels is None:

@@ -7,6 +7,7 @@ A problem in a file is reported as ``SequenceError`` naming the file and line.
 from __future__ import annotations
 
 import configparser
+import dataclasses
 import json
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -270,8 +271,10 @@ class MOTSequence:
         self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
         poses = self.folder / POSES_FILE
         self.poses = read_poses(poses) if poses.exists() else None
-        if self.poses is not None and len(self.poses) < info.length:
-            raise SequenceError(f"{poses}: {len(self.poses)} poses for {info.length} frames")
+        if self.poses is not None:
+            if len(self.poses) < info.length:
+                raise SequenceError(f"{poses}: {len(self.poses)} poses for {info.length} frames")
+            self.info = dataclasses.replace(self.info, camera_moves=True)
 
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:

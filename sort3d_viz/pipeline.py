@@ -58,17 +58,22 @@ class ResultsWriter:
             self._fh.write("\n".join(rows) + "\n")
 
     def _feet(self, desc: np.ndarray, record: StepRecord) -> np.ndarray | None:
-        """Bottom-centre of each reported box in camera metres (depth: the track's, else its detection's)."""
+        """Bottom-centre of each reported box in camera metres: the track's own position where the
+        tracker located it in metres, else the box's bottom at the track's (or its detection's) depth."""
         if self.camera is None:
             return None
         b = record.output_boxes
         z = (b[:, 2] + b[:, 5]) / 2.0
-        det_of = dict(zip(record.matched_track_ids.tolist(), record.matched_det_indices.tolist()))
-        for r in np.flatnonzero(~np.isfinite(z)):
-            d = det_of.get(int(record.output_ids[r]))
-            if d is not None:
-                z[r] = (desc[d, 2] + desc[d, 5]) / 2.0
-        return self.camera.backproject((b[:, 0] + b[:, 3]) / 2.0, b[:, 4], z)
+        det = record.output_det_indices if len(record.output_det_indices) == len(b) else np.full(len(b), -1)
+        borrow = ~np.isfinite(z) & (det >= 0)
+        z[borrow] = (desc[det[borrow], 2] + desc[det[borrow], 5]) / 2.0
+        feet = self.camera.backproject((b[:, 0] + b[:, 3]) / 2.0, b[:, 4], z)
+        if record.output_points is not None:
+            own = np.isfinite(record.output_points).all(axis=1)
+            p = record.output_points[own]
+            # x and depth from the track; the bottom of the box at that depth for the height
+            feet[own] = np.column_stack([p[:, 0], (b[own, 4] - self.camera.cy) * p[:, 2] / self.camera.fy, p[:, 2]])
+        return feet
 
     def close(self) -> None:
         self._fh.close()

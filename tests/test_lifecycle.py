@@ -103,3 +103,71 @@ def test_bad_descriptors_raise_a_clear_error():
         raise AssertionError("NaN depth must be rejected by a depth tracker")
     # A 2D tracker does not need depth.
     make_tracker("sort2d").step(np.array([[0, 0, np.nan, 10, 10, np.nan, 1.0]]))
+
+
+def test_low_score_detections_continue_tracks_but_never_start_one():
+    """ByteTrack's policy: a partly hidden person scores low; that box keeps their track, a lone one starts nothing."""
+    t = make_tracker("depth")
+    for k in range(4):
+        t.step(np.array([_det(100 + 4 * k)]))
+    rec = t.step(np.array([_det(116, conf=0.3), _det(600, conf=0.3)]))  # the person, dimmer; a stray box
+    assert rec.matched_track_ids.tolist() == [1] and rec.matched_det_indices.tolist() == [0]
+    assert rec.stages[[s.name for s in rec.stages].index("low score")].matched_det_indices.tolist() == [0]
+    assert rec.births.tolist() == [] and 1 in rec.unmatched_det_indices.tolist()
+    rec = t.step(np.array([_det(120, conf=0.05)]))  # below the floor: ignored, the track coasts
+    assert rec.matched_track_ids.tolist() == [] and rec.births.tolist() == []
+
+
+def test_a_track_hidden_behind_a_nearer_one_is_reported_at_its_prediction_for_a_moment():
+    t = make_tracker("depth", frame_rate=10.0, report_hidden_seconds=0.2)  # 2 frames
+    for k in range(5):  # far person at 12 m walks left to right, near person at 5 m stands
+        t.step(np.array([_det(100 + 10 * k, z=12.0, w=30, h=75), _det(150, y=60, z=5.0, w=80, h=200)]))
+    reported = []
+    for k in range(5, 10):  # the far one is now behind the near one and not detected
+        rec = t.step(np.array([_det(150, y=60, z=5.0, w=80, h=200)]))
+        reported.append(sorted(rec.output_ids.tolist()))
+    assert reported[:2] == [[1, 2], [1, 2]] and reported[2:] == [[2], [2], [2]]
+    assert rec.output_det_indices.tolist() == [0]  # the hidden track was shown, but took no detection
+
+
+def test_a_refound_track_whose_detection_another_track_wanted_is_shown_only_once_it_holds():
+    t = make_tracker("depth", report_after_gap=2)
+    for k in range(5):  # two people side by side at one depth, their boxes overlapping
+        t.step(np.array([_det(100 + 2 * k), _det(120 + 2 * k)]))
+    for k in range(5, 8):  # the first is not detected for three frames
+        t.step(np.array([_det(120 + 2 * k)]))
+    rec = t.step(np.array([_det(116), _det(136)]))  # back: its box is in both tracks' gates
+    assert set(rec.matched_track_ids.tolist()) == {1, 2}
+    assert rec.output_ids.tolist() == [2]  # #1 re-found in a contested match: not shown yet
+    rec = t.step(np.array([_det(118), _det(138)]))
+    assert sorted(rec.output_ids.tolist()) == [1, 2]
+
+
+def test_a_track_found_again_is_refiltered_as_if_seen_along_the_straight_line():
+    """OC-SORT's re-update: after a gap the filter is what it would be had the person been detected,
+    frame by frame, on the straight line between the last and the new detection."""
+    seen = [_det(100 + 8 * k) for k in range(6)]
+    back = _det(100 + 8 * 5 + 10)
+    line = [_det(100 + 8 * 5 + 2 * j) for j in range(1, 6)]  # 10 px over the 5 frames of the gap
+
+    gap = make_tracker("depth", use_depth=False)
+    for d in seen:
+        gap.step(np.array([d]))
+    for _ in range(4):
+        gap.step(np.empty((0, 7)))
+    rec = gap.step(np.array([back]))
+    assert rec.reupdated_ids.tolist() == [1]
+
+    straight = make_tracker("depth", use_depth=False)
+    for d in seen + line:
+        straight.step(np.array([d]))
+    np.testing.assert_allclose(gap.x, straight.x, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(gap.P, straight.P, rtol=1e-9, atol=1e-9)
+
+    plain = make_tracker("depth", use_depth=False, reupdate_after_gap=False)
+    for d in seen:
+        plain.step(np.array([d]))
+    for _ in range(4):
+        plain.step(np.empty((0, 7)))
+    assert plain.step(np.array([back])).reupdated_ids.tolist() == []
+    assert not np.allclose(plain.P, straight.P, rtol=0.05)  # coasting left its uncertainty behind

@@ -67,6 +67,8 @@ class StepRecord:
     predicted_points: np.ndarray | None = None
     #: (N, 3, 3) covariances of ``predicted_points``
     predicted_point_covariances: np.ndarray | None = None
+    #: (R, 3) each reported track's filtered position in camera metres (NaN: not located)
+    output_points: np.ndarray | None = None
     #: tracks found again after coasting whose filter was re-run through the gap (OC-SORT's re-update)
     reupdated_ids: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
     #: figures of the tracker's own state worth plotting (e.g. ``motion_noise_scale``), by name

@@ -214,6 +214,7 @@ class Tracker:
         c.reported_once |= reported
         order = np.flatnonzero(reported)[::-1]  # newest first, as SORT returns them
         out_boxes = model.output_boxes(self.x[order], self.last_dets[order], view)
+        out_located = model.camera_points(self.x[order], self.P[order], view) if hasattr(model, "camera_points") else None
         out_scores = self.last_dets[order, 6]
         out_ids = c.ids[order]
         # Which detection each reported track took this frame (reported tracks were all matched or born).
@@ -253,6 +254,7 @@ class Tracker:
             output_det_indices=out_dets,
             reupdated_ids=pred.ids[reupdated],
             predicted_points=None if located is None else located[0],
+            output_points=None if out_located is None else out_located[0],
             predicted_point_covariances=None if located is None else located[1],
             diagnostics=assoc.diagnostics or {},
         )

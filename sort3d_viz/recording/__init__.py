@@ -177,7 +177,10 @@ class RecordingSink:
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
         # per frame: reported ids, their image feet and 3D centres (NaN without depth)
+        # (3D centres in the world frame when the camera moves, so trails stay put while it turns)
         self._trail: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
+        self._pose: np.ndarray | None = None  #: this frame's camera-to-world pose, when the camera moves
+        self._camera_path: list[np.ndarray] = []
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
@@ -203,7 +206,8 @@ class RecordingSink:
     def _log_static(self) -> None:
         cam = self.camera
         self.log(L.WORLD, rr.ViewCoordinates.RFU if self.file.posed else rr.ViewCoordinates.RDF, static=True)
-        self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
+        if not self.info.camera_moves:  # a moving camera's pose is logged every frame instead
+            self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
         self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
         for name in L.STAT_NAMES + L.EVENT_COUNTERS:
             self.log(f"{L.STATS}/{name}", rr.SeriesLines(names=f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")), static=True)
@@ -249,6 +253,11 @@ class RecordingSink:
             ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
             if ok:
                 self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
+        self._pose = frame.camera_to_world
+        if frame.camera_to_world is not None:
+            T = frame.camera_to_world
+            self._add(L.CAMERA, rr.Transform3D, 1, translation=T[None, :3, 3], mat3x3=T[None, :3, :3])
+            self._camera_path.append(T[:3, 3].copy())
         self._log_detections(descriptors)
         self._log_truth(frame)
         self._log_predictions(record)
@@ -264,6 +273,7 @@ class RecordingSink:
             "births": len(record.births),
             "deaths": len(record.deaths),
         }
+        stats.update(record.diagnostics)  # the tracker's own figures, e.g. its adaptive motion noise
         for name, value in stats.items():
             self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(value)]))
         self._batched += 1
@@ -361,10 +371,16 @@ class RecordingSink:
         feet = np.stack([(boxes[:, 0] + boxes[:, 3]) / 2, boxes[:, 4]], axis=1)
         centres_all = np.full((len(ids), 3), np.nan)
         centres_all[has_z] = centres
+        pose = self._pose
+        if pose is not None:
+            centres_all = centres_all @ pose[:3, :3].T + pose[:3, 3]
         self._trail.append((ids.copy(), feet, centres_all))
         alive = np.concatenate([record.predicted_ids, record.births])
         alive = alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
         trails = _trails(self._trail, alive)
+        if pose is not None:  # back into this frame's camera
+            ids3, strips = trails[1]
+            trails = (trails[0], (ids3, Strips((strips.points - pose[:3, 3]) @ pose[:3, :3], strips.lengths)))
         for path, kind, (tids, strips) in zip((L.TRAJECTORIES_2D, L.TRAJECTORIES_3D), (rr.LineStrips2D, rr.LineStrips3D), trails):
             self._add(path, kind, len(tids), strips=strips, class_ids=self._class_ids(np.asarray(tids, np.int64)))
 
@@ -386,6 +402,7 @@ class RecordingSink:
         f = record.frame
         lines = [(f"frame {f}: track #{tid} born from detection d{di}", "DEBUG") for tid, di in zip(record.births.tolist(), record.birth_det_indices.tolist())]
         lines += [(f"frame {f}: track #{tid} confirmed", "INFO") for tid in record.confirmations.tolist()]
+        lines += [(f"frame {f}: track #{tid} found again; re-filtered through the gap from a straight path", "DEBUG") for tid in record.reupdated_ids.tolist()]
         lines += [
             (f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", "WARN" if d.reason == "max_age" else "DEBUG")
             for d in record.deaths
@@ -431,4 +448,6 @@ class RecordingSink:
 
     def close(self) -> None:
         self.cols.flush()
+        if len(self._camera_path) > 1:
+            self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release()

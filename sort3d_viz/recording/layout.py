@@ -11,6 +11,7 @@ import rerun.blueprint as rrb
 
 WORLD = "world"
 CAMERA = "world/camera"
+CAMERA_PATH = "world/camera_path"  #: where a moving camera went, in the world
 IMAGE = "world/camera/image"
 RGB = f"{IMAGE}/rgb"
 DEPTH = f"{IMAGE}/depth"

@@ -50,7 +50,7 @@ class SyntheticSource:
         cam = self.scenario.camera
         self.info = SequenceInfo(
             name=f"synthetic-{name}", fps=self.scenario.fps, width=cam.width, height=cam.height,
-            length=self.scenario.length, camera=cam,
+            length=self.scenario.length, camera=cam, camera_moves=self.scenario.pan is not None,
         )
         self._renderer = Renderer(self.scenario)
 

@@ -1,0 +1,176 @@
+"""Moving and calibrated cameras: UCMCTrack's cam_para.txt, gmc.txt, camera poses, and image motion from frames."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.camera_motion import ImageMotionEstimator
+from sort3d_viz.cli import app
+from sort3d_viz.kitti import KittiSequence
+from sort3d_viz.motchallenge import MOTSequence, SequenceError, camera_from_cam_para, read_image_motion, read_poses, write_sequence
+from sort3d_viz.pipeline import run_tracker
+from sort3d_viz.runner import plan
+from sort3d_viz.synthetic import SyntheticSource
+
+from .conftest import shared_path
+
+runner = CliRunner()
+CAM_PARA = """RotationMatrices
+0.13917 -0.99027 0.00000
+-0.06908 -0.00971 -0.99756
+0.98786 0.13883 -0.06976
+
+TranslationVectors
+0 1310 6097
+
+IntrinsicMatrix
+1300 0 960
+0 1300 540
+0 0 1
+"""
+
+
+@pytest.fixture(scope="module")
+def panning(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("pan") / "panning"
+    write_sequence(SyntheticSource("panning"), folder)
+    return folder
+
+
+def test_cam_para_gives_the_camera_ucmctrack_uses(tmp_path):
+    path = tmp_path / "cam_para.txt"
+    path.write_text(CAM_PARA)
+    cam = camera_from_cam_para(path, 1920, 1080)
+    R, T, K = np.array([[0.13917, -0.99027, 0], [-0.06908, -0.00971, -0.99756], [0.98786, 0.13883, -0.06976]]), np.array([0, 1310, 6097]) / 1000, cam.K
+    X = np.array([[1.5, -2.0, 0.0], [4.0, 3.0, 0.0]])  # world points on the ground, metres
+    seen = (K @ (R @ X.T + T[:, None])).T
+    np.testing.assert_allclose(cam.project(cam.world_to_camera(X)), seen[:, :2] / seen[:, 2:], atol=0.01)  # R has 5 decimals
+    xy, _, ok = cam.ground_plane().locate(seen[:, 0] / seen[:, 2], seen[:, 1] / seen[:, 2], np.repeat(np.eye(2)[None], 2, axis=0))
+    assert ok.all()
+    np.testing.assert_allclose(xy, X[:, :2], atol=1e-4)
+
+
+@pytest.mark.parametrize("text, where", [
+    (CAM_PARA.replace("0 1310 6097", "0 1310"), ":7:"),
+    (CAM_PARA.replace("1300 0 960", "1300 zero 960"), ":10:"),
+    (CAM_PARA.replace("IntrinsicMatrix", "Intrinsics"), ":9:"),
+    (CAM_PARA.split("IntrinsicMatrix")[0], "no IntrinsicMatrix"),
+    (CAM_PARA.replace("0.98786 0.13883 -0.06976", "2 2 2"), "not a rotation"),
+])
+def test_bad_cam_para_files_are_named_with_their_line(tmp_path, text, where):
+    path = tmp_path / "cam_para.txt"
+    path.write_text(text)
+    with pytest.raises(SequenceError, match=where) as exc:
+        camera_from_cam_para(path, 1920, 1080)
+    assert str(path) in str(exc.value)
+
+
+def test_gmc_and_pose_files_read_back_and_bad_lines_are_named(tmp_path):
+    gmc = tmp_path / "gmc.txt"
+    gmc.write_text("0\t1\t0\t0\t0\t1\t0\t\n1\t1.0\t0.001\t2.5\t-0.001\t1.0\t-0.5\t\n")
+    motion = read_image_motion(gmc, 10)
+    np.testing.assert_allclose(motion[2], [[1.0, 0.001, 2.5], [-0.001, 1.0, -0.5]])  # line i is the motion into MOT frame i + 1
+    gmc.write_text("0\t1\t0\t0\t0\t1\n")
+    with pytest.raises(SequenceError, match=r"gmc.txt:1: .* 6 finite numbers"):
+        read_image_motion(gmc, 10)
+    gmc.write_text("40\t1\t0\t0\t0\t1\t0\n")
+    with pytest.raises(SequenceError, match="outside the sequence"):
+        read_image_motion(gmc, 10)
+    poses = tmp_path / "poses.txt"
+    poses.write_text("1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0.5 0 1 0 0 0 0 1 1.2\n")
+    T = read_poses(poses)
+    assert T.shape == (2, 4, 4) and T[1, 0, 3] == 0.5 and T[1, 2, 3] == 1.2
+    poses.write_text("1 0 0 0 0 1 0 0 0 0 1\n")
+    with pytest.raises(SequenceError, match=r"poses.txt:1: .*12"):
+        read_poses(poses)
+
+
+def test_image_motion_from_the_frames_follows_the_panning_camera_exactly():
+    """The sparse-flow estimate against the exact homography of the scene's turning camera."""
+    src = SyntheticSource("panning")
+    est = ImageMotionEstimator()
+    pts = np.array([[100, 100, 1], [668, 100, 1], [384, 288, 1], [100, 476, 1], [668, 476, 1]], float)
+    errors, speeds = [], []
+    for f in src.frames():
+        A = est.estimate(f.image, f.detections)
+        if f.index == 1:
+            np.testing.assert_array_equal(A, [[1, 0, 0], [0, 1, 0]])
+            continue
+        exact = pts @ src.scenario.image_motion(f.index).T
+        exact = exact[:, :2] / exact[:, 2:]
+        errors.append(np.abs(pts @ A.T - exact).max())
+        speeds.append(np.abs(exact - pts[:, :2]).max())
+    assert max(speeds) > 8  # the camera really turns: up to ~10 px a frame
+    assert np.median(errors) < 1.5 and max(errors) < 3.0
+
+
+def test_an_exported_moving_camera_keeps_its_poses_and_its_exact_image_motion(panning):
+    src = SyntheticSource("panning")
+    seq = MOTSequence(panning)
+    assert seq.info.camera_moves and seq.info.camera is not None
+    frames = {f.index: f for f in seq.frames() if f.index in (1, 15, 40)}
+    live = {f.index: f for f in src.frames() if f.index in (1, 15, 40)}
+    for k in (15, 40):
+        np.testing.assert_allclose(frames[k].camera_to_world, live[k].camera_to_world, atol=1e-8)
+        np.testing.assert_allclose(frames[k].image_motion, src.exact_image_motion(k), atol=1e-5)
+    np.testing.assert_allclose(frames[1].image_motion, np.eye(3)[:2])
+
+
+def test_camera_poses_take_the_cameras_turning_out_of_peoples_motion():
+    """Four people stand still while the camera swings; given the poses, the tracker sees them standing."""
+    from tracker import make_tracker
+    from tracker.view import CameraPose, View
+
+    K = np.array([[1000.0, 0, 640], [0, 1000.0, 360], [0, 0, 1]])
+    people = np.array([[-2.0, 0.8, 8.0], [0.3, 0.8, 12.0], [2.5, 0.8, 9.0], [-0.8, 0.8, 15.0]])
+
+    def run(told: bool) -> tuple[int, dict[int, set[int]]]:
+        t, births, took = make_tracker("depth", frame_rate=10.0), 0, {}
+        for k in range(60):
+            a = np.radians(6 * np.sin(2 * np.pi * k / 10))
+            T = np.eye(4)
+            T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+            cam = people @ T[:3, :3]
+            uv = cam[:, :2] / cam[:, 2:] @ K[:2, :2].T + K[:2, 2]
+            h = 1700 / cam[:, 2]
+            d = np.column_stack([uv[:, 0] - 0.2 * h, uv[:, 1] - h / 2, cam[:, 2] - 0.2, uv[:, 0] + 0.2 * h, uv[:, 1] + h / 2, cam[:, 2] + 0.2, np.full(4, 0.9)])
+            rec = t.step(d, view=View(camera=CameraPose(K, T if told else np.eye(4))))
+            births += len(rec.births)
+            for tid, det in zip(rec.output_ids.tolist(), rec.output_det_indices.tolist()):
+                took.setdefault(tid, set()).add(det)
+        return births, took
+
+    births, took = run(True)
+    assert births == 4 and sorted(map(sorted, took.values())) == [[0], [1], [2], [3]]
+    births, took = run(False)
+    assert births > 8
+
+
+def test_a_moving_camera_is_drawn_where_it_stands_with_its_path(panning, tmp_path):
+    from sort3d_viz.recording import layout as L
+    from sort3d_viz.recording.readback import component_by_frame, entity_paths
+
+    out = tmp_path / "pan.rrd"
+    r = runner.invoke(app, ["run", str(panning), "-o", str(out), "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    rotations = component_by_frame(out, L.CAMERA, "Transform3D:mat3x3")
+    src = SyntheticSource("panning")
+    np.testing.assert_allclose(np.reshape(rotations[40], (3, 3), order="F"), src.camera_to_world(40)[:3, :3], atol=1e-6)  # Rerun stores columns
+    assert f"/{L.CAMERA_PATH}" in entity_paths(out)
+
+
+def test_kitti_poses_put_tracks_in_a_world_that_stays_put():
+    root = shared_path("data", "KITTI", "tracking", "training")
+    seq = KittiSequence(root, "0013")
+    assert seq.info.camera_moves
+    frames = list(seq.frames())
+    assert frames[0].camera_to_world is not None and not np.allclose(frames[-1].camera_to_world, frames[0].camera_to_world)
+    p = plan(seq, "depth", {})
+    with_poses = run_tracker(seq, p.tracker, [], p.depth)
+    seq_still = KittiSequence(root, "0013")
+    seq_still._poses = None
+    q = plan(seq_still, "depth", {})
+    without = run_tracker(seq_still, q.tracker, [], q.depth)
+    assert with_poses.id_switches < without.id_switches

@@ -1,0 +1,72 @@
+"""Peer trackers (roboflow ``trackers``, the ``[peers]`` extra) as lanes, and our default against them on real data."""
+
+import csv
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.motchallenge import MOTSequence
+from sort3d_viz.peers import PEERS, PeerTracker, available
+from sort3d_viz.pipeline import ResultsWriter, run_tracker
+from sort3d_viz.runner import plan
+from sort3d_viz.synthetic import SyntheticSource
+
+from .conftest import shared_path
+
+runner = CliRunner()
+needs_peers = pytest.mark.skipif(not available(), reason="the [peers] extra (roboflow trackers) is not installed")
+
+
+@needs_peers
+@pytest.mark.parametrize("name", list(PEERS))
+def test_a_peer_reports_confirmed_tracks_on_our_detections(name):
+    src = SyntheticSource("crossing")
+    p = plan(src, name, {})
+    assert isinstance(p.tracker, PeerTracker)
+    shown = []
+
+    class Keep:
+        def on_frame(self, frame, desc, record):
+            # every reported box is one of this frame's detections, named by its row
+            np.testing.assert_allclose(record.output_boxes[:, [0, 1, 3, 4]], desc[record.output_det_indices][:, [0, 1, 3, 4]])
+            shown.extend(record.output_ids.tolist())
+
+        def close(self):
+            pass
+
+    summary = run_tracker(src, p.tracker, [Keep()], p.depth)
+    assert summary.frames == 90 and len(shown) > 100 and min(shown) >= 1
+
+
+@needs_peers
+def test_bench_runs_the_peers_beside_ours(tmp_path):
+    r = runner.invoke(app, ["bench", "synthetic:crossing", "--trackers", "depth", "--no-ablation", "-o", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    rows = [row for row in csv.DictReader(open(tmp_path / "bench.csv")) if row["sequence"] == "synthetic combined"]
+    assert {row["tracker"] for row in rows} == {"depth", *PEERS}
+
+
+def test_peers_take_no_settings_and_say_so():
+    r = runner.invoke(app, ["run", "-t", "rf-bytetrack", "--set", "min_hits=2", "--no-images", "--no-depth"])
+    assert r.exit_code == 2 and "own defaults" in r.output
+
+
+def _hota(folder, tracker, tmp_path, depth="auto"):
+    from sort3d_viz.evaluation import evaluate
+
+    src = MOTSequence(folder)
+    p = plan(src, tracker, {}, depth=depth)
+    out = tmp_path / f"{tracker}-{depth}.txt"
+    run_tracker(src, p.tracker, [ResultsWriter(out)], p.depth)
+    return evaluate(folder.parent, {folder.name: src.info.length}, {"t": {folder.name: out}})["t"][folder.name]["HOTA"]
+
+
+@needs_peers
+def test_with_a_calibrated_camera_the_default_beats_its_2d_twin_and_bytetrack(tmp_path):
+    """MOT17-09 with YOLOX detections and UCMCTrack's camera: metres help, on the same detections."""
+    folder = shared_path("data", "MOT17", "yolox", "MOT17-09")
+    ours = _hota(folder, "depth", tmp_path)
+    assert ours > _hota(folder, "depth", tmp_path, depth="none") + 1.0
+    assert ours > _hota(folder, "rf-bytetrack", tmp_path)
