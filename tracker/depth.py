@@ -382,10 +382,7 @@ class DepthModel:
         S = pred.P[rows][:, m, m][:, None] + meas.noise(cols)[:, m, m][None]  # (N, M, k, k)
         diff = np.nan_to_num(meas.z[cols][:, m])[None, :, :] - mean[:, None, :]
         S = np.where(valid[:, :, None, None], S, np.eye(self.metric_dim))
-        L = np.linalg.cholesky(S)
-        sol = np.linalg.solve(L, diff[..., None])[..., 0]
-        d2 = np.sum(sol * sol, axis=-1)
-        logdet = 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)
+        d2, logdet = _mahalanobis(diff, S)
         return d2, logdet, valid
 
     def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
@@ -429,8 +426,12 @@ class DepthModel:
         if not sure.any():
             return
         r, k = rows[sure], cols[sure]
-        d2, _, valid = self._metric_cost(pred, r, meas, k)
-        nis = np.diagonal(d2)[np.diagonal(valid)]
+        m = self._m
+        valid = (pred.P[r, 4, 4] < _UNKNOWN_VAR / 10) & np.isfinite(meas.z[k][:, m]).all(axis=1)
+        if not valid.any():
+            return
+        r, k = r[valid], k[valid]
+        nis, _ = _mahalanobis(meas.z[k][:, m] - pred.x[r][:, m], pred.P[r][:, m, m] + meas.noise(k)[:, m, m])
         expected = self._median_chi2[self.metric_dim]
         for v in nis:  # multiplicative steps towards the expected value, one per match
             self.noise_scale = float(np.clip(self.noise_scale * (min(v, 50.0) / expected) ** c.noise_adaptation, 1.0, c.max_noise_scale))
@@ -484,3 +485,18 @@ class DepthModel:
             diagnostics={"motion_noise_scale": self.noise_scale} if self.metric_dim else None,
         )
 
+
+
+def _mahalanobis(diff: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Squared Mahalanobis distances and ``log det S`` of differences ``(..., k)`` under covariances ``(..., k, k)``.
+
+    Closed form for the ground plane's 2x2 matrices (most of the association's arithmetic), Cholesky otherwise.
+    """
+    if diff.shape[-1] == 2:
+        a, b, c = S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
+        det = a * c - b * b
+        x, y = diff[..., 0], diff[..., 1]
+        return (c * x * x - 2.0 * b * x * y + a * y * y) / det, np.log(det)
+    L = np.linalg.cholesky(S)
+    sol = np.linalg.solve(L, diff[..., None])[..., 0]
+    return np.sum(sol * sol, axis=-1), 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)

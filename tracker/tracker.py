@@ -154,9 +154,7 @@ class Tracker:
         if len(c):
             x = model.before_predict(self.x)
             self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x))
-            self.x, self.P = model.compensate(self.x, self.P, view)
-            if self.reupdates:
-                self._compensate_observations(view)
+            self._compensate(view)
             c.on_predict()
         with np.errstate(invalid="ignore"):
             pred_boxes = model.boxes(self.x, self.last_dets, view)
@@ -264,15 +262,20 @@ class Tracker:
         """Whether tracks found again after a gap are re-updated through it (OC-SORT); the model says."""
         return bool(getattr(self.model, "reupdate_after_gap", False))
 
-    def _compensate_observations(self, view: View) -> None:
-        """Carry the stored last observations along with the camera, so a re-update interpolates in today's frame."""
-        model, m = self.model, self.model.motion.dim_z
-        self.obs_x, self.obs_P = model.compensate(self.obs_x, self.obs_P, view)
+    def _compensate(self, view: View) -> None:
+        """Carry the predictions along with the camera, and the stored last observations too (in one call),
+        so that a re-update interpolates in today's frame."""
+        model, n = self.model, len(self.x)
+        if not self.reupdates:
+            self.x, self.P = model.compensate(self.x, self.P, view)
+            return
+        m = model.motion.dim_z
         as_state = np.zeros_like(self.obs_x)
-        as_state[:, :m] = self.obs_z
-        known = np.isfinite(as_state)
-        moved, _ = model.compensate(np.nan_to_num(as_state), self.obs_P, view)
-        self.obs_z = np.where(known[:, :m], moved[:, :m], np.nan)
+        as_state[:, :m] = np.nan_to_num(self.obs_z)
+        x, P = model.compensate(np.concatenate([self.x, self.obs_x, as_state]), np.concatenate([self.P, self.obs_P, self.obs_P]), view)
+        self.x, self.P = x[:n], P[:n]
+        self.obs_x, self.obs_P = x[n:2 * n], P[n:2 * n]
+        self.obs_z = np.where(np.isfinite(self.obs_z), x[2 * n:, :m], np.nan)
 
     def _reupdate(self, rows: np.ndarray, gaps: np.ndarray, z: np.ndarray, R: np.ndarray) -> np.ndarray:
         """OC-SORT's observation-centric re-update: a track matched after coasting ``g >= 2`` frames is
