@@ -130,6 +130,11 @@ def open_job_source(job: Job) -> Source:
     return KittiSequence(Path(job.path), job.seq) if job.kind == "kitti" else MOTSequence(Path(job.path))
 
 
+def job_sequence(job: Job) -> str:
+    """The sequence's name as TrackEval knows it: the KITTI sequence, or the MOTChallenge folder's name."""
+    return job.seq or Path(job.path).name
+
+
 def run_job(job: Job) -> JobResult:
     """Run one job where it lands (this process, a pool worker, a cluster worker)."""
     src = open_job_source(job)
@@ -141,8 +146,7 @@ def run_job(job: Job) -> JobResult:
 
         sinks.append(RecordingSink(Path(job.recording), src.info, job.variant.label))
     summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector)
-    seq = job.seq or src.info.name
-    return JobResult(job.variant.label, seq, out.read_text(), summary)
+    return JobResult(job.variant.label, job_sequence(job), out.read_text(), summary)
 
 
 def jobs_for(
@@ -152,7 +156,7 @@ def jobs_for(
     jobs = []
     for src in prepare(sources, workdir):
         kind, path, seq = ("kitti", str(src.root), src.seq) if isinstance(src, KittiSequence) else ("mot", str(src.folder), "")
-        name = seq or src.info.name
+        name = seq or src.folder.name
         for v in variants:
             folder = v.label.replace("/", "-")
             rrd = str(workdir / "recordings" / folder / f"{name}.rrd") if record else ""
@@ -178,7 +182,7 @@ def run_bench(
     jobs = jobs_for(sources, variants, workdir, detector, record)
     for job in jobs:
         src = open_job_source(job)
-        seq = job.seq or src.info.name
+        seq = job_sequence(job)
         folders[seq] = Path(job.path)
         result.groups[seq] = group = _group(src)
         kinds[group] = _benchmark(src)
