@@ -1,26 +1,34 @@
 """``depth``: the default tracker — SORT with each person located in metres, associated by score.
 
 The state has an image part ``[u, v, w, h]`` (box centre and size, BoT-SORT's layout and
-height-proportional noise) and, with depth, a metric part: the person's position on the ground
+size-proportional noise) and, with depth, a metric part: the person's position on the ground
 plane ``[x, y]`` (feet through the frame's ground homography, as UCMCTrack) or in 3D
 ``[x, y, z]`` (the box centre at its measured depth, in a world frame when the camera pose is
 known), both with velocities. A detection's pixel noise is carried into metres through the
 projection's Jacobian, so a far person is uncertain along the viewing ray and a near one is not;
 people move with white-noise acceleration in metres per second squared, whatever the frame rate.
-The acceleration noise adapts: when confident one-frame matches are less likely than the model
-says (a moving camera, a bad calibration), it grows until they are not.
+The acceleration noise adapts: when confident one-frame matches fit worse than the model says (a
+moving camera nobody compensated, a rough self-calibration), it grows until they do not. Camera
+motion is compensated: the image part by the frame's image motion (GMC), ground positions through
+the homography, 3D positions by living in the world while the image box follows its projection.
 
-Association follows ByteTrack's use of scores, over these costs:
+Association follows ByteTrack's use of scores, over these stages:
 
-1. ``confirmed`` — confirmed tracks against the confident detections. With depth the cost mixes
-   ``1 - IoU`` with the metric Mahalanobis distance plus ``log det S`` (UCMCTrack's), and a pair
-   must pass the metric gate: a person crossing in front of another cannot take their track.
+1. ``confirmed`` — confirmed tracks against the confident detections. Where both sides have a
+   metric position the cost mixes ``1 - IoU`` with the Mahalanobis distance plus ``log det S``
+   (UCMCTrack's) and the pair must pass the metric gate: a person crossing in front of another
+   cannot take their track. Elsewhere the cost is ``1 - IoU``.
 2. ``low score`` — tracks matched a frame ago and still free, against the low-score detections
    (an occluded person scores low): such boxes continue tracks, never start one.
-3. ``tentative`` — new tracks against the confident detections left, by IoU.
-4. The confident detections still left start tracks when they score high enough.
+3. ``last seen`` — coasting tracks still free, against the confident detections left, by the box
+   they were last seen with (OC-SORT's recovery) and by metres.
+4. ``tentative`` — new tracks against the confident detections left, by IoU.
+5. The confident detections still left start tracks when they score high enough.
 
-Confirmed tracks survive ``max_age_seconds`` unmatched, longer while a nearer track hides them.
+A track found again after coasting is re-filtered through the gap (OC-SORT's re-update, in the
+shared loop), and shown again at once unless another track could have had its detection.
+Confirmed tracks survive ``max_age_seconds`` unmatched in the open, longer while a nearer track
+hides them, and are reported at their prediction for a moment while hidden.
 With ``use_depth=False`` it is its own 2D twin: the image part alone, the same stages and lifecycle.
 """
 
@@ -31,6 +39,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy.stats import chi2
 
 from . import costs
 from .assignment import gated_assignment
@@ -55,12 +64,15 @@ BORDER_FRACTION = 0.005
 
 @dataclass(frozen=True)
 class DepthConfig:
-    """Parameters of the depth-aware tracker.
+    """Parameters of the depth-aware tracker: one default for every dataset.
 
-    Chosen on MOT17 train with its public FRCNN detections (4 sequences); checked, unchanged, on
-    MOT15 train, MOT17 with YOLOX detections and calibrated cameras, KITTI val pedestrians and the
-    synthetic scenes. Nothing in it names a dataset: the frame rate and the depth source's noise
-    come from the sequence.
+    Where each value comes from is said beside it. Published defaults were kept where they exist
+    (ByteTrack's scores and IoU thresholds, UCMCTrack's gate and pixel noise); the rest was chosen
+    on MOT17 train with its public FRCNN detections (4 sequences), with two lifecycle values
+    (``min_hits``, ``report_after_gap``) set to keep MOT15's ID switches below the original SORT's,
+    and checked, unchanged, on MOT15 train, MOT17 with YOLOX-X detections and calibrated cameras,
+    KITTI val pedestrians and the synthetic scenes. Nothing in it names a dataset: the frame rate,
+    the geometry and the depth source's noise come from the sequence.
     """
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
@@ -68,38 +80,42 @@ class DepthConfig:
     #: or a nominal one) or ``ground`` (feet through the frame's ground plane; without one, image only)
     position: Position = "camera"
     frame_rate: float = 30.0  #: frames per second of the sequence (sets time-based limits and noise)
-    high_score: float = 0.6  #: detections at least this confident associate first (ByteTrack)
-    low_score: float = 0.1  #: detections below this are ignored; between the two they only continue tracks
-    birth_score: float = 0.7  #: an unmatched detection starts a track only when at least this confident
-    iou_threshold: float = 0.2  #: confirmed stage, image cost only: pairs need this IoU
-    low_score_iou_threshold: float = 0.5  #: low-score stage: pairs need this IoU
-    tentative_iou_threshold: float = 0.3  #: tentative stage: pairs need this IoU
+    high_score: float = 0.6  #: detections at least this confident associate first (ByteTrack's value)
+    low_score: float = 0.1  #: below this a detection is ignored; between the two it only continues tracks (ByteTrack)
+    birth_score: float = 0.7  #: an unmatched detection starts a track only when this confident (ByteTrack)
+    iou_threshold: float = 0.2  #: confirmed stage, pairs not located in metres: they need this IoU (BoT-SORT)
+    low_score_iou_threshold: float = 0.5  #: low-score stage, same (ByteTrack)
+    tentative_iou_threshold: float = 0.3  #: tentative stage, same (ByteTrack)
     #: coasting tracks still unmatched then try the confident detections left against the box they were
     #: last seen with (OC-SORT's recovery), pairs needing this IoU; ``None``: no such stage
     recovery_iou_threshold: float | None = 0.3
-    #: in that stage, pairs judged in metres need this IoU with the last-seen box
+    #: in that stage, pairs judged in metres need this IoU with the last-seen box (MOT17 FRCNN: 0 over 0.1)
     recovery_metric_min_iou: float = 0.0
     #: metric gate on squared Mahalanobis distance plus ``log det S`` (UCMCTrack's threshold)
     metric_gate: float = 10.0
-    metric_weight: float = 0.7  #: share of the metric term in a pair's cost (the rest is ``1 - IoU``)
-    metric_min_iou: float = 0.2  #: pairs judged in metres still need this image IoU
-    min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed
-    #: a track found again after missing is reported once matched this many frames running (as OC-SORT)
+    metric_weight: float = 0.7  #: share of the metric term in a pair's cost, the rest ``1 - IoU`` (MOT17 FRCNN)
+    #: pairs judged in metres still need this image IoU: MOT17 FRCNN is flat from 0 to 0.3, and 0.2 keeps
+    #: MOT15's uncalibrated moving cameras (no frames for motion compensation) from trusting metres alone
+    metric_min_iou: float = 0.2
+    min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
+    #: a track found again after missing, in a match another track could have had, is reported once
+    #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
     report_after_gap: int = 2
-    #: a track hidden behind a nearer matched one is still reported at its prediction this long (0: never)
+    #: a track hidden behind a nearer matched one is still reported at its prediction this long (0: never);
+    #: MOT17 FRCNN +0.3 HOTA, synthetic +1.8, at the cost of MOT15's moving cameras -0.2
     report_hidden_seconds: float = 0.2
-    max_age_seconds: float = 1.5  #: a confirmed track may go unmatched this long in the open
-    #: and this long while a nearer matched track covers it (depth order tells who hides whom)
+    max_age_seconds: float = 1.5  #: a confirmed track may go unmatched this long in the open (MOT17 FRCNN)
+    #: and this long while a nearer matched track covers it, depth order telling who hides whom (MOT17 FRCNN)
     max_age_occluded_seconds: float = 3.0
-    std_position: float = 1.0 / 20.0  #: image position noise as a fraction of box size
-    std_velocity: float = 1.0 / 160.0  #: image velocity noise as a fraction of box size
-    acceleration_std: float = 1.0  #: metres per second squared: how abruptly people change speed
+    std_position: float = 1.0 / 20.0  #: image position noise as a fraction of box size (DeepSORT, BoT-SORT)
+    std_velocity: float = 1.0 / 160.0  #: image velocity noise as a fraction of box size (DeepSORT, BoT-SORT)
+    acceleration_std: float = 1.0  #: metres per second squared: how abruptly people change speed (UCMCTrack's order)
     initial_speed_std: float = 0.3  #: metres per second: a new track's speed uncertainty
-    #: how fast the acceleration noise follows confident matches that fit worse than it predicts (0: fixed)
+    #: how fast the acceleration noise follows confident matches that fit worse than it predicts (0: fixed);
+    #: it is what lets a car-mounted camera's sequence (MOT15 KITTI-13) keep its metric gate
     noise_adaptation: float = 0.3
     max_noise_scale: float = 1e4  #: the adaptive acceleration variance grows at most this many times
-
-    foot_noise: float = 0.05  #: pixel noise of a box's foot (or centre) point, as a fraction of its height
+    foot_noise: float = 0.05  #: pixel noise of a box's foot (or centre) point, a fraction of its height (UCMCTrack)
     depth_noise_relative: float = 0.05  #: measured depth's std as a fraction of depth (the depth source's)
     depth_noise_absolute: float = 0.10  #: measured depth's std floor, metres
     #: where in a detection's depth range [z_min, z_max] the person is taken to be (1: far side,
@@ -157,7 +173,7 @@ class DepthModel:
         self.noise_scale = 1.0  #: current multiplier of the acceleration variance (adaptive)
         self._m = slice(4, 4 + self.metric_dim)  #: metric block of the measurement
         self._vm = slice(self.dim_z + 4, self.dim_z + 4 + self.metric_dim)  #: its velocities
-        self._median_chi2 = {1: 0.455, 2: 1.386, 3: 2.366}
+        self._median_nis = float(chi2.ppf(0.5, max(self.metric_dim, 1)))  #: what a consistent model's median NIS is
 
     # -- noise -----------------------------------------------------------------------------
     def _image_std(self, w: np.ndarray, h: np.ndarray, factor: float) -> list[np.ndarray]:
@@ -432,7 +448,7 @@ class DepthModel:
             return
         r, k = r[valid], k[valid]
         nis, _ = _mahalanobis(meas.z[k][:, m] - pred.x[r][:, m], pred.P[r][:, m, m] + meas.noise(k)[:, m, m])
-        expected = self._median_chi2[self.metric_dim]
+        expected = self._median_nis
         for v in nis:  # multiplicative steps towards the expected value, one per match
             self.noise_scale = float(np.clip(self.noise_scale * (min(v, 50.0) / expected) ** c.noise_adaptation, 1.0, c.max_noise_scale))
 

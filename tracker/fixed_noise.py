@@ -52,3 +52,7 @@ class FixedNoiseModel:
 
     def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
         return self.image_boxes(x, last_dets)
+
+    def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> None:
+        """These models keep no position in metres (the seed variants mix pixels and depth)."""
+        return None

@@ -83,6 +83,7 @@ class TrackModel(Protocol):
     def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]: ...
     def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
     def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
+    def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None: ...
     def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association: ...
 
 
@@ -167,7 +168,7 @@ class Tracker:
             pred_boxes = pred_boxes[~invalid]
         pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
                          self.last_dets[:, :6].copy())
-        located = model.camera_points(pred.x, pred.P, view) if hasattr(model, "camera_points") else None
+        located = model.camera_points(pred.x, pred.P, view)
 
         # Associate and update the matched tracks.
         meas = model.measure(dets, view)
@@ -212,10 +213,10 @@ class Tracker:
         c.reported_once |= reported
         order = np.flatnonzero(reported)[::-1]  # newest first, as SORT returns them
         out_boxes = model.output_boxes(self.x[order], self.last_dets[order], view)
-        out_located = model.camera_points(self.x[order], self.P[order], view) if hasattr(model, "camera_points") else None
+        out_located = model.camera_points(self.x[order], self.P[order], view)
         out_scores = self.last_dets[order, 6]
         out_ids = c.ids[order]
-        # Which detection each reported track took this frame (reported tracks were all matched or born).
+        # Which detection each reported track took this frame (-1: a hidden track shown at its prediction).
         det_of_row = np.full(len(c), -1, np.int64)
         det_of_row[rows] = cols
         det_of_row[len(c) - len(born):] = born
@@ -252,8 +253,8 @@ class Tracker:
             output_det_indices=out_dets,
             reupdated_ids=pred.ids[reupdated],
             predicted_points=None if located is None else located[0],
-            output_points=None if out_located is None else out_located[0],
             predicted_point_covariances=None if located is None else located[1],
+            output_points=None if out_located is None else out_located[0],
             diagnostics=assoc.diagnostics or {},
         )
 
