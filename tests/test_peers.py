@@ -70,3 +70,16 @@ def test_with_a_calibrated_camera_the_default_beats_its_2d_twin_and_bytetrack(tm
     ours = _hota(folder, "depth", tmp_path)
     assert ours > _hota(folder, "depth", tmp_path, depth="none") + 1.0
     assert ours > _hota(folder, "rf-bytetrack", tmp_path)
+
+
+@needs_peers
+def test_a_peer_is_a_lane_of_a_comparison_recording(tmp_path):
+    from sort3d_viz.recording.readback import component_by_frame, event_rows
+
+    out = tmp_path / "cmp.rrd"
+    r = runner.invoke(app, ["run", "-t", "depth,rf-bytetrack", "-o", str(out), "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    assert "| rf-bytetrack |" in r.output
+    tracks = component_by_frame(out, "rf-bytetrack/world/camera/image/tracks", "Boxes2D:class_ids")
+    assert sum(len(v) for v in tracks.values()) > 100
+    assert any(row["tracker"] == "rf-bytetrack" for row in event_rows(out))

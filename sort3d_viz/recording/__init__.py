@@ -317,6 +317,9 @@ class RecordingSink:
         boxes = record.predicted_boxes
         centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
         self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, class_ids=cls)
+        if not record.position_axes:  # a peer tracker: it tells what it reports, not what it predicts
+            self._pred_centres = np.empty((0, 3))
+            return
         ax = list(record.position_axes)
         means = record.predicted_means[:, ax] if n else np.empty((0, len(ax)))
         covs = record.predicted_covariances[:, ax][:, :, ax] if n else np.empty((0, len(ax), len(ax)))
@@ -385,13 +388,16 @@ class RecordingSink:
             self._add(path, kind, len(tids), strips=strips, class_ids=self._class_ids(np.asarray(tids, np.int64)))
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:
-        rows = _rows_of(record.predicted_ids, record.matched_track_ids)
-        dets = record.matched_det_indices
+        # Lines from each matched track's prediction to its detection (a peer tracker shows no predictions).
+        predicted = np.isin(record.matched_track_ids, record.predicted_ids)
+        rows = _rows_of(record.predicted_ids, record.matched_track_ids[predicted])
+        dets = record.matched_det_indices[predicted]
         p, d = record.predicted_boxes[rows], desc[dets]
         centre = lambda b: np.stack([(b[:, 0] + b[:, 3]) / 2, (b[:, 1] + b[:, 4]) / 2], axis=1)  # noqa: E731
-        colours = colours_array([track_colour(t) for t in record.matched_track_ids])
+        ids = record.matched_track_ids[predicted]
+        colours = colours_array([track_colour(t) for t in ids])
         names = [st.name for st in record.stages]
-        labels = [f"#{t}->d{di} {names[st]} {c:.2f}" for t, di, c, st in zip(record.matched_track_ids.tolist(), dets.tolist(), record.matched_costs.tolist(), record.matched_stage.tolist())]
+        labels = [f"#{t}->d{di} {names[st]} {c:.2f}" for t, di, c, st in zip(ids.tolist(), dets.tolist(), record.matched_costs[predicted].tolist(), record.matched_stage[predicted].tolist())]
         self._add(L.MATCHES_2D, rr.LineStrips2D, len(rows), strips=Strips.segments(centre(p), centre(d)), colors=colours, labels=labels)
         pred_centres = self._pred_centres[rows]
         det_centres = self._det_centres[dets]
