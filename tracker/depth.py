@@ -448,9 +448,10 @@ class DepthModel:
             return
         r, k = r[valid], k[valid]
         nis, _ = _mahalanobis(meas.z[k][:, m] - pred.x[r][:, m], pred.P[r][:, m, m] + meas.noise(k)[:, m, m])
-        expected = self._median_nis
-        for v in nis:  # multiplicative steps towards the expected value, one per match
-            self.noise_scale = float(np.clip(self.noise_scale * (min(v, 50.0) / expected) ** c.noise_adaptation, 1.0, c.max_noise_scale))
+        expected, rate, top, scale = self._median_nis, c.noise_adaptation, c.max_noise_scale, self.noise_scale
+        for v in nis.tolist():  # multiplicative steps towards the expected value, one per match (plain floats: fast)
+            scale = min(max(scale * (min(v, 50.0) / expected) ** rate, 1.0), top)
+        self.noise_scale = scale
 
     def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
         c = self.config
