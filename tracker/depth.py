@@ -385,20 +385,25 @@ class DepthModel:
         return ((cover >= 0.5) & nearer).any(axis=1)
 
     # -- association -----------------------------------------------------------------------
-    def _metric_cost(self, pred: Predicted, rows: np.ndarray, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Squared Mahalanobis distance, ``log det S`` and which pairs both have a metric position, ``(N, M)`` each."""
+    def _metric_cost(self, pred: Predicted, rows: np.ndarray, meas: Measurement, cols: np.ndarray,
+                     wanted: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Squared Mahalanobis distance, ``log det S`` and which pairs both have a metric position, ``(N, M)`` each.
+
+        With ``wanted`` (N, M) only those pairs are computed; the others come back infinitely far.
+        """
         m = self._m
         known_t = pred.P[rows, 4, 4] < _UNKNOWN_VAR / 10
         known_d = np.isfinite(meas.z[cols][:, m]).all(axis=1)
         valid = known_t[:, None] & known_d[None, :]
         shape = (len(rows), len(cols))
-        if not valid.any():
-            return np.zeros(shape), np.zeros(shape), valid
-        mean = pred.x[rows][:, m]
-        S = pred.P[rows][:, m, m][:, None] + meas.noise(cols)[:, m, m][None]  # (N, M, k, k)
-        diff = np.nan_to_num(meas.z[cols][:, m])[None, :, :] - mean[:, None, :]
-        S = np.where(valid[:, :, None, None], S, np.eye(self.metric_dim))
-        d2, logdet = _mahalanobis(diff, S)
+        todo = valid if wanted is None else valid & wanted
+        d2, logdet = np.full(shape, np.inf), np.zeros(shape)
+        if not todo.any():
+            return d2, logdet, valid
+        r, k = np.nonzero(todo)
+        mean = pred.x[rows[r]][:, m]
+        S = pred.P[rows[r]][:, m, m] + meas.noise(cols[k])[:, m, m]
+        d2[r, k], logdet[r, k] = _mahalanobis(meas.z[cols[k]][:, m] - mean, S)
         return d2, logdet, valid
 
     def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
@@ -409,12 +414,13 @@ class DepthModel:
         iou = costs.iou_2d(boxes[rows][:, [0, 1, 3, 4]], dets[cols][:, [0, 1, 3, 4]])
         cost, allowed = 1.0 - iou, iou >= iou_threshold
         if self.metric_dim and len(rows) and len(cols):
-            d2, logdet, valid = self._metric_cost(pred, rows, meas, cols)
+            min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
+            # Pairs below the IoU a metric pair needs are out of the gate whatever their distance.
+            d2, logdet, valid = self._metric_cost(pred, rows, meas, cols, iou >= min_iou if min_iou > 0 else None)
             dist = d2 + logdet
             g = c.metric_gate
             hybrid = (1.0 - c.metric_weight) * (1.0 - iou) + c.metric_weight * np.clip(dist, -g, g) / g
             cost = np.where(valid, hybrid, cost)
-            min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
             allowed = np.where(valid, (dist <= g) & (iou >= min_iou), allowed)
         return cost, allowed
 
@@ -507,13 +513,26 @@ class DepthModel:
 def _mahalanobis(diff: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Squared Mahalanobis distances and ``log det S`` of differences ``(..., k)`` under covariances ``(..., k, k)``.
 
-    Closed form for the ground plane's 2x2 matrices (most of the association's arithmetic), Cholesky otherwise.
+    Closed forms for 2x2 (the ground plane) and 3x3 (3D) matrices, where nearly all of the association's
+    arithmetic goes; Cholesky for any other size.
     """
     if diff.shape[-1] == 2:
         a, b, c = S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
         det = a * c - b * b
         x, y = diff[..., 0], diff[..., 1]
         return (c * x * x - 2.0 * b * x * y + a * y * y) / det, np.log(det)
+    if diff.shape[-1] == 3:  # the adjugate: 3D positions (depth maps, KITTI)
+        s = S
+        c00 = s[..., 1, 1] * s[..., 2, 2] - s[..., 1, 2] * s[..., 2, 1]
+        c01 = s[..., 1, 2] * s[..., 2, 0] - s[..., 1, 0] * s[..., 2, 2]
+        c02 = s[..., 1, 0] * s[..., 2, 1] - s[..., 1, 1] * s[..., 2, 0]
+        c11 = s[..., 0, 0] * s[..., 2, 2] - s[..., 0, 2] * s[..., 2, 0]
+        c12 = s[..., 0, 1] * s[..., 2, 0] - s[..., 0, 0] * s[..., 2, 1]
+        c22 = s[..., 0, 0] * s[..., 1, 1] - s[..., 0, 1] * s[..., 1, 0]
+        det = s[..., 0, 0] * c00 + s[..., 0, 1] * c01 + s[..., 0, 2] * c02
+        x, y, z = diff[..., 0], diff[..., 1], diff[..., 2]
+        q = c00 * x * x + c11 * y * y + c22 * z * z + 2.0 * (c01 * x * y + c02 * x * z + c12 * y * z)
+        return q / det, np.log(det)
     L = np.linalg.cholesky(S)
     sol = np.linalg.solve(L, diff[..., None])[..., 0]
     return np.sum(sol * sol, axis=-1), 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)
