@@ -28,7 +28,6 @@ from .evaluation import evaluate, evaluate_kitti
 from .frames import Source
 from .kitti import KittiSequence
 from .motchallenge import MOTSequence, write_sequence
-from .peers import PEERS
 from .pipeline import ResultsWriter, RunSummary, run_tracker
 from .runner import plan
 from .synthetic import SyntheticSource

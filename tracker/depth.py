@@ -291,7 +291,7 @@ class DepthModel:
                 x, P = self._warp_ground(x, P, view, A, t)
         if k and self.config.position == "camera" and view.camera is not None and len(x):
             # The image box goes where its 3D position projects: the camera may have moved.
-            known = np.flatnonzero(P[:, 4, 4] < _UNKNOWN_VAR / 10)
+            known = np.flatnonzero(_located(P))
             if len(known):
                 uv, depth = view.camera.project(x[known][:, self._m])
                 ok = np.isfinite(uv).all(axis=1) & (depth > 0)
@@ -304,7 +304,7 @@ class DepthModel:
     def _warp_ground(self, x: np.ndarray, P: np.ndarray, view: View, A: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Move ground positions by the image motion (project the feet, warp, locate again), as UCMCTrack does."""
         g = view.ground
-        known = np.flatnonzero(P[:, 4, 4] < _UNKNOWN_VAR / 10)
+        known = np.flatnonzero(_located(P))
         if len(known) == 0:
             return x, P
         xy = x[known][:, self._m]
@@ -355,7 +355,7 @@ class DepthModel:
         elif self.config.position == "camera":
             out = (view.camera or NOMINAL_CAMERA).to_camera(pos, cov)
         if out is not None:
-            unknown = P[:, 4, 4] >= _UNKNOWN_VAR / 10
+            unknown = ~_located(P)
             out[0][unknown] = np.nan
         return out
 
@@ -392,7 +392,7 @@ class DepthModel:
         With ``wanted`` (N, M) only those pairs are computed; the others come back infinitely far.
         """
         m = self._m
-        known_t = pred.P[rows, 4, 4] < _UNKNOWN_VAR / 10
+        known_t = _located(pred.P[rows])
         known_d = np.isfinite(meas.z[cols][:, m]).all(axis=1)
         valid = known_t[:, None] & known_d[None, :]
         shape = (len(rows), len(cols))
@@ -449,7 +449,7 @@ class DepthModel:
             return
         r, k = rows[sure], cols[sure]
         m = self._m
-        valid = (pred.P[r, 4, 4] < _UNKNOWN_VAR / 10) & np.isfinite(meas.z[k][:, m]).all(axis=1)
+        valid = _located(pred.P[r]) & np.isfinite(meas.z[k][:, m]).all(axis=1)
         if not valid.any():
             return
         r, k = r[valid], k[valid]
@@ -508,6 +508,11 @@ class DepthModel:
             diagnostics={"motion_noise_scale": self.noise_scale} if self.metric_dim else None,
         )
 
+
+
+def _located(P: np.ndarray) -> np.ndarray:
+    """Which tracks have been placed in metres (a track born without a position keeps a huge variance)."""
+    return P[:, 4, 4] < _UNKNOWN_VAR / 10
 
 
 def _mahalanobis(diff: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
