@@ -116,7 +116,7 @@ class GeometryDepth:
     noise_relative = 0.20
     position = "ground"
 
-    #: the self-calibrated display map is recomputed this often (it changes slowly; stored once per refresh)
+    #: the display map (self-calibrated, or of a moving camera) is recomputed this often; stored once per refresh
     map_refresh_frames = 25
 
     def __init__(self, info: SequenceInfo, min_score: float = 0.5, focal: float | None = None) -> None:
@@ -132,7 +132,9 @@ class GeometryDepth:
         if self.camera is not None and frame.camera_to_world is not None:
             camera = self.camera.moved_to(frame.camera_to_world)  # a moving, calibrated camera
             z = calibrated_foot_depth(camera, dets[:, :4])
-            depth_map = calibrated_depth_map(camera)
+            if frame.index % self.map_refresh_frames == 0 or self._map is None:
+                self._map = calibrated_depth_map(camera)  # the display map only: depth itself is exact every frame
+            depth_map = self._map
             ground = camera.ground_plane()
         elif self.camera is not None:
             z = calibrated_foot_depth(self.camera, dets[:, :4])
