@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import signal
 import subprocess
 import sys
 from collections.abc import Iterable, Iterator
@@ -19,6 +21,7 @@ from .descriptors import DescriptorConfig
 from .detectors import DetectorError
 from .frames import Frame
 from .motchallenge import SequenceError, write_sequence
+from .outputs import OutputError
 from .pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from .recording import RecordingFile, RecordingOptions
 from .peers import PEERS, PeerError
@@ -116,48 +119,90 @@ def run(
     except SequenceError as exc:
         fail(str(exc))
     many = len(sources) > 1
-    label = "+".join(names)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
-    for src in sources:
-        try:
-            plans = [plan(src, t, per_tracker[t], detector, depth, min_score, DescriptorConfig(statistic=depth_statistic)) for t in names]  # type: ignore[arg-type]
-        except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
-            fail(str(exc))
-        slug = source_slug(src)
-        rec_path = (out / f"{slug}-{label}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{slug}-{label}.rrd"
-        _check_writable(rec_path)
-        recording = RecordingFile(rec_path, src.info, names, options)
-        recording.hold()
-        lanes, sinks_of, res_paths = [], {}, []
+    with _sigterm_as_interrupt():
+        for src in sources:
+            try:
+                plans = [plan(src, t, per_tracker[t], detector, depth, min_score, DescriptorConfig(statistic=depth_statistic)) for t in names]  # type: ignore[arg-type]
+            except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+                fail(str(exc))
+            stem = run_name(src, names, detector, depth, settings, seed)
+            rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
+            _run_one(src, names, plans, rec_path, results, many, options)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run as Ctrl-C does: the outputs are kept under their interrupted names."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings: list[str], seed: int) -> str:
+    """The default file stem of a run: source, trackers, and detector, depth and settings when not the defaults.
+
+    Runs that differ in any of them get different files; the same run again replaces its own.
+    """
+    parts = [source_slug(src) + (f"-seed{seed}" if src.info.name.startswith("synthetic-") and seed else ""), "+".join(trackers)]
+    if detector != "auto":
+        parts.append("det-" + (Path(detector).stem if detector.endswith(".onnx") else detector))
+    if depth != "auto":
+        parts.append("depth-" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
+    parts += [item.replace("=", "") for item in sorted(settings)]
+    return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
+
+
+def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
+    """One source through every lane into one recording (and results files); outputs land only when complete."""
+    slug = source_slug(src)
+    writers: list[ResultsWriter] = []
+    try:
         for t, p in zip(names, plans):
-            sink = recording.sink(t)
-            sinks: list[Any] = [sink]
             if results is not None:
                 seq_name = src.info.name if p.results_format == "mot" else getattr(src, "seq", slug)
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
                 res_path = results / name if (many or len(names) > 1) else results
-                _check_writable(res_path)
-                sinks.append(ResultsWriter(res_path, p.results_format, src.info.camera))
-                res_paths.append(res_path)
-            sinks_of[t] = sink
-            lanes.append(Lane(p.tracker, sinks))
-        try:
-            summaries = run_lanes(src, lanes, plans[0].depth, plans[0].detector, progress=_progress(f"{src.info.name} / {label}", src.info.length))
-        except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
-            recording.release()
-            typer.echo(f"error: {exc}", err=True)
-            typer.echo(f"the recording {rec_path} holds the frames tracked before the error", err=True)
-            raise typer.Exit(2)
-        except KeyboardInterrupt:
-            recording.release()
-            typer.echo(f"\ninterrupted; {rec_path} holds the frames tracked so far", err=True)
-            raise typer.Exit(130)
-        table = _summary(src.info.name, plans, summaries, sinks_of)
-        recording.release()
-        typer.echo(table)
-        typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB); open it with: sort3d-viz view {rec_path}")
-        for res_path in res_paths:
-            typer.echo(f"results: {res_path}")
+                writers.append(ResultsWriter(res_path, p.results_format, src.info.camera))
+        recording = RecordingFile(rec_path, src.info, names, options)
+    except OutputError as exc:
+        for w in writers:
+            w.close("failed")
+            w.staged.final.unlink(missing_ok=True)  # type: ignore[union-attr]  # nothing was written
+        fail(str(exc))
+    recording.hold()
+    lanes, sinks_of = [], {}
+    for k, (t, p) in enumerate(zip(names, plans)):
+        sink = recording.sink(t)
+        sinks_of[t] = sink
+        lanes.append(Lane(p.tracker, [sink] + ([writers[k]] if writers else [])))
+    label = "+".join(names)
+    try:
+        summaries = run_lanes(src, lanes, plans[0].depth, plans[0].detector, progress=_progress(f"{src.info.name} / {label}", src.info.length))
+    except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
+        recording.release("failed")
+        typer.echo(f"error: {exc}", err=True)
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        typer.echo(f"kept what was tracked before the error in {kept}; {rec_path} is untouched", err=True)
+        raise typer.Exit(2)
+    except KeyboardInterrupt:
+        recording.release("interrupted")
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
+        raise typer.Exit(130)
+    table = _summary(src.info.name, plans, summaries, sinks_of)
+    recording.release()
+    typer.echo(table)
+    again = " (replaced the earlier one)" if recording.staged.replaced else ""
+    typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}")
+    for w in writers:
+        typer.echo(f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else ""))
 
 
 def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, Any]]:

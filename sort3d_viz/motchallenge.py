@@ -187,9 +187,10 @@ def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarr
 
 
 def write_seqinfo(folder: Path, info: SequenceInfo, im_dir: str = "img1", im_ext: str = ".jpg") -> None:
+    """``seqinfo.ini`` named after its folder, as MOTChallenge does (so an exported scene is not mistaken for its source)."""
     (folder / "seqinfo.ini").write_text(
         "[Sequence]\n"
-        f"name={info.name}\nimDir={im_dir}\nframeRate={info.fps:g}\nseqLength={info.length}\n"
+        f"name={Path(folder).resolve().name}\nimDir={im_dir}\nframeRate={info.fps:g}\nseqLength={info.length}\n"
         f"imWidth={info.width}\nimHeight={info.height}\nimExt={im_ext}\n"
     )
 

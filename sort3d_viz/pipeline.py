@@ -27,26 +27,32 @@ from .camera import PinholeCamera
 from .frames import Frame, SequenceInfo, Source
 from .kitti import kitti_result_rows
 from .motchallenge import result_rows
+from .outputs import StagedFile
 
 
 class Sink(Protocol):
     """Receives each frame after tracking."""
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None: ...
-    def close(self) -> None: ...
+    def close(self, outcome: str = "done") -> None:
+        """The run ended: ``done``, ``failed`` or ``interrupted`` (see ``outputs.OUTCOMES``)."""
 
 
 @dataclass
 class ResultsWriter:
-    """Result rows, one file per run, written as frames arrive: MOTChallenge (``mot``) or KITTI (``kitti``)."""
+    """Result rows, one file per run, written as frames arrive: MOTChallenge (``mot``) or KITTI (``kitti``).
+
+    Rows go to a file of their own beside ``path``, renamed over it when the run completes (see
+    ``outputs.StagedFile``), so a failed run never leaves a half-written results file at ``path``.
+    """
 
     path: Path
     fmt: str = "mot"
     camera: PinholeCamera | None = None  #: with KITTI rows: back-project each track's feet into 3D
 
     def __post_init__(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "w", encoding="utf-8")
+        self.staged = StagedFile(Path(self.path))  # raises OutputError when it cannot be written
+        self._fh = open(self.staged.temp, "w", encoding="utf-8")
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
         boxes = record.output_boxes[:, [0, 1, 3, 4]]
@@ -75,8 +81,10 @@ class ResultsWriter:
             feet[own] = np.column_stack([p[:, 0], (b[own, 4] - self.camera.cy) * p[:, 2] / self.camera.fy, p[:, 2]])
         return feet
 
-    def close(self) -> None:
-        self._fh.close()
+    def close(self, outcome: str = "done") -> None:
+        if not self._fh.closed:
+            self._fh.close()
+            self.staged.finish(outcome)
 
 
 @dataclass
@@ -92,7 +100,7 @@ class TruthScorer:
         self.frames_with_truth += 1
         self.matcher.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]])
 
-    def close(self) -> None:
+    def close(self, outcome: str = "done") -> None:
         pass
 
 
@@ -161,6 +169,7 @@ def run_lanes(
     frames = 0
     ids: list[set[int]] = [set() for _ in lanes]
     completed = False
+    outcome = "failed"
     timings = [dict.fromkeys(STAGES, 0.0) for _ in lanes]
     shared = dict.fromkeys(STAGES[:5], 0.0)
     iterator: Iterable[Frame] = source.frames()
@@ -214,10 +223,14 @@ def run_lanes(
                 ids[k].update(int(i) for i in record.output_ids)
             frames += 1
         completed = True
+        outcome = "done"
+    except KeyboardInterrupt:
+        outcome = "interrupted"
+        raise
     finally:
         for sinks in lane_sinks:
             for sink in sinks:
-                sink.close()
+                sink.close(outcome)
     return [
         RunSummary(
             sequence=source.info,

@@ -52,6 +52,8 @@ def open_sources(spec: str, seed: int = 0, min_score: float = float("-inf")) -> 
 
 
 def source_slug(source: Source) -> str:
-    """A file-name-safe name for a source, used in default output paths."""
-    name = source.info.name
-    return name[len("synthetic-"):] if name.startswith("synthetic-") else name
+    """A file-name-safe name for a source, used in default output paths.
+
+    Synthetic scenes keep their ``synthetic-`` prefix, so a scene and its exported copy differ.
+    """
+    return source.info.name

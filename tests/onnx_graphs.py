@@ -44,3 +44,23 @@ def midas_like(path: Path, size: int = 32) -> Path:
         initializer=[numpy_helper.from_array(np.ones((), np.float32), "one")],
     )
     return _save(graph, path)
+
+
+def row_ramp(path: Path, size: int = 32) -> Path:
+    """Input ``[1, 3, size, size]``; output ``[1, size, size]``: disparity growing down the image.
+
+    For people standing on a ground plane seen from above the horizon, inverse depth grows with
+    the image row, so this is a crude but geometry-consistent relative depth network.
+    """
+    ramp = np.repeat(np.linspace(0.0, 1.0, size, dtype=np.float32)[:, None], size, axis=1)[None]
+    nodes = [
+        helper.make_node("ReduceMean", ["image"], ["m"], keepdims=0),
+        helper.make_node("Mul", ["m", "zero"], ["z"]),
+        helper.make_node("Add", ["ramp", "z"], ["disparity"]),
+    ]
+    graph = helper.make_graph(
+        nodes, "ramp", [helper.make_tensor_value_info("image", TensorProto.FLOAT, [1, 3, size, size])],
+        [helper.make_tensor_value_info("disparity", TensorProto.FLOAT, [1, size, size])],
+        initializer=[numpy_helper.from_array(ramp, "ramp"), numpy_helper.from_array(np.zeros((), np.float32), "zero")],
+    )
+    return _save(graph, path)

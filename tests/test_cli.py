@@ -25,7 +25,7 @@ def test_run_writes_to_recordings_by_default(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output
-    assert (tmp_path / "recordings" / "crossing-sort2d.rrd").stat().st_size > 10_000
+    assert (tmp_path / "recordings" / "synthetic-crossing-sort2d.rrd").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize(

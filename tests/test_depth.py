@@ -86,10 +86,10 @@ def test_alignment_removes_the_frame_to_frame_jumps_of_relative_depth():
 
 def test_model_depth_runs_a_midas_style_onnx(tmp_path):
     pytest.importorskip("onnx", reason="building test graphs needs the onnx package")
-    from .onnx_graphs import midas_like
+    from .onnx_graphs import row_ramp
 
     src, frames = _frames("crossing")
-    source = make_depth_source(f"model:{midas_like(tmp_path / 'midas.onnx')}", src.info)
+    source = make_depth_source(f"model:{row_ramp(tmp_path / 'midas.onnx')}", src.info)
     for f in frames[:40]:
         est = source.estimate(f, f.detections)
         assert est.z_range.shape == (len(f.detections), 2)
@@ -97,3 +97,26 @@ def test_model_depth_runs_a_midas_style_onnx(tmp_path):
     assert est.depth_map is not None and est.depth_map.shape == (576, 768)
     with pytest.raises(DepthError, match="nothing.onnx"):
         make_depth_source("model:nothing.onnx", src.info)
+
+
+def test_a_person_detector_is_refused_as_a_depth_model():
+    from sort3d_viz.detectors import NANODET_PATH
+
+    src = SyntheticSource("crossing")
+    with pytest.raises(DepthError, match=r"nanodet.onnx: not a depth model: expected one map of the input's size"):
+        make_depth_source(f"model:{NANODET_PATH}", src.info)
+
+
+def test_a_model_whose_output_does_not_follow_depth_is_refused_while_tracking(tmp_path):
+    pytest.importorskip("onnx", reason="building test graphs needs the onnx package")
+    from .onnx_graphs import midas_like, row_ramp
+
+    src, frames = _frames("crowd")
+    brightness = make_depth_source(f"model:{midas_like(tmp_path / 'bright.onnx')}", src.info)  # right shapes, not depth
+    with pytest.raises(DepthError, match="does not follow depth"):
+        for f in frames:
+            brightness.estimate(f, f.detections)
+    ramp = make_depth_source(f"model:{row_ramp(tmp_path / 'ramp.onnx')}", src.info)  # crude but depth-like: kept
+    for f in frames:
+        ramp.estimate(f, f.detections)
+    assert ramp.alignment.ready

@@ -14,6 +14,8 @@ from tracker import make_tracker  # noqa: E402
 
 from .conftest import shared_path  # noqa: E402
 
+from .sinks import CallSink
+
 _CSV_KEYS = {"HOTA": "HOTA___AUC", "DetA": "DetA___AUC", "AssA": "AssA___AUC", "LocA": "LocA___AUC", "MOTA": "MOTA", "MOTP": "MOTP", "IDF1": "IDF1"}
 
 
@@ -40,27 +42,17 @@ def scenes(tmp_path_factory):
     return root
 
 
-class _Switches:
-    def __init__(self):
-        self.matcher = IdentityMatcher()
-
-    def on_frame(self, frame, descriptors, record):
-        self.matcher.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]])
-
-    def close(self):
-        pass
-
-
 def _run_all(scenes, tmp, trackers):
     results, online = {}, {}
     for label, (name, overrides) in trackers.items():
         results[label] = {}
         for seq in ("crossing", "long-occlusion", "crowd"):
             out = tmp / label / f"{seq}.txt"
-            counter = _Switches()
+            matcher = IdentityMatcher()
+            counter = CallSink(lambda frame, d, record, m=matcher: m.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]]))
             run_tracker(MOTSequence(scenes / seq), make_tracker(name, **overrides), [ResultsWriter(out), counter])
             results[label][seq] = out
-            online[(label, seq)] = len(counter.matcher.switches)
+            online[(label, seq)] = len(matcher.switches)
     lengths = {s: seq_length(scenes / s) for s in ("crossing", "long-occlusion", "crowd")}
     return evaluate(scenes, lengths, results), online
 

@@ -14,27 +14,19 @@ from sort3d_viz.runner import plan
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
 
+from .sinks import CallSink
+
 runner = CliRunner()
-
-
-class Events:
-    def __init__(self):
-        self.detector = EventDetector()
-
-    def on_frame(self, frame, desc, record):
-        self.detector.update(frame, desc, record)
-
-    def close(self):
-        pass
 
 
 def _events(tracker: str, scene: str = "crossing"):
     """Events of a tracker set up as ``sort3d-viz run`` sets it up (the scene's frame rate and depth)."""
-    sink = Events()
+    detector = EventDetector()
+    sink = CallSink(detector.update)
     source = SyntheticSource(scene)
     p = plan(source, tracker, {})
     summary = run_tracker(source, p.tracker, [sink], p.depth)
-    return sink.detector.events, summary
+    return detector.events, summary
 
 
 def test_switches_are_the_clear_mot_switches_and_say_why():

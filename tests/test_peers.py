@@ -15,6 +15,8 @@ from sort3d_viz.synthetic import SyntheticSource
 
 from .conftest import shared_path
 
+from .sinks import CallSink
+
 runner = CliRunner()
 needs_peers = pytest.mark.skipif(not available(), reason="the [peers] extra (roboflow trackers) is not installed")
 
@@ -27,16 +29,12 @@ def test_a_peer_reports_confirmed_tracks_on_our_detections(name):
     assert isinstance(p.tracker, PeerTracker)
     shown = []
 
-    class Keep:
-        def on_frame(self, frame, desc, record):
-            # every reported box is one of this frame's detections, named by its row
-            np.testing.assert_allclose(record.output_boxes[:, [0, 1, 3, 4]], desc[record.output_det_indices][:, [0, 1, 3, 4]])
-            shown.extend(record.output_ids.tolist())
+    def check(frame, desc, record):
+        # every reported box is one of this frame's detections, named by its row
+        np.testing.assert_allclose(record.output_boxes[:, [0, 1, 3, 4]], desc[record.output_det_indices][:, [0, 1, 3, 4]])
+        shown.extend(record.output_ids.tolist())
 
-        def close(self):
-            pass
-
-    summary = run_tracker(src, p.tracker, [Keep()], p.depth)
+    summary = run_tracker(src, p.tracker, [CallSink(check)], p.depth)
     assert summary.frames == 90 and len(shown) > 100 and min(shown) >= 1
 
 

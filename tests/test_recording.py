@@ -1,39 +1,28 @@
 """A real run written by the real Rerun SDK, read back with RrdReader and checked against the tracker."""
 
-from dataclasses import dataclass, field
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
 from sort3d_viz.pipeline import run_tracker
-from sort3d_viz.recording import RecordingSink
+from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.geometry import ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
 
-
-@dataclass
-class Keep:
-    """Keeps every record so the test can compare the file with what was decided."""
-
-    records: dict = field(default_factory=dict)
-
-    def on_frame(self, frame, descriptors, record):
-        self.records[frame.index] = record
-
-    def close(self):
-        pass
+from .sinks import CallSink
 
 
 @pytest.fixture(scope="module")
 def crossing_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "crossing-depth.rrd"
     src = SyntheticSource("crossing")
-    keep = Keep()
+    records = {}
+    keep = CallSink(lambda frame, desc, record: records.__setitem__(frame.index, record))
     run_tracker(src, make_tracker("depth"), [RecordingSink(path, src.info, "depth"), keep])
-    return path, keep.records, src.info.camera
+    return path, records, src.info.camera
 
 
 def test_recording_has_one_recording_and_an_embedded_blueprint(crossing_run):
@@ -137,13 +126,18 @@ class Interrupted:
             yield f
 
 
-def test_an_interrupted_run_leaves_a_readable_recording(tmp_path):
+def test_an_interrupted_run_keeps_its_frames_beside_the_earlier_recording(tmp_path):
     path = tmp_path / "cut.rrd"
+    src = SyntheticSource("crossing")
+    run_tracker(src, make_tracker("sort2d"), [RecordingSink(path, src.info, "sort2d", RecordingOptions(log_images=False))])  # a complete earlier run
+    before = path.read_bytes()
     src = Interrupted(12)
     with pytest.raises(KeyboardInterrupt):
         run_tracker(src, make_tracker("depth"), [RecordingSink(path, src.info, "depth")])
-    frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")
+    assert path.read_bytes() == before  # the earlier recording is untouched
+    frames = component_by_frame(tmp_path / "cut.interrupted.rrd", L.TRACKS_2D, "Boxes2D:class_ids")
     assert max(frames) == 12
+    assert not (tmp_path / "cut.partial.rrd").exists()
 
 
 def test_quaternions_of_ellipsoid_axes_match_scipy():

@@ -64,8 +64,8 @@ def test_missing_corrupt_and_wrongly_sized_frames_are_named(sequence, tmp_path):
     cv2.imwrite(str(seq / "img1" / "000007.jpg"), np.zeros((100, 120, 3), np.uint8))
     msg = _error(["run", str(seq), "-o", str(tmp_path / "c.rrd")])
     assert "120x100" in msg and "seqinfo.ini says 768x576" in msg
-    # The recording still holds the frames before the bad one.
-    frames = component_by_frame(tmp_path / "c.rrd", "world/camera/image/tracks", "Boxes2D:class_ids")
+    # The failed run keeps the frames before the bad one under a name of its own.
+    frames = component_by_frame(tmp_path / "c.failed.rrd", "world/camera/image/tracks", "Boxes2D:class_ids")
     assert max(frames) == 6
 
 
@@ -102,7 +102,9 @@ def test_a_folder_of_sequences_runs_each(sequence, tmp_path):
     root = tmp_path / "many"
     for name in ("a", "b"):
         shutil.copytree(sequence, root / name, ignore=shutil.ignore_patterns("img1", "depth"))
-        (root / name / "seqinfo.ini").write_text((sequence / "seqinfo.ini").read_text().replace("synthetic-crossing", name))
+        seqinfo = (sequence / "seqinfo.ini").read_text().replace(f"name={sequence.name}", f"name={name}")
+        assert f"name={name}" in seqinfo
+        (root / name / "seqinfo.ini").write_text(seqinfo)
     r = runner.invoke(app, ["run", str(root), "-o", str(tmp_path / "recs"), "--results", str(tmp_path / "res")])
     assert r.exit_code == 0, r.output
     assert sorted(p.name for p in (tmp_path / "res").iterdir()) == ["a.txt", "b.txt"]

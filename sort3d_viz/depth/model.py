@@ -31,13 +31,21 @@ class DisparityAlignment:
     smoothing: float = 0.0  #: weight of the previous frames' fit (0: a fresh fit every frame)
     a: float = float("nan")
     b: float = float("nan")
+    #: share of the sampled disparity's variation the last fit explained (R², NaN: fewer than 4 points);
+    #: a fit with ``a <= 0`` (disparity growing with distance) counts as 0
+    explained: float = float("nan")
 
     def update(self, disparity: np.ndarray, z_reference: np.ndarray) -> None:
+        self.explained = float("nan")
         ok = np.isfinite(disparity) & np.isfinite(z_reference) & (z_reference > 0)
         if ok.sum() < 2 or np.ptp(1.0 / z_reference[ok]) < 1e-6:
             return
         A = np.column_stack([1.0 / z_reference[ok], np.ones(ok.sum())])
         a, b = np.linalg.lstsq(A, disparity[ok], rcond=None)[0]
+        if ok.sum() >= 4:
+            spread = float(np.sum((disparity[ok] - disparity[ok].mean()) ** 2))
+            residual = float(np.sum((A @ [a, b] - disparity[ok]) ** 2))
+            self.explained = 0.0 if a <= 0 or spread <= 0 else max(0.0, 1.0 - residual / spread)
         if a <= 0:
             return
         if np.isfinite(self.a):
@@ -57,8 +65,19 @@ class DisparityAlignment:
         return np.clip(z, 0, 200).astype(np.float32)
 
 
+#: A model is refused once this many frames were fitted and their median R² is below ``MIN_EXPLAINED``.
+CHECK_FRAMES = 30
+MIN_EXPLAINED = 0.2
+
+
 class ModelDepth:
-    """``model:PATH.onnx``: input ``[1, 3, H, W]``, output relative inverse depth ``[1, H', W']`` or ``[1, 1, H', W']``."""
+    """``model:PATH.onnx``: one image input ``[1, 3, H, W]``, one relative inverse depth output of the
+    input's size (``[1, H, W]``, ``[1, 1, H, W]`` or ``[H, W]``).
+
+    Both are checked on load by running the model once; while tracking, a model whose output does
+    not follow the geometry depth (median R² of the per-frame fit below ``MIN_EXPLAINED`` over the
+    first ``CHECK_FRAMES`` fitted frames) is refused: a wrong file must not give a recording of noise.
+    """
 
     name = "model"
     noise_relative = 0.10
@@ -78,15 +97,20 @@ class ModelDepth:
             raise DepthError(f"{self.path}: not a loadable ONNX model ({str(exc).splitlines()[0][:120]})") from None
         inp, out = self.session.get_inputs(), self.session.get_outputs()
         if len(inp) != 1 or len(inp[0].shape) != 4 or inp[0].shape[1] not in (3, "3"):
-            raise DepthError(f"{self.path}: expected one image input [1, 3, H, W], got {[i.shape for i in inp]}")
-        if len(out[0].shape) not in (3, 4):
-            raise DepthError(f"{self.path}: expected a depth output [1, H, W] or [1, 1, H, W], got {out[0].shape}")
+            raise DepthError(f"{self.path}: not a depth model: expected one image input [1, 3, H, W], got {[i.shape for i in inp]}")
         h, w = inp[0].shape[2], inp[0].shape[3]
         self.input_hw = (h if isinstance(h, int) else input_size, w if isinstance(w, int) else input_size)
         self.input_name = inp[0].name
+        try:
+            got = [np.shape(o) for o in self.session.run(None, {self.input_name: np.zeros((1, 3, *self.input_hw), np.float32)})]
+        except Exception as exc:
+            raise DepthError(f"{self.path}: the model does not run on a {self.input_hw[1]}x{self.input_hw[0]} image ({str(exc).splitlines()[0][:120]})") from None
+        if len(out) != 1 or tuple(got[0][-2:]) != self.input_hw or any(d != 1 for d in got[0][:-2]):
+            raise DepthError(f"{self.path}: not a depth model: expected one map of the input's size [1, {self.input_hw[0]}, {self.input_hw[1]}] out, got {len(out)} output(s) {[list(g) for g in got]}")
         self.reference = reference
         self.config = config
         self.alignment = DisparityAlignment()
+        self._explained: list[float] = []  # per fitted frame, until the check has been made
 
     def disparity(self, image: np.ndarray) -> np.ndarray:
         """The network's relative inverse depth, resized to the image."""
@@ -106,6 +130,7 @@ class ModelDepth:
         ref = self.reference.estimate(frame, dets).z_range.mean(axis=1)
         sampled = np.array([np.mean(depth_range(disp, b, self.config)) for b in dets[:, :4]])
         self.alignment.update(sampled, ref)
+        self._check_fit(frame.index)
         camera = self._camera(frame)
         if not self.alignment.ready:
             return DepthEstimate(np.column_stack([ref, ref]) + [-0.2, 0.2], camera=camera)
@@ -114,6 +139,21 @@ class ModelDepth:
         bad = ~np.isfinite(z).all(axis=1)
         z[bad] = np.column_stack([ref, ref])[bad] + [-0.2, 0.2]
         return DepthEstimate(z, metric, camera=camera)
+
+    def _check_fit(self, frame_index: int) -> None:
+        """Refuse a model whose output does not follow depth, once enough frames were fitted."""
+        from ..depth import DepthError
+
+        if len(self._explained) >= CHECK_FRAMES or not np.isfinite(self.alignment.explained):
+            return
+        self._explained.append(self.alignment.explained)
+        if len(self._explained) == CHECK_FRAMES:
+            median = float(np.median(self._explained))
+            if median < MIN_EXPLAINED:
+                raise DepthError(
+                    f"{self.path}: frame {frame_index}: its output does not follow depth (the fit disparity = a/Z + b to the "
+                    f"geometry depth explains {median:.0%} of it over {CHECK_FRAMES} frames, needs {MIN_EXPLAINED:.0%}): not a relative depth model?"
+                )
 
     def _camera(self, frame: Frame):
         """The calibrated camera, else the one the reference's ground-plane fit implies (None until it is ready)."""

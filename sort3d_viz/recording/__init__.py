@@ -21,6 +21,7 @@ from tracker import StepRecord
 from ..camera import PinholeCamera
 from ..events import Event, EventDetector
 from ..frames import Frame, SequenceInfo
+from ..outputs import StagedFile
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
@@ -128,21 +129,24 @@ def _batching() -> rr.ChunkBatcherConfig:
 class RecordingFile:
     """One ``.rrd`` with its default blueprint; several tracker lanes may write into it.
 
-    The file is finalised when the last lane's sink is closed (the pipeline always closes them).
+    It is written beside ``path`` under a name of its own and moved over ``path`` when the last
+    lane's sink is closed after a complete run (the pipeline always closes them); a run that fails
+    or is interrupted leaves ``<stem>.failed.rrd`` / ``<stem>.interrupted.rrd`` and ``path`` untouched.
     """
 
     def __init__(self, path: Path, info: SequenceInfo, trackers: list[str], options: RecordingOptions = RecordingOptions()) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.staged = StagedFile(Path(path))  # raises OutputError when it cannot be written
+        self.path = self.staged.target
         self.info, self.options, self.trackers = info, options, trackers
         self.camera = info.camera or nominal_camera(info)
         self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.compare = len(trackers) > 1
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
         bp = L.comparison_blueprint(trackers, self.posed) if self.compare else L.blueprint(trackers[0], self.posed)
-        self.rec.save(self.path, default_blueprint=bp)
+        self.rec.save(self.staged.temp, default_blueprint=bp)
         self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
         self._open = 0
+        self._outcome = "done"
 
     def sink(self, tracker: str) -> RecordingSink:
         """The sink of one tracker's lane (its own entity root when comparing)."""
@@ -153,11 +157,20 @@ class RecordingFile:
         """Keep the file open past its sinks' close (to annotate it once all lanes are done)."""
         self._open += 1
 
-    def release(self) -> None:
+    def release(self, outcome: str = "done") -> None:
+        """One holder is done with the file; the last one finalises it (any failure wins)."""
         self._open -= 1
-        if self._open <= 0:
+        if outcome != "done":
+            self._outcome = outcome
+        if self._open <= 0 and self.staged.final is None:
             self.rec.flush()
             self.rec.disconnect()
+            self.staged.finish(self._outcome)
+
+    @property
+    def final_path(self) -> Path:
+        """Where the recording is (or will be) once finished."""
+        return self.staged.final or self.staged.kept_as(self._outcome)
 
 
 class RecordingSink:
@@ -452,8 +465,8 @@ class RecordingSink:
             self._log_at(e.frame, L.EVENTS, rr.TextLog(text, level="WARN"))
             self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
-    def close(self) -> None:
+    def close(self, outcome: str = "done") -> None:
         self.cols.flush()
         if len(self._camera_path) > 1:
             self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
-        self.file.release()
+        self.file.release(outcome)
