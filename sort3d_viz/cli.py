@@ -342,7 +342,7 @@ def events(
     import json
 
     from .events import EVENT_KINDS
-    from .recording.readback import event_rows
+    from .recording.readback import event_rows, lane_facts
 
     if not recording.is_file():
         fail(f"{recording}: no such recording")
@@ -359,8 +359,16 @@ def events(
             fail(f"--frames {frames!r}: expected A:B with whole numbers")
     try:
         rows = event_rows(recording)
+        facts = lane_facts(recording)
     except Exception as exc:  # the reader raises various errors for non-rrd files
         fail(f"{recording}: not a readable Rerun recording ({exc})")
+    if not facts:
+        fail(f"{recording}: holds no tracker lanes (not written by sort3d-viz run?)")
+    if tracker is not None and tracker not in facts:
+        fail(f"--tracker {tracker!r}: {recording} holds {', '.join(facts)}")
+    lanes = [tracker] if tracker is not None else list(facts)
+    if not any(facts[t] for t in lanes):
+        fail(f"{recording}: the run had no ground truth, so there are no events to list (events need gt/gt.txt or a synthetic scene)")
     rows = [
         r for r in rows
         if (not kind or r["kind"] in kind) and lo <= r["frame"] <= hi

@@ -47,13 +47,51 @@ def _run(te, dataset) -> dict:
     return next(iter(out.values()))
 
 
-def _stage_results(results: Mapping[str, Mapping[str, Path]], trackers_dir: Path) -> None:
+def check_results_file(path: Path, length: int, kitti: bool = False) -> None:
+    """Raise EvaluationError naming the file and line of the first row TrackEval would choke on.
+
+    MOTChallenge rows: ``frame,id,x,y,w,h,score,...`` numbers, frames 1..length; KITTI rows:
+    ``frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry [score]``, frames 0..length-1.
+    An id (other than KITTI's -1 of DontCare regions) may appear once per frame.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise EvaluationError(f"{path}: results file not found")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise EvaluationError(f"{path}: not a readable text file ({getattr(exc, 'strerror', None) or exc})") from None
+    first, fields = (0, 17) if kitti else (1, 6)
+    kind = "KITTI tracking row (frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry)" if kitti else "MOTChallenge row (frame,id,x,y,w,h,score,...)"
+    seen: set[tuple[int, int]] = set()
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        parts = line.split() if kitti else line.split(",")
+        numbers = [parts[0], parts[1], *parts[3:]] if kitti else parts
+        try:
+            values = [float(x) for x in numbers]
+        except ValueError:
+            values = []
+        where = f"{path}:{number}"
+        if len(parts) < fields or not values or not all(np.isfinite(values)):
+            raise EvaluationError(f"{where}: not a {kind}: {line.strip()[:60]!r}")
+        frame, track = values[0], values[1]
+        if frame != int(frame) or track != int(track):
+            raise EvaluationError(f"{where}: frame and id must be whole numbers: {line.strip()[:60]!r}")
+        if not first <= frame < first + length:
+            raise EvaluationError(f"{where}: frame {int(frame)} is outside the sequence ({first}..{first + length - 1})")
+        if track >= 0 and (int(frame), int(track)) in seen:
+            raise EvaluationError(f"{where}: id {int(track)} appears twice in frame {int(frame)}")
+        seen.add((int(frame), int(track)))
+
+
+def _stage_results(results: Mapping[str, Mapping[str, Path]], trackers_dir: Path, seq_lengths: Mapping[str, int], kitti: bool = False) -> None:
     for tracker, per_seq in results.items():
         d = trackers_dir / tracker / "data"
         d.mkdir(parents=True)
         for seq, path in per_seq.items():
-            if not Path(path).exists():
-                raise EvaluationError(f"{path}: results file not found")
+            check_results_file(Path(path), seq_lengths[seq], kitti)
             shutil.copy(path, d / f"{seq}.txt")
 
 
@@ -87,7 +125,7 @@ def evaluate_kitti(
             "".join(f"{seq} empty 000000 {n:06d}\n" for seq, n in seq_lengths.items())
         )
         trackers_dir = Path(tmp) / "trackers"
-        _stage_results(results, trackers_dir)
+        _stage_results(results, trackers_dir, seq_lengths, kitti=True)
         dataset = te.datasets.Kitti2DBox({
             "GT_FOLDER": str(gt), "TRACKERS_FOLDER": str(trackers_dir), "OUTPUT_FOLDER": str(Path(tmp) / "out"),
             "TRACKERS_TO_EVAL": list(results), "CLASSES_TO_EVAL": ["pedestrian"], "SPLIT_TO_EVAL": "training",
@@ -111,6 +149,8 @@ def evaluate_kitti_3d(
     metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
     raw: dict = {}
     for tracker, per_seq in results.items():
+        for seq, path in per_seq.items():
+            check_results_file(Path(path), seq_lengths[seq], kitti=True)
         raw[tracker] = {}
         for seq, length in seq_lengths.items():
             gt = read_kitti_rows(Path(kitti_root) / "label_02" / f"{seq}.txt")
@@ -151,7 +191,7 @@ def evaluate(
     te = _trackeval()
     with tempfile.TemporaryDirectory(prefix="sort3d-eval-") as tmp:
         trackers_dir = Path(tmp) / "trackers"
-        _stage_results(results, trackers_dir)
+        _stage_results(results, trackers_dir, seq_lengths)
         dataset = te.datasets.MotChallenge2DBox({
             "GT_FOLDER": str(gt_root),
             "TRACKERS_FOLDER": str(trackers_dir),

@@ -52,3 +52,26 @@ def test_bench_writes_a_table_with_the_depth_ablation_and_a_chart(tmp_path):
 def test_eval_refuses_missing_inputs(tmp_path):
     r = runner.invoke(app, ["eval", str(tmp_path / "nope"), str(tmp_path)])
     assert r.exit_code == 2 and "no such ground-truth folder" in r.output
+
+
+def test_eval_names_the_users_file_and_line_of_a_bad_row(tmp_path):
+    from sort3d_viz.motchallenge import write_sequence
+    from sort3d_viz.synthetic import SyntheticSource
+
+    write_sequence(SyntheticSource("crossing"), tmp_path / "gt" / "crossing")
+    good = "1,1,10,10,20,40,0.9,-1,-1,-1\n2,1,11,10,20,40,0.9,-1,-1,-1\n"
+    cases = {
+        "garbage": (b"\x00\x01PNG\x89 not text at all", "not a readable text file"),
+        "words": (good + "three,1,10,10,20,40,1,-1,-1,-1\n", ":3: not a MOTChallenge row"),
+        "short": (good + "3,1,10,10\n", ":3: not a MOTChallenge row"),
+        "late": (good + "500,1,10,10,20,40,1,-1,-1,-1\n", ":3: frame 500 is outside the sequence (1..90)"),
+        "twice": (good + "2,1,12,10,20,40,1,-1,-1,-1\n", ":3: id 1 appears twice in frame 2"),
+        "nan": ("1,1,nan,10,20,40,1,-1,-1,-1\n", ":1: not a MOTChallenge row"),
+    }
+    for name, (content, needle) in cases.items():
+        f = tmp_path / f"{name}.txt"
+        f.write_bytes(content if isinstance(content, bytes) else content.encode())
+        r = runner.invoke(app, ["eval", str(tmp_path / "gt" / "crossing"), str(f)])
+        assert r.exit_code == 2, (name, r.output)
+        assert r.output.startswith(f"error: {f}") and needle in r.output, (name, r.output)
+        assert len(r.output.strip().splitlines()) == 1 and "Traceback" not in r.output

@@ -82,6 +82,21 @@ def test_events_command_lists_and_filters(tmp_path):
     rows = [json.loads(line) for line in r.output.splitlines() if line.startswith("{")]
     assert rows and all(row["gt_id"] == 2 and 60 <= row["frame"] <= 70 for row in rows)
     assert runner.invoke(app, ["events", str(out), "--kind", "nonsense"]).exit_code == 2
+    r = runner.invoke(app, ["events", str(out), "--tracker", "foo"])
+    assert r.exit_code == 2 and f"--tracker 'foo': {out} holds sort2d" in r.output
+
+
+def test_events_says_when_the_run_had_no_ground_truth(tmp_path):
+    from sort3d_viz.motchallenge import write_sequence
+    from sort3d_viz.synthetic import SyntheticSource
+
+    seq = tmp_path / "no-truth"
+    write_sequence(SyntheticSource("crossing"), seq)
+    (seq / "gt" / "gt.txt").unlink()
+    out = tmp_path / "n.rrd"
+    assert runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
+    r = runner.invoke(app, ["events", str(out)])
+    assert r.exit_code == 2 and "had no ground truth" in r.output and len(r.output.strip().splitlines()) == 1
 
 
 def test_comparison_recording_keeps_trackers_apart_and_marks_avoided_switches(tmp_path):

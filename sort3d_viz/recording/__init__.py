@@ -201,6 +201,7 @@ class RecordingSink:
         self._batched = 0
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
+        self._frames_with_truth = 0
         self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps)
         self._log_static()
 
@@ -432,6 +433,7 @@ class RecordingSink:
     def _log_events(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> None:
         """Events against ground truth: WARN lines, structured rows, fading markers and counters."""
         new = self.events.update(frame, desc, record)
+        self._frames_with_truth += frame.truth is not None
         if new:
             self._add(L.EVENTS, rr.TextLog, len(new), text=[e.line() for e in new], level=["WARN"] * len(new))
             self._add(L.EVENT_LIST, rr.AnyValues, len(new), **{k: [getattr(e, k) for e in new] for k in EVENT_FIELDS}, tracker=[self.tracker] * len(new))
@@ -467,6 +469,7 @@ class RecordingSink:
 
     def close(self, outcome: str = "done") -> None:
         self.cols.flush()
+        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self._frames_with_truth), static=True)
         if len(self._camera_path) > 1:
             self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)

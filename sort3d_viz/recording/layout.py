@@ -39,6 +39,7 @@ LIFECYCLE = "lifecycle"
 EVENTS = "events"
 EVENT_LIST = f"{EVENTS}/list"
 EVENT_COMPARE = f"{EVENTS}/compare"
+RUN_FACTS = f"{EVENTS}/run"  #: static per lane: the tracker's name and how many frames had ground truth
 SUMMARY = "summary"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
 EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion")

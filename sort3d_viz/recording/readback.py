@@ -56,3 +56,17 @@ def event_rows(path: Path) -> list[dict[str, Any]]:
                 if row.get("kind") is not None:
                     rows.append(row)
     return sorted(rows, key=lambda r: (r["frame"], r.get("tracker", "")))
+
+
+def lane_facts(path: Path) -> dict[str, int]:
+    """``{tracker: frames with ground truth}`` of every lane in a recording (what ``events`` can look for)."""
+    facts: dict[str, int] = {}
+    for chunk in RrdReader(Path(path)).stream():
+        if not chunk.entity_path.endswith("/events/run"):
+            continue
+        batch = chunk.to_record_batch()
+        if "tracker" not in batch.schema.names:
+            continue
+        for t, n in zip(batch.column("tracker").to_pylist(), batch.column("frames_with_truth").to_pylist()):
+            facts[t[0] if isinstance(t, list) else t] = int(n[0] if isinstance(n, list) else n)
+    return facts
