@@ -251,22 +251,26 @@ def _summary(name: str, plans: list, summaries: list, sinks_of: dict) -> str:
 def view(
     recording: Path = typer.Argument(..., help="A .rrd file written by sort3d-viz run."),
     web: bool = typer.Option(False, "--web", help="Serve the bundled web viewer on localhost instead of opening a window."),
-    port: int = typer.Option(9090, help="Web viewer port (with --web)."),
+    port: int = typer.Option(0, help="Web viewer port (with --web); 0 picks a free one."),
 ) -> None:
-    """Open a recording in the Rerun viewer."""
+    """Open a recording in the Rerun viewer, on the frame timeline at its first frame."""
+    from .recording.readback import lane_facts
+    from .viewer import free_port, web_viewer_link
+
     if not recording.is_file():
         fail(f"{recording}: no such recording")
     try:
-        from rerun.chunk import RrdReader
-
-        RrdReader(recording).recordings()
+        facts = lane_facts(recording)
     except Exception as exc:  # the reader raises various errors for non-rrd files
         fail(f"{recording}: not a readable Rerun recording ({exc})")
+    first = min((f.get("first_frame", 1) for f in facts.values()), default=1)
     cmd = [sys.executable, "-m", "rerun", str(recording)]
     if web:
-        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(port)]
-        typer.echo(f"serving the web viewer on http://127.0.0.1:{port} (Ctrl-C to stop)")
-    raise typer.Exit(subprocess.call(cmd))
+        web_port, grpc_port = port or free_port(), free_port()
+        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+        typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
+        typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
+    raise typer.Exit(subprocess.call(cmd, stderr=subprocess.DEVNULL if web else None))
 
 
 @app.command()
@@ -367,7 +371,7 @@ def events(
     if tracker is not None and tracker not in facts:
         fail(f"--tracker {tracker!r}: {recording} holds {', '.join(facts)}")
     lanes = [tracker] if tracker is not None else list(facts)
-    if not any(facts[t] for t in lanes):
+    if not any(facts[t].get("frames_with_truth") for t in lanes):
         fail(f"{recording}: the run had no ground truth, so there are no events to list (events need gt/gt.txt or a synthetic scene)")
     rows = [
         r for r in rows

@@ -469,7 +469,7 @@ class RecordingSink:
 
     def close(self, outcome: str = "done") -> None:
         self.cols.flush()
-        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self._frames_with_truth), static=True)
+        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self._frames_with_truth, first_frame=self.info.first_frame), static=True)
         if len(self._camera_path) > 1:
             self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)

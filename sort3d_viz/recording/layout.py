@@ -76,7 +76,7 @@ def blueprint(tracker: str, z_up: bool = True) -> rrb.Blueprint:
             ),
             column_shares=[2, 2, 1.3],
         ),
-        rrb.TimePanel(state="expanded"),
+        rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"),
         collapse_panels=True,
     )
 
@@ -103,4 +103,4 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True) -> rrb.Blueprin
             rrb.TimeSeriesView(name="ID switches", origin="/", contents=[f"{lane_path(t, STATS)}/id_switch" for t in trackers]),
         )
     )
-    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded"), collapse_panels=True)
+    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"), collapse_panels=True)

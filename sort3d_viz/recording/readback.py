@@ -58,15 +58,17 @@ def event_rows(path: Path) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["frame"], r.get("tracker", "")))
 
 
-def lane_facts(path: Path) -> dict[str, int]:
-    """``{tracker: frames with ground truth}`` of every lane in a recording (what ``events`` can look for)."""
-    facts: dict[str, int] = {}
+def lane_facts(path: Path) -> dict[str, dict[str, int]]:
+    """``{tracker: {"frames_with_truth": n, "first_frame": f}}`` for every lane of a recording."""
+    facts: dict[str, dict[str, int]] = {}
     for chunk in RrdReader(Path(path)).stream():
         if not chunk.entity_path.endswith("/events/run"):
             continue
         batch = chunk.to_record_batch()
         if "tracker" not in batch.schema.names:
             continue
-        for t, n in zip(batch.column("tracker").to_pylist(), batch.column("frames_with_truth").to_pylist()):
-            facts[t[0] if isinstance(t, list) else t] = int(n[0] if isinstance(n, list) else n)
+        cols = {n: batch.column(n).to_pylist() for n in batch.schema.names if n in ("tracker", "frames_with_truth", "first_frame")}
+        first = lambda v: v[0] if isinstance(v, list) else v  # noqa: E731
+        for k in range(batch.num_rows):
+            facts[first(cols["tracker"][k])] = {n: int(first(v[k])) for n, v in cols.items() if n != "tracker" and v[k] is not None}
     return facts
