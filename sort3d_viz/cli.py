@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import signal
 import subprocess
 import sys
@@ -34,6 +35,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help text is shown as written: "[[trackers]]" is TOML, not markup
 )
 
 RECORDINGS_DIR = Path("recordings")
@@ -159,6 +161,13 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
 
 
+def _shows_depth_maps(src: Any, p: Any) -> bool:
+    """Whether the run has depth maps to show: its depth source makes them, or the frames carry their own."""
+    from .runner import auto_depth
+
+    return p.depth.name not in ("detections", "none") or auto_depth(src) in ("gt", "sensor")
+
+
 def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
     """One source through every lane into one recording (and results files); outputs land only when complete."""
     slug = source_slug(src)
@@ -170,7 +179,7 @@ def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: P
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
                 res_path = results / name if (many or len(names) > 1) else results
                 writers.append(ResultsWriter(res_path, p.results_format, src.info.camera))
-        recording = RecordingFile(rec_path, src.info, names, options)
+        recording = RecordingFile(rec_path, src.info, names, options, depth_maps=_shows_depth_maps(src, plans[0]))
     except OutputError as exc:
         for w in writers:
             w.close("failed")
@@ -270,7 +279,19 @@ def view(
         cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
         typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
         typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
-    raise typer.Exit(subprocess.call(cmd, stderr=subprocess.DEVNULL if web else None))
+    # Its own process group, so that stopping this command stops the viewer binary it starts as well.
+    viewer = subprocess.Popen(cmd, stderr=subprocess.DEVNULL if web else None, start_new_session=True)
+    code = 0
+    try:
+        with _sigterm_as_interrupt():
+            code = viewer.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(viewer.pid, signal.SIGTERM)  # no server left behind
+        viewer.wait()
+    raise typer.Exit(code)
 
 
 @app.command()
@@ -515,11 +536,18 @@ def sweep(
 
 @app.command("trackers")
 def list_trackers() -> None:
-    """List the trackers and their settings with defaults."""
+    """List the trackers and their settings: default, and what each one means (units included)."""
+    import textwrap
+
+    from .config_docs import field_docs
+
     for name, (config_cls, _, desc) in TRACKERS.items():
         typer.echo(f"{name}: {desc}")
+        docs = field_docs(config_cls)
         for f in dataclasses.fields(config_cls):
             typer.echo(f"    {f.name} = {getattr(make_config(name), f.name)!r}")
+            if f.name in docs:
+                typer.echo(textwrap.fill(docs[f.name], width=100, initial_indent=" " * 8, subsequent_indent=" " * 8))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -25,6 +25,11 @@ OCCLUSION_OVERLAP = 0.3
 MEMORY_FRAMES = 60
 
 
+def frames(n: int) -> str:
+    """``"1 frame"``, ``"3 frames"``."""
+    return f"{n} frame" if n == 1 else f"{n} frames"
+
+
 @dataclass(frozen=True)
 class Event:
     frame: int
@@ -113,9 +118,9 @@ class EventDetector:
                     out.append(Event(k, "id_switch", g, t, switches[g].old_track, cause=self._cause(k, g, p, switches[g].old_track, t, record), **mark))
                 elif p.ever_matched and not p.matched_prev:
                     gap = k - p.untracked_since
-                    out.append(Event(k, "recovered", g, t, p.last_track, cause=f"untracked for {gap} frames", **mark))
+                    out.append(Event(k, "recovered", g, t, p.last_track, cause=f"untracked for {frames(gap)}", **mark))
                 if p.ever_matched and not p.matched_prev:
-                    out.append(Event(k, "fragmentation", g, t, p.last_track, cause=f"trajectory broken for {k - p.untracked_since} frames", **mark))
+                    out.append(Event(k, "fragmentation", g, t, p.last_track, cause=f"trajectory broken for {frames(k - p.untracked_since)}", **mark))
                 p.last_track, p.matched_prev, p.ever_matched, p.longest_miss = t, True, True, 0
             else:
                 if p.matched_prev:
@@ -157,7 +162,7 @@ class EventDetector:
         if occ:
             parts.append(occ)
         if p.longest_miss > 0:
-            parts.append(f"missed by the detector for {p.longest_miss} frames")
+            parts.append(f"missed by the detector for {frames(p.longest_miss)}")
         det = dict(zip(record.matched_track_ids.tolist(), record.matched_det_indices.tolist())).get(new)
         if old not in record.predicted_ids.tolist():
             died = self.deaths.get(old)

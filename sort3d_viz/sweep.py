@@ -73,6 +73,8 @@ def load_grid(path: Path) -> Grid:
             chosen = dict(zip(keys, combo))
             depth = str(chosen.pop("depth", "auto"))
             variants.append(Variant(name, depth, tuple(sorted(chosen.items()))))
+    here = Path(path).resolve().parent  # paths in the grid are relative to the grid file, not to where it is run from
+    sources = [s if s.startswith("synthetic:") or Path(s).is_absolute() else str(here / s) for s in sources]
     return Grid(sources, variants, str(data.get("detector", "auto")))
 
 

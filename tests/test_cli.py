@@ -69,3 +69,25 @@ def test_synth_writes_a_sequence_that_runs_like_any_other(tmp_path):
     r = runner.invoke(app, ["run", str(seq), "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert "ID switches" in r.output
+
+
+def test_trackers_explains_every_setting():
+    import dataclasses
+
+    from tracker import TRACKERS
+
+    r = runner.invoke(app, ["trackers"])
+    assert r.exit_code == 0
+    text = " ".join(r.output.split())
+    assert "frames per second of the sequence" in text and "metres per second squared" in text
+    lines = r.output.splitlines()
+    for name, (cls, _, _) in TRACKERS.items():
+        for f in dataclasses.fields(cls):
+            at = next(i for i, line in enumerate(lines) if line.strip().startswith(f"{f.name} = "))
+            assert lines[at + 1].startswith(" " * 8), f"{name}.{f.name} has no explanation"
+
+
+def test_event_causes_count_frames_in_words():
+    from sort3d_viz.events import frames
+
+    assert (frames(1), frames(3)) == ("1 frame", "3 frames")

@@ -50,7 +50,7 @@ def test_every_recovery_follows_a_loss_of_the_same_track():
         losses = [e for e in events if e.kind == "lost" and e.gt_id == r.gt_id and e.track == r.track and e.frame < r.frame]
         assert losses, r.line()
         gap = r.frame - max(e.frame for e in losses)
-        assert f"untracked for {gap} frames" == r.cause
+        assert r.cause == (f"untracked for {gap} frames" if gap > 1 else "untracked for 1 frame")
 
 
 def test_a_depth_gate_rejection_is_named_as_such():
@@ -101,16 +101,17 @@ def test_events_says_when_the_run_had_no_ground_truth(tmp_path):
 
 def test_comparison_recording_keeps_trackers_apart_and_marks_avoided_switches(tmp_path):
     out = tmp_path / "cmp.rrd"
-    r = runner.invoke(app, ["run", "-t", "sort2d,depth", "-o", str(out), "--no-images", "--no-depth"])
+    r = runner.invoke(app, ["run", "-t", "sort2d,depth", "-o", str(out), "--no-depth"])
     assert r.exit_code == 0, r.output
     assert "| sort2d | 6 | 2 |" in r.output and "| depth |" in r.output
     paths = entity_paths(out)
-    assert {"/sort2d/world/camera/image/tracks", "/depth/world/camera/image/tracks", "/summary"} <= paths
+    assert {"/world/camera/image/sort2d/tracks", "/world/camera/image/depth/tracks", "/world/camera/image/rgb", "/summary"} <= paths
+    assert not any(p.endswith("/rgb") and p != "/world/camera/image/rgb" for p in paths)  # frames stored once
     rows = event_rows(out)
     assert {r["tracker"] for r in rows} == {"sort2d", "depth"}
     avoided = [r for r in rows if r["kind"] == "switch_avoided_by_other"]
     assert len(avoided) == 2 and all(r["tracker"] == "sort2d" and "depth" in r["cause"] for r in avoided)
-    counters = component_by_frame(out, f"sort2d/{L.STATS}/id_switch", "Scalars:scalars")
+    counters = component_by_frame(out, f"sort2d/{L.EVENT_STATS}/id_switch", "Scalars:scalars")
     assert counters[90] == [2.0]
 
 

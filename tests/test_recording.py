@@ -178,3 +178,66 @@ def test_depth_is_stored_in_whole_millimetres_with_unknown_as_zero():
 
     d = np.array([[1.2344, 1.2346, np.nan], [np.inf, -3.0, 70.0]], np.float32)
     assert depth_millimetres(d).tolist() == [[1234, 1235, 0], [65535, 0, 65535]]
+
+
+def test_ellipsoids_reaching_behind_the_camera_are_left_out():
+    from sort3d_viz.recording.geometry import ellipsoid_axes, in_front_of_camera
+
+    centres = np.array([[0.0, 0.0, 8.0], [0.0, 0.0, 8.0], [0.0, 0.0, 8.0]])
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.0, -0.8, 0.6]])
+    covs = np.stack([np.diag([0.2, 0.2, 0.3]), np.diag([0.2, 0.2, 40.0]), tilt @ np.diag([0.1, 40.0, 0.1]) @ tilt.T])
+    h, q = ellipsoid_axes(covs, 0.95)
+    # a well-placed track; a new one whose depth is unknown; one whose long axis is tilted towards the camera
+    assert in_front_of_camera(centres, h, q).tolist() == [True, False, False]
+
+
+def test_event_labels_never_overlap_and_each_person_gets_one_marker(crossing_run):
+    from sort3d_viz.recording import label_positions
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        pts = rng.uniform([0, 0], [200, 400], size=(rng.integers(1, 12), 2))
+        labels = ["id switch gt 12 +1"] * len(pts)
+        out = label_positions(pts, labels, 768)
+        char, line = 768 / 60, 768 / 28
+        for i in range(len(out)):
+            for j in range(i):
+                apart_u = abs(out[i, 0] - out[j, 0]) >= char * len(labels[0])
+                assert apart_u or abs(out[i, 1] - out[j, 1]) >= line - 1e-6
+    path, _, _ = crossing_run
+    labels = component_by_frame(path, L.MARKERS_2D, "Points2D:labels")
+    for frame, names in labels.items():
+        people = [n.split(" gt ")[1].split()[0] for n in names]
+        assert len(people) == len(set(people)), (frame, names)
+
+
+def test_why_shows_the_whole_cause_of_the_events_on_screen(crossing_run):
+    path, _, _ = crossing_run
+    why = component_by_frame(path, L.EVENT_NOW, "TextDocument:text")
+    events = component_rows(path, L.EVENTS, "TextLog:text")
+    for frame, lines in events:
+        for line in lines:
+            if "(" in line and frame in why:
+                assert line.split(": ", 1)[1] in why[frame][0], (frame, line)  # cause not cut
+
+
+def test_a_comparison_stores_the_frames_once_and_model_depth_stays_within_budget(tmp_path):
+    pytest.importorskip("onnx", reason="building test graphs needs the onnx package")
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+
+    from .onnx_graphs import midas_like
+
+    run = lambda *args: CliRunner().invoke(app, ["run", "synthetic:crossing", *args])  # noqa: E731
+    assert run("-t", "depth", "-o", str(tmp_path / "one.rrd")).exit_code == 0
+    assert run("-t", "sort2d,depth", "-o", str(tmp_path / "two.rrd")).exit_code == 0
+    one, two = (tmp_path / "one.rrd").stat().st_size, (tmp_path / "two.rrd").stat().st_size
+    assert two < 1.3 * one  # a second lane adds its boxes and tables, not another copy of the video
+    assert len(component_rows(tmp_path / "two.rrd", L.RGB, "EncodedImage:blob")) == 90
+    # A textured relative depth map every frame (brightness as 'disparity': worst case for PNG).
+    model = midas_like(tmp_path / "bright.onnx")
+    assert run("--depth", f"model:{model}", "-o", str(tmp_path / "model.rrd")).exit_code == 0
+    assert (tmp_path / "model.rrd").stat().st_size / 90 <= 0.3e6
+    maps = component_rows(tmp_path / "model.rrd", L.DEPTH, "EncodedDepthImage:blob")
+    assert 1 < len(maps) <= 90

@@ -58,3 +58,22 @@ def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
         tracks = component_by_frame(f, L.TRACKS_2D, "Boxes2D:class_ids")
         assert len(tracks) > 50, f
     assert set(result.scores) == {"sort2d", "depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0"}
+
+
+def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+    from sort3d_viz.motchallenge import write_sequence
+    from sort3d_viz.synthetic import SyntheticSource
+
+    write_sequence(SyntheticSource("crossing"), tmp_path / "data" / "crossing")
+    (tmp_path / "grids").mkdir()
+    grid = _grid(tmp_path / "grids", 'sources = ["../data/crossing"]\n[[trackers]]\nname = "sort2d"\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    r = CliRunner().invoke(app, ["sweep", str(grid), "-o", "out"])
+    assert r.exit_code == 0, r.output
+    assert "crossing" in (elsewhere / "out" / "sweep.md").read_text()
+    assert "[[trackers]]" in CliRunner().invoke(app, ["sweep", "--help"]).output  # TOML, not eaten as markup

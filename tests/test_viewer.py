@@ -49,3 +49,17 @@ def test_views_open_without_reports(viewer, tmp_path, trackers):
     assert problems == []
     errors = [e for e in viewer.get_logs() if e.level == "ERROR"]
     assert errors == []
+
+
+def test_a_run_without_depth_maps_has_no_empty_depth_view(viewer, tmp_path):
+    from .conftest import shared_path
+
+    det = shared_path("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0001.txt")
+    out = tmp_path / "k.rrd"
+    assert CliRunner().invoke(app, ["run", str(det), "-o", str(out)]).exit_code == 0
+    viewer.open(str(out))
+    viewer.set_time("frame", sequence=50, play_state="paused")
+    time.sleep(2)
+    names = {v.name for v in viewer.get_state().views}
+    assert {"Camera", "3D (depth)", "Cost matrix", "Why (events on screen)"} <= names
+    assert "Depth (m)" not in names

@@ -61,3 +61,6 @@ def test_the_printed_link_opens_the_recording_on_the_frame_timeline_at_its_first
         for p in (first, second):
             p.terminate()
             p.wait(10)
+    time.sleep(1)
+    left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    assert left == []  # stopping view stops the viewer servers it started

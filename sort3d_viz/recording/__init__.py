@@ -25,7 +25,7 @@ from ..outputs import StagedFile
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
-from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes
+from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes, in_front_of_camera
 
 
 #: Twenty well-separated colours; consecutive ids never share one.
@@ -92,6 +92,39 @@ def _group(ids: np.ndarray, points: np.ndarray) -> tuple[list[int], Strips]:
     return ids[starts[long_enough]].tolist(), Strips(points[np.repeat(long_enough, counts)], counts[long_enough].astype(np.int32))
 
 
+def why_markdown(events: list[Event], now: int) -> str:
+    """The events whose markers are on screen, newest first, each with its whole cause."""
+    if not events:
+        return f"_No event at frame {now}._"
+    lines = [f"**Frame {now}**, events of the last frames:", ""]
+    lines += [f"- **{e.line().split(': ', 1)[0]}**: {e.line().split(': ', 1)[1]}" for e in sorted(events, key=lambda e: -e.frame)]
+    return "\n".join(lines)
+
+
+#: which event kind names a person's marker when several are on screen
+_MARKER_ORDER = ("id_switch", "lost", "recovered", "occlusion")
+
+
+def label_positions(points: np.ndarray, labels: list[str], image_width: float) -> np.ndarray:
+    """Marker points lifted above the head and, where two labels would overlap, stacked upwards.
+
+    Label sizes are guessed in image pixels for an image shown about 500 screen pixels wide.
+    """
+    char_px, line_px = image_width / 60.0, image_width / 28.0
+    out = points.astype(float).copy()
+    out[:, 1] -= line_px / 2
+    placed: list[tuple[float, float, float]] = []  # centre u, v and half width of each label so far
+    for i in np.argsort(-out[:, 1], kind="stable"):  # lowest first; later ones move up past them
+        half = char_px * len(labels[i]) / 2
+        for _ in range(len(placed) + 1):  # each move goes strictly up, past one placed label
+            clash = [v for u, v, h in placed if abs(out[i, 0] - u) < half + h and v - line_px < out[i, 1] - 1e-6 and out[i, 1] < v + line_px]
+            if not clash:
+                break
+            out[i, 1] = min(clash) - line_px
+        placed.append((out[i, 0], out[i, 1], half))
+    return out
+
+
 def track_colour(track_id: int) -> tuple[int, int, int]:
     """A stable colour per id: ids differing by less than 20 never share a colour."""
     return _PALETTE[int(track_id) % len(_PALETTE)]
@@ -110,6 +143,9 @@ class RecordingOptions:
     jpeg_quality: int = 85
     log_images: bool = True
     log_depth: bool = True
+    #: depth maps are stored while they average at most this many bytes per frame; past it a map is
+    #: skipped and the view keeps the last one (what the tracker uses is never affected)
+    depth_bytes_per_frame: int = 150_000
     marker_frames: int = 15  #: frames an event marker stays visible while it fades
     series_batch: int = 50  #: per-frame data is sent as columns every this many frames (and at the end)
 
@@ -134,7 +170,10 @@ class RecordingFile:
     or is interrupted leaves ``<stem>.failed.rrd`` / ``<stem>.interrupted.rrd`` and ``path`` untouched.
     """
 
-    def __init__(self, path: Path, info: SequenceInfo, trackers: list[str], options: RecordingOptions = RecordingOptions()) -> None:
+    def __init__(
+        self, path: Path, info: SequenceInfo, trackers: list[str], options: RecordingOptions = RecordingOptions(), depth_maps: bool = True
+    ) -> None:
+        """``depth_maps=False``: the run has no depth maps to show, so the layout leaves the depth view out."""
         self.staged = StagedFile(Path(path))  # raises OutputError when it cannot be written
         self.path = self.staged.target
         self.info, self.options, self.trackers = info, options, trackers
@@ -142,7 +181,13 @@ class RecordingFile:
         self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.compare = len(trackers) > 1
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
-        bp = L.comparison_blueprint(trackers, self.posed) if self.compare else L.blueprint(trackers[0], self.posed)
+        size = (self.camera.width, self.camera.height)
+        if self.compare:
+            bp = L.comparison_blueprint(trackers, self.posed, size)
+        else:
+            bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth)
+        self._context_size = 0  # track ids the shared annotation context describes so far
+        self._sinks = 0
         self.rec.save(self.staged.temp, default_blueprint=bp)
         self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
         self._open = 0
@@ -152,6 +197,18 @@ class RecordingFile:
         """The sink of one tracker's lane (its own entity root when comparing)."""
         self._open += 1
         return RecordingSink(self, tracker=tracker)
+
+    def class_ids(self, ids: np.ndarray) -> np.ndarray:
+        """Track ids as Rerun class ids, first extending the one annotation context (at ``world``) that colours and labels them."""
+        top = int(ids.max(initial=0))
+        if top >= self._context_size and self._context_size < 65536:
+            size = max(self._context_size, 256)
+            while size <= top:
+                size *= 2
+            self._context_size = size = min(size, 65536)
+            context = rr.AnnotationContext([(i, f"#{i}", track_colour(i)) for i in range(size)])
+            self.rec.log(L.WORLD, context, static=True)  # covers every entity under world/, every lane's
+        return ids.astype(np.uint16)  # ids past 65535 wrap (Rerun class ids are 16-bit)
 
     def hold(self) -> None:
         """Keep the file open past its sinks' close (to annotate it once all lanes are done)."""
@@ -183,12 +240,15 @@ class RecordingSink:
             target = RecordingFile(Path(target), info, [tracker], options)
             target._open += 1
         self.file = target
+        target._sinks += 1
+        self.shares = target._sinks == 1  #: this lane logs what all lanes share: camera, frames, depth maps
         self.tracker = tracker
         self.lane = tracker if target.compare else ""
         self.rec, self.info, self.options, self.camera = target.rec, target.info, target.options, target.camera
         self.events = EventDetector()
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
+        self._recent: list[Event] = []  # events of the last ``marker_frames`` frames, fragmentations included
         # per frame: reported ids, their image feet and 3D centres (NaN without depth)
         # (3D centres in the world frame when the camera moves, so trails stay put while it turns)
         self._trail: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=self.options.trail_frames)
@@ -197,8 +257,10 @@ class RecordingSink:
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
-        self._context_size = 0  # track ids the annotation context describes so far
         self._batched = 0
+        self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
+        self._depth_last = 0
+        self._frames_seen = 0
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
         self._frames_with_truth = 0
@@ -219,12 +281,15 @@ class RecordingSink:
 
     def _log_static(self) -> None:
         cam = self.camera
-        self.log(L.WORLD, rr.ViewCoordinates.RFU if self.file.posed else rr.ViewCoordinates.RDF, static=True)
-        if not self.info.camera_moves:  # a moving camera's pose is logged every frame instead
-            self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
-        self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
-        for name in L.STAT_NAMES + L.EVENT_COUNTERS:
-            self.log(f"{L.STATS}/{name}", rr.SeriesLines(names=f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")), static=True)
+        if self.shares:
+            self.log(L.WORLD, rr.ViewCoordinates.RFU if self.file.posed else rr.ViewCoordinates.RDF, static=True)
+            if not self.info.camera_moves:  # a moving camera's pose is logged every frame instead
+                self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
+            self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
+        for root, names in ((L.STATS, L.STAT_NAMES), (L.EVENT_STATS, L.EVENT_COUNTERS)):
+            for name in names:
+                label = f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")
+                self.log(f"{root}/{name}", rr.SeriesLines(names=label, colors=L.SERIES_COLOURS[name]), static=True)
         # Styling that never changes is static; the per-frame data goes out as columns.
         styles = {
             L.DETECTIONS_2D: rr.Boxes2D.from_fields(radii=0.75, show_labels=False, colors=_GREY),
@@ -255,20 +320,10 @@ class RecordingSink:
         # clock is set only for the few rows logged directly (``_log_at``).
         if frame.warning:
             self._add(L.EVENTS, rr.TextLog, 1, text=[f"frame {frame.index}: {frame.warning}"], level=["WARN"])
-        if opt.log_images and frame.image_jpeg is not None:
-            self._add(L.RGB, rr.EncodedImage, 1, blob=[frame.image_jpeg], media_type=["image/jpeg"])  # as read: no re-encoding
-        elif opt.log_images and frame.image is not None:
-            ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
-            if ok:
-                self._add(L.RGB, rr.EncodedImage, 1, blob=[jpg.tobytes()], media_type=["image/jpeg"])
-        if opt.log_depth and frame.depth is not None and frame.depth is not self._last_depth:
-            self._last_depth = frame.depth  # a map that did not change (geometry) is stored once
-            # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
-            ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
-            if ok:
-                self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
+        if self.shares:
+            self._log_frame_media(frame)
         self._pose = frame.camera_to_world
-        if frame.camera_to_world is not None:
+        if frame.camera_to_world is not None and self.shares:
             T = frame.camera_to_world
             self._add(L.CAMERA, rr.Transform3D, 1, translation=T[None, :3, 3], mat3x3=T[None, :3, :3])
             self._camera_path.append(T[:3, 3].copy())
@@ -294,6 +349,28 @@ class RecordingSink:
         if self._batched >= self.options.series_batch:
             self.cols.flush()
             self._batched = 0
+
+    def _log_frame_media(self, frame: Frame) -> None:
+        """The video frame and the depth map, once per recording whatever the number of lanes."""
+        opt = self.options
+        self._frames_seen += 1
+        if opt.log_images and frame.image_jpeg is not None:
+            self._add(L.RGB, rr.EncodedImage, 1, blob=[frame.image_jpeg], media_type=["image/jpeg"])  # as read: no re-encoding
+        elif opt.log_images and frame.image is not None:
+            ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, opt.jpeg_quality])
+            if ok:
+                self._add(L.RGB, rr.EncodedImage, 1, blob=[jpg.tobytes()], media_type=["image/jpeg"])
+        if not opt.log_depth or frame.depth is None or frame.depth is self._last_depth:
+            return  # a map that did not change (geometry) is stored once
+        if self._depth_bytes and self._depth_bytes + self._depth_last > opt.depth_bytes_per_frame * self._frames_seen:
+            return  # over budget (maps of a learned model are large): the view keeps the last map a while
+        self._last_depth = frame.depth
+        # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
+        ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
+        if ok:
+            self._depth_bytes += png.nbytes
+            self._depth_last = png.nbytes
+            self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
 
     def _add(self, path: str, archetype: Any, n: int, **components: Any) -> None:
         self.cols.add(self._frame, self._p(path), archetype, n, **components)
@@ -342,26 +419,20 @@ class RecordingSink:
         self._pred_centres = c3  # the match lines end at these (NaN without depth)
         if record.predicted_points is not None:
             # A metric state: the tracker placed each track in camera metres with its covariance.
-            located = np.isfinite(record.predicted_points).all(axis=1)
+            located = np.flatnonzero(np.isfinite(record.predicted_points).all(axis=1))
             h, q = ellipsoid_axes(record.predicted_point_covariances[located], opt.confidence)
-            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, int(located.sum()), centers=record.predicted_points[located], half_sizes=h, quaternions=q, class_ids=cls[located])
+            front = in_front_of_camera(record.predicted_points[located], h, q)
+            shown = located[front]
+            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, len(shown), centers=record.predicted_points[shown], half_sizes=h[front], quaternions=q[front], class_ids=cls[shown])
             self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)
         elif len(ax) == 3:
             c, h, q = covariance_ellipsoids(self.camera, means, covs, opt.confidence)
-            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, n, centers=c, half_sizes=h, quaternions=q, class_ids=cls)
+            front = in_front_of_camera(c, h, q)
+            self._add(L.COVARIANCE_3D, rr.Ellipsoids3D, int(front.sum()), centers=c[front], half_sizes=h[front], quaternions=q[front], class_ids=cls[front])
             self._add(L.PREDICTIONS_3D, rr.Boxes3D, n, centers=c3, half_sizes=h3, class_ids=cls)
 
     def _class_ids(self, ids: np.ndarray) -> np.ndarray:
-        """Track ids as Rerun class ids, first extending the annotation context that colours and labels them."""
-        top = int(ids.max(initial=0))
-        if top >= self._context_size and self._context_size < 65536:
-            size = max(self._context_size, 256)
-            while size <= top:
-                size *= 2
-            self._context_size = size = min(size, 65536)
-            context = rr.AnnotationContext([(i, f"#{i}", track_colour(i)) for i in range(size)])
-            self.rec.log(self._p(L.WORLD), context, static=True)  # covers every entity under world/
-        return ids.astype(np.uint16)  # ids past 65535 wrap (Rerun class ids are 16-bit)
+        return self.file.class_ids(ids)
 
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
         """Reported boxes; trackers without depth borrow the depth range of the matched detection."""
@@ -442,22 +513,37 @@ class RecordingSink:
                 self._counts[e.kind] += 1
         if frame.truth is not None:
             for name, n in self._counts.items():
-                self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(n)]))
+                self._add(f"{L.EVENT_STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(n)]))
         # Markers fade out over a few frames so a user stepping through sees where it happened.
         fade = self.options.marker_frames
-        self._markers = [e for e in self._markers if frame.index - e.frame < fade] + [e for e in new if e.kind != "fragmentation"]
-        if self._markers or self._markers_shown:  # once they are gone, one empty row clears them
-            self._markers_shown = bool(self._markers)
-            alpha = [int(255 * (1 - (frame.index - e.frame) / fade)) for e in self._markers]
-            colour = {"id_switch": (255, 40, 40), "lost": (255, 160, 0), "recovered": (60, 220, 90), "occlusion": (120, 160, 255)}
-            colours = np.array([(*colour.get(e.kind, (255, 255, 255)), a) for e, a in zip(self._markers, alpha)], np.uint8).reshape(-1, 4)
-            labels = [e.kind.replace("_", " ") + (f" gt {e.gt_id}") for e in self._markers]
-            pts = np.array([[e.u, e.v] for e in self._markers]).reshape(-1, 2)
-            self._add(L.MARKERS_2D, rr.Points2D, len(pts), positions=pts, colors=colours, labels=labels)
-            with_depth = np.array([np.isfinite(e.depth) for e in self._markers], bool)
-            m = [e for e, ok in zip(self._markers, with_depth) if ok]
-            p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m])).reshape(-1, 3)
-            self._add(L.MARKERS_3D, rr.Points3D, len(m), positions=p3, colors=colours[with_depth] if len(m) else colours[:0], labels=[lab for lab, ok in zip(labels, with_depth) if ok])
+        self._recent = [e for e in self._recent if frame.index - e.frame < fade] + list(new)
+        self._markers = [e for e in self._recent if e.kind != "fragmentation"]
+        if self._recent or self._markers_shown:  # once they are gone, one empty row clears them
+            self._markers_shown = bool(self._recent)
+            self._add(L.EVENT_NOW, rr.TextDocument, 1, text=[why_markdown(self._recent, frame.index)], media_type=["text/markdown"])
+            self._log_markers(frame.index)
+
+    def _log_markers(self, now: int) -> None:
+        """One marker per person above the head, naming every event of theirs on screen, labels kept apart."""
+        fade = self.options.marker_frames
+        by_gt: dict[int, list[Event]] = {}
+        for e in self._markers:
+            by_gt.setdefault(e.gt_id, []).append(e)
+        marks = []
+        for es in by_gt.values():
+            top = min(es, key=lambda e: (_MARKER_ORDER.index(e.kind), -e.frame))  # the most telling event names the marker
+            more = len({e.kind for e in es}) - 1
+            marks.append((top, f"{top.kind.replace('_', ' ')} gt {top.gt_id}" + (f" +{more}" if more else "")))
+        colours = np.array(
+            [(*L.MARKER_COLOURS.get(e.kind, (255, 255, 255)), int(255 * (1 - (now - e.frame) / fade))) for e, _ in marks], np.uint8
+        ).reshape(-1, 4)
+        labels = [label for _, label in marks]
+        pts = label_positions(np.array([[e.u, e.v] for e, _ in marks]).reshape(-1, 2), labels, self.camera.width)
+        self._add(L.MARKERS_2D, rr.Points2D, len(pts), positions=pts, colors=colours, labels=labels)
+        with_depth = np.array([np.isfinite(e.depth) for e, _ in marks], bool)
+        m = [e for (e, _), ok in zip(marks, with_depth) if ok]
+        p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m])).reshape(-1, 3)
+        self._add(L.MARKERS_3D, rr.Points3D, len(m), positions=p3, colors=colours[with_depth] if len(m) else colours[:0], labels=[lab for lab, ok in zip(labels, with_depth) if ok])
 
     def mark_avoided(self, switches: list[tuple[Event, list[str]]]) -> None:
         """Mark this lane's ID switches that other trackers avoided, at the frames they happened."""
@@ -470,6 +556,6 @@ class RecordingSink:
     def close(self, outcome: str = "done") -> None:
         self.cols.flush()
         self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self._frames_with_truth, first_frame=self.info.first_frame), static=True)
-        if len(self._camera_path) > 1:
+        if len(self._camera_path) > 1 and self.shares:
             self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)

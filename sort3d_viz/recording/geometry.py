@@ -93,3 +93,22 @@ def quaternions_xyzw(R: np.ndarray) -> np.ndarray:
     best = np.argmax(np.stack([r00, r11, r22, tr], axis=1), axis=1)
     q = cand[np.arange(n), best]
     return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+#: Ellipsoids whose near side comes closer to the camera than this (metres) are not drawn.
+NEAR_PLANE = 0.1
+
+
+def in_front_of_camera(centres: np.ndarray, half: np.ndarray, quats_xyzw: np.ndarray, near: float = NEAR_PLANE) -> np.ndarray:
+    """Which ellipsoids lie wholly in front of the camera (every point at depth > ``near``).
+
+    A new track's depth is barely known, so its ellipsoid can reach from behind the camera into the
+    scene; drawn, it means nothing and hides the rest. Only ellipsoids inside the view are kept.
+    """
+    if len(centres) == 0:
+        return np.zeros(0, bool)
+    x, y, z, w = quats_xyzw.T
+    # third row of each rotation matrix: how each principal axis moves depth
+    row = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    reach = np.sqrt(np.sum((row * half) ** 2, axis=1))
+    return np.isfinite(reach) & (centres[:, 2] - reach > near)

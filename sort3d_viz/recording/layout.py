@@ -39,15 +39,43 @@ LIFECYCLE = "lifecycle"
 EVENTS = "events"
 EVENT_LIST = f"{EVENTS}/list"
 EVENT_COMPARE = f"{EVENTS}/compare"
+EVENT_NOW = "why"  #: Markdown: the events whose markers are on screen, each with its whole cause
 RUN_FACTS = f"{EVENTS}/run"  #: static per lane: the tracker's name and how many frames had ground truth
 SUMMARY = "summary"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
 EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion")
+EVENT_STATS = "event_counts"  #: the running event counters live here, beside ``STATS``
+
+#: One colour per plotted series, far apart in hue; the event colours match their markers.
+SERIES_COLOURS = {
+    "tracks_alive": (240, 240, 240), "detections": (150, 150, 150), "matches": (60, 200, 90),
+    "births": (70, 170, 255), "deaths": (255, 150, 40),
+    "id_switch": (255, 40, 40), "fragmentation": (200, 80, 255), "lost": (255, 160, 0),
+    "recovered": (60, 220, 90), "occlusion": (120, 160, 255),
+}
+MARKER_COLOURS = {k: SERIES_COLOURS[k] for k in ("id_switch", "lost", "recovered", "occlusion")}
+
+#: Events log columns: the frame and the whole line (entity path, level and the time column hidden).
+_LOG_COLUMNS = rrb.archetypes.TextLogColumns(
+    timeline_columns=[rrb.encodings.TimelineColumn("frame"), rrb.encodings.TimelineColumn("time", visible=False)],
+    text_log_columns=[rrb.encodings.TextLogColumn("Body")],
+)
+
+
+#: Entities every lane shares: the camera, its pinhole, the frames and depth maps (stored once).
+SHARED = (WORLD, CAMERA, CAMERA_PATH, IMAGE, RGB, DEPTH)
 
 
 def lane_path(lane: str, path: str) -> str:
-    """An entity path inside a tracker's own root (comparison runs), or at the top (single runs)."""
-    return f"{lane}/{path}" if lane else path
+    """Where a lane's entity lives: at the top in single runs; in comparison runs 2D and 3D entities
+    sit in the lane's own folder under the shared camera (``world/camera/image/<lane>/tracks``), so
+    every lane draws over the same stored frames, and the rest under ``<lane>/``."""
+    if not lane or path in SHARED:
+        return path
+    for root in (IMAGE, SCENE):
+        if path.startswith(root + "/"):
+            return f"{root}/{lane}/{path[len(root) + 1:]}"
+    return f"{lane}/{path}"
 
 
 def _eye(z_up: bool) -> rrb.EyeControls3D:
@@ -57,42 +85,60 @@ def _eye(z_up: bool) -> rrb.EyeControls3D:
     return rrb.EyeControls3D(position=(0.0, -6.0, -6.0), look_target=(0.0, 0.0, 10.0), eye_up=(0.0, -1.0, 0.0))
 
 
-def blueprint(tracker: str, z_up: bool = True) -> rrb.Blueprint:
-    """Camera and depth views on the left, 3D in the middle, decisions and statistics on the right."""
+def _image_bounds(size: tuple[int, int] | None) -> rrb.VisualBounds2D | None:
+    """The whole image, so a view without frames is sized to the camera and not cropped to the boxes."""
+    return rrb.VisualBounds2D(x_range=[0, size[0]], y_range=[0, size[1]]) if size else None
+
+
+def _plots(prefix: str = "") -> list[rrb.TimeSeriesView]:
+    """Counts per frame, and the running event counts, each with a small legend in a corner."""
+    return [
+        rrb.TimeSeriesView(name="Tracks", origin=lane_path(prefix, STATS), plot_legend=rrb.PlotLegend("LeftTop")),
+        rrb.TimeSeriesView(name="Event counts", origin=lane_path(prefix, EVENT_STATS), plot_legend=rrb.PlotLegend("LeftTop")),
+    ]
+
+
+def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True) -> rrb.Blueprint:
+    """Camera (and depth) on the left, 3D in the middle; on the right the cost matrix, the whole cause of
+    the events on screen, and the logs and plots as tabs. ``depth_view=False`` leaves out an empty depth view."""
+    left = [rrb.Spatial2DView(name="Camera", origin=IMAGE, contents=["$origin/**", f"- {DEPTH}"], visual_bounds=_image_bounds(image_size))]
+    if depth_view:
+        left.append(rrb.Spatial2DView(name="Depth (m)", origin=IMAGE, contents=[DEPTH, TRACKS_2D, DETECTIONS_2D, MARKERS_2D], visual_bounds=_image_bounds(image_size)))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial2DView(name="Camera", origin=IMAGE, contents=["$origin/**", f"- {DEPTH}"]),
-                rrb.Spatial2DView(name="Depth (m)", origin=IMAGE, contents=[DEPTH, TRACKS_2D, DETECTIONS_2D, MARKERS_2D]),
-            ),
+            rrb.Vertical(*left),
             rrb.Spatial3DView(name=f"3D ({tracker})", origin=WORLD, contents=["$origin/**", f"- {DEPTH}", f"- {RGB}"], eye_controls=_eye(z_up)),
             rrb.Vertical(
                 rrb.TextDocumentView(name="Cost matrix", origin=COST_TABLE),
-                rrb.TimeSeriesView(name="Tracks", origin=STATS),
+                rrb.TextDocumentView(name="Why (events on screen)", origin=EVENT_NOW),
                 rrb.Tabs(
-                    rrb.TextLogView(name="Events", origin=EVENTS),
-                    rrb.TextLogView(name="Lifecycle", origin=LIFECYCLE),
+                    rrb.TextLogView(name="Events", origin=EVENTS, columns=_LOG_COLUMNS),
+                    *_plots(),
+                    rrb.TextLogView(name="Lifecycle", origin=LIFECYCLE, columns=_LOG_COLUMNS),
                 ),
+                row_shares=[4, 2, 3],
             ),
-            column_shares=[2, 2, 1.3],
+            column_shares=[2, 2, 1.5],
         ),
         rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"),
         collapse_panels=True,
     )
 
 
-def comparison_blueprint(trackers: list[str], z_up: bool = True) -> rrb.Blueprint:
-    """One column per tracker (camera, 3D, cost matrix, events) at the same frame, and the summary."""
+def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tuple[int, int] | None = None) -> rrb.Blueprint:
+    """One column per tracker (camera, 3D, why/events/cost matrix) at the same frame, and the summary."""
     columns = []
     for t in trackers:
+        own_2d, own_3d = f"{IMAGE}/{t}/**", f"{SCENE}/{t}/**"
         columns.append(
             rrb.Vertical(
-                rrb.Spatial2DView(name=f"{t}: camera", origin=lane_path(t, IMAGE), contents=["$origin/**", f"- {lane_path(t, DEPTH)}"]),
-                rrb.Spatial3DView(name=f"{t}: 3D", origin=lane_path(t, WORLD), contents=["$origin/**", f"- {lane_path(t, DEPTH)}", f"- {lane_path(t, RGB)}"], eye_controls=_eye(z_up)),
+                rrb.Spatial2DView(name=f"{t}: camera", origin=IMAGE, contents=[RGB, own_2d], visual_bounds=_image_bounds(image_size)),
+                rrb.Spatial3DView(name=f"{t}: 3D", origin=WORLD, contents=[WORLD, CAMERA, IMAGE, CAMERA_PATH, own_2d, own_3d], eye_controls=_eye(z_up)),
                 rrb.Tabs(
-                    rrb.TextLogView(name=f"{t}: events", origin=lane_path(t, EVENTS)),
+                    rrb.TextDocumentView(name=f"{t}: why", origin=lane_path(t, EVENT_NOW)),
+                    rrb.TextLogView(name=f"{t}: events", origin=lane_path(t, EVENTS), columns=_LOG_COLUMNS),
                     rrb.TextDocumentView(name=f"{t}: cost matrix", origin=lane_path(t, COST_TABLE)),
-                    rrb.TextLogView(name=f"{t}: lifecycle", origin=lane_path(t, LIFECYCLE)),
+                    rrb.TextLogView(name=f"{t}: lifecycle", origin=lane_path(t, LIFECYCLE), columns=_LOG_COLUMNS),
                 ),
                 row_shares=[3, 3, 2],
             )
@@ -100,7 +146,7 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True) -> rrb.Blueprin
     columns.append(
         rrb.Vertical(
             rrb.TextDocumentView(name="Summary", origin=SUMMARY),
-            rrb.TimeSeriesView(name="ID switches", origin="/", contents=[f"{lane_path(t, STATS)}/id_switch" for t in trackers]),
+            rrb.TimeSeriesView(name="ID switches", origin="/", contents=[f"{lane_path(t, EVENT_STATS)}/id_switch" for t in trackers], plot_legend=rrb.PlotLegend("LeftTop")),
         )
     )
     return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"), collapse_panels=True)
