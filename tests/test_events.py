@@ -105,7 +105,7 @@ def test_comparison_recording_keeps_trackers_apart_and_marks_avoided_switches(tm
     assert r.exit_code == 0, r.output
     assert "| sort2d | 6 | 2 |" in r.output and "| depth |" in r.output
     paths = entity_paths(out)
-    assert {"/world/camera/image/sort2d/tracks", "/world/camera/image/depth/tracks", "/world/camera/image/rgb", "/summary"} <= paths
+    assert {"/world/camera/image/lanes/sort2d/tracks", "/world/camera/image/lanes/depth/tracks", "/world/camera/image/rgb", "/summary"} <= paths
     assert not any(p.endswith("/rgb") and p != "/world/camera/image/rgb" for p in paths)  # frames stored once
     rows = event_rows(out)
     assert {r["tracker"] for r in rows} == {"sort2d", "depth"}

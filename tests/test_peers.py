@@ -78,6 +78,6 @@ def test_a_peer_is_a_lane_of_a_comparison_recording(tmp_path):
     r = runner.invoke(app, ["run", "-t", "depth,rf-bytetrack", "-o", str(out), "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output
     assert "| rf-bytetrack |" in r.output
-    tracks = component_by_frame(out, "world/camera/image/rf-bytetrack/tracks", "Boxes2D:class_ids")
+    tracks = component_by_frame(out, "world/camera/image/lanes/rf-bytetrack/tracks", "Boxes2D:class_ids")
     assert sum(len(v) for v in tracks.values()) > 100
     assert any(row["tracker"] == "rf-bytetrack" for row in event_rows(out))

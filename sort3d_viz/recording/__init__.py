@@ -289,7 +289,8 @@ class RecordingSink:
         for root, names in ((L.STATS, L.STAT_NAMES), (L.EVENT_STATS, L.EVENT_COUNTERS)):
             for name in names:
                 label = f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")
-                self.log(f"{root}/{name}", rr.SeriesLines(names=label, colors=L.SERIES_COLOURS[name]), static=True)
+                colour = L.LANE_COLOURS[self.file.trackers.index(self.tracker) % len(L.LANE_COLOURS)] if self.lane else L.SERIES_COLOURS[name]
+                self.log(f"{root}/{name}", rr.SeriesLines(names=label, colors=colour), static=True)
         # Styling that never changes is static; the per-frame data goes out as columns.
         styles = {
             L.DETECTIONS_2D: rr.Boxes2D.from_fields(radii=0.75, show_labels=False, colors=_GREY),

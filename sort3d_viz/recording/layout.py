@@ -62,19 +62,23 @@ _LOG_COLUMNS = rrb.archetypes.TextLogColumns(
 )
 
 
+LANES = "lanes"  #: comparison runs: ``world/camera/image/lanes/<tracker>/…`` (never clashes with ``depth``, ``rgb``)
+#: Lines of the lanes in plots that show several: one colour per lane.
+LANE_COLOURS = ((255, 40, 40), (70, 170, 255), (60, 200, 90), (255, 160, 0), (200, 80, 255))
+
 #: Entities every lane shares: the camera, its pinhole, the frames and depth maps (stored once).
 SHARED = (WORLD, CAMERA, CAMERA_PATH, IMAGE, RGB, DEPTH)
 
 
 def lane_path(lane: str, path: str) -> str:
     """Where a lane's entity lives: at the top in single runs; in comparison runs 2D and 3D entities
-    sit in the lane's own folder under the shared camera (``world/camera/image/<lane>/tracks``), so
+    sit in the lane's own folder under the shared camera (``world/camera/image/lanes/<lane>/tracks``), so
     every lane draws over the same stored frames, and the rest under ``<lane>/``."""
     if not lane or path in SHARED:
         return path
     for root in (IMAGE, SCENE):
         if path.startswith(root + "/"):
-            return f"{root}/{lane}/{path[len(root) + 1:]}"
+            return f"{root}/{LANES}/{lane}/{path[len(root) + 1:]}"
     return f"{lane}/{path}"
 
 
@@ -129,7 +133,7 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tup
     """One column per tracker (camera, 3D, why/events/cost matrix) at the same frame, and the summary."""
     columns = []
     for t in trackers:
-        own_2d, own_3d = f"{IMAGE}/{t}/**", f"{SCENE}/{t}/**"
+        own_2d, own_3d = f"{IMAGE}/{LANES}/{t}/**", f"{SCENE}/{LANES}/{t}/**"
         columns.append(
             rrb.Vertical(
                 rrb.Spatial2DView(name=f"{t}: camera", origin=IMAGE, contents=[RGB, own_2d], visual_bounds=_image_bounds(image_size)),
