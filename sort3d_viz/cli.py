@@ -154,9 +154,9 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     """
     parts = [source_slug(src) + (f"-seed{seed}" if src.info.name.startswith("synthetic-") and seed else ""), "+".join(trackers)]
     if detector != "auto":
-        parts.append("det-" + (Path(detector).stem if detector.endswith(".onnx") else detector))
+        parts.append("det_" + (Path(detector).stem if detector.endswith(".onnx") else detector))
     if depth != "auto":
-        parts.append("depth-" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
+        parts.append("depth_" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
     parts += [item.replace("=", "") for item in sorted(settings)]
     return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
 

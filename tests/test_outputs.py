@@ -73,8 +73,8 @@ def test_default_names_tell_runs_apart_and_the_same_run_replaces_its_own(no_dept
         assert "replaced" not in r.output
         names.append(r.output.split("recording: ")[1].split(" ")[0])
     assert names == [
-        "recordings/synthetic-crossing-sort2d.rrd", "recordings/crossing-export-sort2d-depth-none.rrd",
-        "recordings/synthetic-crossing-seed1-sort2d.rrd", "recordings/synthetic-crossing-sort2d-depth-none.rrd",
+        "recordings/synthetic-crossing-sort2d.rrd", "recordings/crossing-export-sort2d-depth_none.rrd",
+        "recordings/synthetic-crossing-seed1-sort2d.rrd", "recordings/synthetic-crossing-sort2d-depth_none.rrd",
         "recordings/synthetic-crossing-sort2d-max_age5.rrd",
     ]
     r = runner.invoke(app, ["run", "synthetic:crossing", *base])
@@ -86,4 +86,4 @@ def test_the_detector_is_part_of_the_default_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--detector", "nanodet", "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output
-    assert (tmp_path / "recordings" / "synthetic-crossing-sort2d-det-nanodet.rrd").is_file()
+    assert (tmp_path / "recordings" / "synthetic-crossing-sort2d-det_nanodet.rrd").is_file()
