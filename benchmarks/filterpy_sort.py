@@ -10,6 +10,20 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.optimize import linear_sum_assignment
 
+try:  # as the original SORT: lap's solver when it is installed, else scipy's
+    import lap
+except ImportError:  # pragma: no cover - depends on the environment
+    lap = None
+
+
+def _max_iou_pairs(iou: np.ndarray, solver: str) -> list[tuple[int, int]]:
+    """The original's ``linear_assignment(-iou)``: (detection, track) pairs, detections ascending."""
+    if solver == "lap":
+        _, col_of_row, row_of_col = lap.lapjv(-iou, extend_cost=True)
+        return [(int(row_of_col[c]), int(c)) for c in col_of_row if c >= 0]
+    rows, cols = linear_sum_assignment(-iou)
+    return list(zip(rows, cols))
+
 
 def _to_z(b: np.ndarray) -> np.ndarray:
     w, h = b[2] - b[0], b[3] - b[1]
@@ -70,8 +84,9 @@ def _iou(dets: np.ndarray, trks: np.ndarray) -> np.ndarray:
 class FilterpySort:
     """The per-track SORT loop; ``update`` takes ``(M, 5)`` ``[x1, y1, x2, y2, score]``."""
 
-    def __init__(self, max_age: int = 1, min_hits: int = 3, iou_threshold: float = 0.3) -> None:
+    def __init__(self, max_age: int = 1, min_hits: int = 3, iou_threshold: float = 0.3, solver: str | None = None) -> None:
         self.max_age, self.min_hits, self.iou_threshold = max_age, min_hits, iou_threshold
+        self.solver = solver or ("lap" if lap is not None else "scipy")
         self.tracks: list[FilterpyTrack] = []
         self.frame_count = 0
         self.next_id = 1
@@ -85,8 +100,7 @@ class FilterpySort:
             if above.sum(1).max() == 1 and above.sum(0).max() == 1:
                 pairs = [tuple(p) for p in np.stack(np.where(above), axis=1)]
             else:
-                rows, cols = linear_sum_assignment(-iou)
-                pairs = list(zip(rows, cols))
+                pairs = _max_iou_pairs(iou, self.solver)
         else:
             pairs = []
         assigned = {d for d, _ in pairs}

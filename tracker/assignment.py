@@ -1,6 +1,11 @@
 """Hungarian assignment (scipy's ``linear_sum_assignment``) with gating.
 
 Matrices are laid out tracks x detections. Results are index arrays into those rows and columns.
+
+SORT's own association solves with ``lap.lapjv`` when the ``lap`` package is installed and with
+scipy otherwise, exactly as the original SORT chooses; the two differ only in which of several
+equally good pairings they return (which zero-IoU detection is left over), and that decides the
+order in which new track ids are handed out. ``SORT_SOLVER`` says which one is in use.
 """
 
 from __future__ import annotations
@@ -30,6 +35,28 @@ def _empty() -> np.ndarray:
 
 #: above this many pairs, assignment works on the candidate (or allowed) pairs only
 SPARSE_PAIRS = 5_000
+
+try:  # the optional solver the original SORT prefers; same rule: use it when it is installed
+    import lap as _lap
+except ImportError:  # pragma: no cover - depends on the environment
+    _lap = None
+
+#: ``"lap"`` or ``"scipy"``: the solver SORT's association uses here (see the module docstring)
+SORT_SOLVER = "lap" if _lap is not None else "scipy"
+
+
+def sort_solver_pairs(cost: np.ndarray, solver: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-cost pairs ``(rows, cols)``, rows ascending, by the solver SORT uses (``solver`` overrides it).
+
+    ``lap.lapjv`` is run on the matrix extended to square (``extend_cost``), as the original does.
+    """
+    if (solver or SORT_SOLVER) == "lap":
+        if _lap is None:
+            raise ValueError("the lap solver needs the lap package (pip install lap)")
+        _, col_of_row, _ = _lap.lapjv(np.ascontiguousarray(cost, dtype=np.float64), extend_cost=True)
+        rows = np.flatnonzero(col_of_row >= 0)
+        return rows, col_of_row[rows].astype(np.intp)
+    return linear_sum_assignment(cost)
 
 
 def gated_assignment(cost: np.ndarray, allowed: np.ndarray) -> Assignment:
@@ -82,7 +109,7 @@ def _leftovers(track_rows: np.ndarray, det_cols: np.ndarray, n_trk: int, n_det: 
     return Assignment(track_rows, det_cols, np.flatnonzero(free_trk), np.flatnonzero(free_det))
 
 
-def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
+def sort_assignment(iou: np.ndarray, iou_threshold: float, solver: str | None = None) -> Assignment:
     """The original SORT association, decision for decision (including its shortcut).
 
     When every detection and track has at most one partner above the threshold, those pairs are
@@ -100,7 +127,7 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
     if above.sum(1).max() == 1 and above.sum(0).max() == 1:
         det, trk = np.nonzero(above)
     else:
-        det, trk = linear_sum_assignment(-det_trk)
+        det, trk = sort_solver_pairs(-det_trk, solver)
     low = det_trk[det, trk] < iou_threshold
     assigned_det = np.zeros(n_det, dtype=bool)
     assigned_trk = np.zeros(n_trk, dtype=bool)
