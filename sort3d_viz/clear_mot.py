@@ -3,7 +3,12 @@
 Same rule as TrackEval's CLEAR metric: a ground-truth person keeps the track it was matched to
 in the previous frame when IoU still reaches the threshold (a 1000x bonus in the assignment),
 otherwise the Hungarian solver matches by IoU; a switch is counted when a person is matched to
-a different track than the last one it was matched to. Parity is tested against TrackEval.
+a different track than the last one it was matched to. A fragmentation is a tracked stretch of
+a person after their first (TrackEval's ``Frag``): a person is "previously tracked" only when
+matched in the last frame that had both people and tracks. Frames without people or without
+tracks leave that state alone, as TrackEval's loop does. Tracks are matched as the results file
+writes them (``motchallenge.as_written``), so the counts equal ``sort3d-viz eval`` on that file.
+Parity is tested against TrackEval.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ class FrameMatch:
     track_ids: np.ndarray
     ious: np.ndarray
     switches: tuple[IdSwitch, ...]
+    #: people whose tracked stretch began this frame after an earlier one (TrackEval's fragmentations)
+    fragmented: tuple[int, ...] = ()
 
 
 @dataclass
@@ -47,13 +54,14 @@ class IdentityMatcher:
     _prev_frame: dict[int, int] = field(default_factory=dict)  # gt id -> track matched in the previous frame
     matches: int = 0
     gt_total: int = 0
+    fragmentations: list[tuple[int, int]] = field(default_factory=list)  #: (frame, gt id)
+    _stretches: dict[int, int] = field(default_factory=dict)  # gt id -> tracked stretches so far
 
     def update(self, frame: int, gt_ids: np.ndarray, gt_boxes: np.ndarray, track_ids: np.ndarray, track_boxes: np.ndarray) -> FrameMatch:
         gt_ids = np.asarray(gt_ids, np.int64)
         track_ids = np.asarray(track_ids, np.int64)
         self.gt_total += len(gt_ids)
-        if len(gt_ids) == 0 or len(track_ids) == 0:
-            self._prev_frame = {}
+        if len(gt_ids) == 0 or len(track_ids) == 0:  # TrackEval skips such frames, keeping the last state
             return FrameMatch(frame, np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0), ())
         sim = iou_2d(np.asarray(gt_boxes, float).reshape(-1, 4), np.asarray(track_boxes, float).reshape(-1, 4))
         prev = np.array([self._prev_frame.get(int(g), -(10**12)) for g in gt_ids])
@@ -69,7 +77,15 @@ class IdentityMatcher:
             if last is not None and last != t:
                 switches.append(IdSwitch(frame, g, last, t))
             self._last_track[g] = t
-        self._prev_frame = {int(gt_ids[r]): int(track_ids[c]) for r, c in zip(rows, cols)}
+        now = {int(gt_ids[r]): int(track_ids[c]) for r, c in zip(rows, cols)}
+        fragmented = []
+        for g in now:
+            if g not in self._prev_frame:  # a tracked stretch begins
+                self._stretches[g] = self._stretches.get(g, 0) + 1
+                if self._stretches[g] > 1:
+                    fragmented.append(g)
+        self._prev_frame = now
         self.switches += switches
+        self.fragmentations += [(frame, g) for g in fragmented]
         self.matches += len(rows)
-        return FrameMatch(frame, gt_ids[rows], track_ids[cols], sim[rows, cols], tuple(switches))
+        return FrameMatch(frame, gt_ids[rows], track_ids[cols], sim[rows, cols], tuple(switches), tuple(fragmented))

@@ -17,6 +17,7 @@ from tracker.costs import iou_2d
 
 from .clear_mot import IdentityMatcher
 from .frames import Frame
+from .motchallenge import as_written
 
 EVENT_KINDS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion", "switch_avoided_by_other")
 #: a person overlapping another by this much of the smaller box counts as occluded
@@ -102,7 +103,8 @@ class EventDetector:
         detected = np.zeros(len(boxes), bool)
         if len(desc) and len(boxes):
             detected = iou_2d(boxes, desc[:, [0, 1, 3, 4]]).max(axis=1) >= 0.5
-        fm = self.matcher.update(k, truth.ids, boxes, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]])
+        fm = self.matcher.update(k, truth.ids, boxes, record.output_ids, as_written(record.output_boxes[:, [0, 1, 3, 4]]))
+        fragmented = set(fm.fragmented)
         matched = dict(zip(fm.gt_ids.tolist(), fm.track_ids.tolist()))
         switches = {s.gt_id: s for s in fm.switches}
         for i, g in enumerate(truth.ids.tolist()):
@@ -119,8 +121,10 @@ class EventDetector:
                 elif p.ever_matched and not p.matched_prev:
                     gap = k - p.untracked_since
                     out.append(Event(k, "recovered", g, t, p.last_track, cause=f"untracked for {frames(gap)}", **mark))
-                if p.ever_matched and not p.matched_prev:
-                    out.append(Event(k, "fragmentation", g, t, p.last_track, cause=f"trajectory broken for {frames(k - p.untracked_since)}", **mark))
+                if g in fragmented:  # TrackEval's rule (see clear_mot): a tracked stretch after an earlier one
+                    broken = k - p.untracked_since if p.untracked_since >= 0 and not p.matched_prev else 0
+                    why = f"trajectory broken for {frames(broken)}" if broken else "a frame without this person or without tracks broke the trajectory"
+                    out.append(Event(k, "fragmentation", g, t, p.last_track, cause=why, **mark))
                 p.last_track, p.matched_prev, p.ever_matched, p.longest_miss = t, True, True, 0
             else:
                 if p.matched_prev:

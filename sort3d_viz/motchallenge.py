@@ -177,6 +177,14 @@ def camera_from_json(path: Path) -> PinholeCamera:
         raise SequenceError(f"{path}: malformed camera file ({exc})") from None
 
 
+def as_written(boxes: np.ndarray) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` boxes as a results file gives them back: x, y, w, h rounded to 2 decimals."""
+    b = np.asarray(boxes, float).reshape(-1, 4)
+    cols = (b[:, 0], b[:, 1], b[:, 2] - b[:, 0], b[:, 3] - b[:, 1])
+    x, y, w, h = (np.array([float(f"{v:.2f}") for v in c.tolist()]) for c in cols)  # the file's own rounding
+    return np.column_stack([x, y, x + w, y + h]).reshape(-1, 4)
+
+
 def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray | None = None) -> list[str]:
     """MOTChallenge result lines for one frame's ``[x1, y1, x2, y2]`` boxes."""
     lines = []
@@ -284,6 +292,8 @@ class MOTSequence:
         mot16 = g.shape[1] == 9  # MOT16+ rows: ..., consider flag, class, visibility (MOT15: ..., conf, X, Y, Z)
         if mot16:
             g = g[(g[:, 6] != 0) & (g[:, 7] == 1)]
+        else:
+            g = g[g[:, 6] != 0]  # zero-marked rows are not people to find (TrackEval drops them too)
         vis = g[:, 8] if mot16 else np.ones(len(g))
         boxes = np.stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]], axis=1)
         return GroundTruth(g[:, 1].astype(np.int64), boxes, vis)

@@ -26,7 +26,7 @@ from .detectors import Detector
 from .camera import PinholeCamera
 from .frames import Frame, SequenceInfo, Source
 from .kitti import kitti_result_rows
-from .motchallenge import result_rows
+from .motchallenge import as_written, result_rows
 from .outputs import StagedFile
 
 
@@ -98,7 +98,7 @@ class TruthScorer:
         if frame.truth is None:
             return
         self.frames_with_truth += 1
-        self.matcher.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, record.output_boxes[:, [0, 1, 3, 4]])
+        self.matcher.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, as_written(record.output_boxes[:, [0, 1, 3, 4]]))
 
     def close(self, outcome: str = "done") -> None:
         pass

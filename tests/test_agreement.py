@@ -1,0 +1,45 @@
+"""The run summary, ``events`` and ``eval`` (TrackEval) count the same ID switches and fragmentations."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.motchallenge import write_sequence
+from sort3d_viz.synthetic import SyntheticSource
+
+from .conftest import shared_path
+
+runner = CliRunner()
+
+
+def _three_counts(seq, tracker, tmp_path):
+    rec, res = tmp_path / f"{tracker}.rrd", tmp_path / f"{seq.name}.txt"
+    r = runner.invoke(app, ["run", str(seq), "-t", tracker, "-o", str(rec), "--results", str(res), "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    row = re.search(rf"^\| {tracker} \| \d+ \| (\d+) \| (\d+) \|", r.output, re.M)
+    summary = (int(row.group(1)), int(row.group(2)))
+    kinds = [json.loads(line)["kind"] for line in runner.invoke(app, ["events", str(rec), "--json"]).output.splitlines() if line.startswith("{")]
+    listed = (kinds.count("id_switch"), kinds.count("fragmentation"))
+    scores = json.loads(runner.invoke(app, ["eval", str(seq), str(res), "--json"]).output)[seq.name][seq.name]
+    return summary, listed, (int(scores["IDSW"]), int(scores["Frag"]))
+
+
+@pytest.mark.parametrize("tracker", ["sort2d", "depth"])
+def test_summary_events_and_eval_agree_on_pets09(tracker, tmp_path):
+    seq = shared_path("data", "MOT15", "train", "PETS09-S2L1")
+    summary, listed, trackeval = _three_counts(seq, tracker, tmp_path)
+    assert summary == listed == trackeval and trackeval[0] > 10
+
+
+@pytest.mark.parametrize("scene", ["crossing", "long-occlusion", "crowd", "panning"])
+def test_summary_events_and_eval_agree_on_the_synthetic_scenes(scene, tmp_path):
+    seq = tmp_path / scene
+    write_sequence(SyntheticSource(scene), seq)
+    for tracker in ("sort2d", "depth"):
+        summary, listed, trackeval = _three_counts(seq, tracker, tmp_path)
+        assert summary == listed == trackeval, (tracker, summary, listed, trackeval)
