@@ -183,9 +183,9 @@ class RecordingFile:
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
         size = (self.camera.width, self.camera.height)
         if self.compare:
-            bp = L.comparison_blueprint(trackers, self.posed, size)
+            bp = L.comparison_blueprint(trackers, self.posed, size, fps=info.fps)
         else:
-            bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth)
+            bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth, fps=info.fps)
         self._context_size = 0  # track ids the shared annotation context describes so far
         self._sinks = 0
         self.rec.save(self.staged.temp, default_blueprint=bp)

@@ -102,7 +102,7 @@ def _plots(prefix: str = "") -> list[rrb.TimeSeriesView]:
     ]
 
 
-def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True) -> rrb.Blueprint:
+def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True, fps: float = 30.0) -> rrb.Blueprint:
     """Camera (and depth) on the left, 3D in the middle; on the right the cost matrix, the whole cause of
     the events on screen, and the logs and plots as tabs. ``depth_view=False`` leaves out an empty depth view."""
     left = [rrb.Spatial2DView(name="Camera", origin=IMAGE, contents=["$origin/**", f"- {DEPTH}"], visual_bounds=_image_bounds(image_size))]
@@ -124,12 +124,12 @@ def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | Non
             ),
             column_shares=[2, 2, 1.5],
         ),
-        rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"),
+        rrb.TimePanel(state="expanded", timeline="frame", play_state="paused", fps=fps),
         collapse_panels=True,
     )
 
 
-def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tuple[int, int] | None = None) -> rrb.Blueprint:
+def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tuple[int, int] | None = None, fps: float = 30.0) -> rrb.Blueprint:
     """One column per tracker (camera, 3D, why/events/cost matrix) at the same frame, and the summary."""
     columns = []
     for t in trackers:
@@ -153,4 +153,4 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tup
             rrb.TimeSeriesView(name="ID switches", origin="/", contents=[f"{lane_path(t, EVENT_STATS)}/id_switch" for t in trackers], plot_legend=rrb.PlotLegend("LeftTop")),
         )
     )
-    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"), collapse_panels=True)
+    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded", timeline="frame", play_state="paused", fps=fps), collapse_panels=True)
