@@ -205,7 +205,7 @@ def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: P
         kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
         typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
         raise typer.Exit(130)
-    table = _summary(src.info.name, plans, summaries, sinks_of)
+    table = _summary(src.info.name, plans, summaries, sinks_of, recording)
     recording.release()
     typer.echo(table)
     again = " (replaced the earlier one)" if recording.staged.replaced else ""
@@ -230,11 +230,11 @@ def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, 
     return out
 
 
-def _summary(name: str, plans: list, summaries: list, sinks_of: dict) -> str:
-    """The end-of-run table; with several trackers it is also stored in the recording."""
+def _summary(name: str, plans: list, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:
+    """The end-of-run table, from each lane's analysis; with several trackers it is also stored in the recording."""
     from .events import avoided_switches
 
-    evs = {s.tracker: sinks_of[s.tracker].events.events for s in summaries}
+    evs = {s.tracker: s.analysis.events for s in summaries}
     avoided = avoided_switches(evs) if len(summaries) > 1 else {}
     p0 = plans[0]
     lines = [f"{name} ({p0.detector_name} detections, {p0.depth.name} depth): {summaries[0].frames} frames", ""]
@@ -244,15 +244,13 @@ def _summary(name: str, plans: list, summaries: list, sinks_of: dict) -> str:
     for s in summaries:
         row = f"| {s.tracker} | {s.tracks} |"
         if has_truth:
-            frag = sum(e.kind == "fragmentation" for e in evs[s.tracker])
-            row += f" {s.id_switches} | {frag} | {len(avoided.get(s.tracker, [])) if len(summaries) > 1 else '–'} |"
+            row += f" {s.analysis.id_switches} | {s.analysis.fragmentations} | {len(avoided.get(s.tracker, [])) if len(summaries) > 1 else '–'} |"
         lines.append(row)
     table = "\n".join(lines)
     if len(summaries) > 1:
         for t, marks in avoided.items():
             sinks_of[t].mark_avoided(marks)
-        sink = next(iter(sinks_of.values()))
-        sink.rec.log("summary", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
+        recording.log_summary(table)
     return table
 
 

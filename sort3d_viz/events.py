@@ -80,7 +80,12 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class EventDetector:
-    """Turns (frame with ground truth, descriptors, record) into events, frame after frame."""
+    """One lane's analysis against ground truth: turns (frame, descriptors, record) into events.
+
+    The pipeline runs one per lane (``run_lanes``); the recording draws what it found
+    (``latest``), and the run summary and the comparison of lanes read it. Nothing else matches
+    tracks to people, so every count of switches and fragmentations is this one.
+    """
 
     def __init__(self) -> None:
         self.matcher = IdentityMatcher()
@@ -88,13 +93,30 @@ class EventDetector:
         self.deaths: dict[int, tuple[int, str]] = {}  # track -> (frame, reason)
         self.occluding: set[tuple[int, int]] = set()  # (behind, in front) pairs overlapping now
         self.events: list[Event] = []
+        self.latest: list[Event] = []  #: the events of the last frame fed
+        self.frames_with_truth = 0
+
+    @property
+    def id_switches(self) -> int | None:
+        """ID switches so far (TrackEval's IDSW), None when no frame had ground truth."""
+        return len(self.matcher.switches) if self.frames_with_truth else None
+
+    @property
+    def fragmentations(self) -> int | None:
+        """Fragmentations so far (TrackEval's Frag), None when no frame had ground truth."""
+        return len(self.matcher.fragmentations) if self.frames_with_truth else None
 
     def update(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> list[Event]:
+        self.latest = self._update(frame, desc, record)
+        return self.latest
+
+    def _update(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> list[Event]:
         for d in record.deaths:
             self.deaths[d.track_id] = (record.frame, d.reason)
         truth = frame.truth
         if truth is None:
             return []
+        self.frames_with_truth += 1
         k = frame.index
         boxes = truth.boxes.reshape(-1, 4)
         depth = truth.centres_cam[:, 2] if truth.centres_cam is not None and len(truth.centres_cam) == len(boxes) else None
@@ -167,7 +189,7 @@ class EventDetector:
             parts.append(occ)
         if p.longest_miss > 0:
             parts.append(f"missed by the detector for {frames(p.longest_miss)}")
-        det = dict(zip(record.matched_track_ids.tolist(), record.matched_det_indices.tolist())).get(new)
+        det = record.detection_of(new)
         if old not in record.predicted_ids.tolist():
             died = self.deaths.get(old)
             parts.append(f"old track #{old} was deleted at frame {died[0]} ({died[1]})" if died else f"old track #{old} no longer exists")

@@ -75,5 +75,5 @@ class PeerTracker:
             matched_stage=np.zeros(len(rows), np.int64), unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), rows),
             unmatched_track_ids=none, births=none, birth_det_indices=none, confirmations=none, deaths=(),
             output_ids=out_ids, output_boxes=boxes, output_scores=dets[rows, 6] if len(rows) else _empty(),
-            output_det_indices=rows,
+            output_det_indices=rows, alive_ids=out_ids,  # a peer tells only what it reports
         )

@@ -19,9 +19,9 @@ from tracker import StepRecord, Tracker
 from tracker.view import View
 
 from .camera_motion import ImageMotionEstimator
-from .clear_mot import IdentityMatcher
 from .depth import DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
+from .events import EventDetector
 from .detectors import Detector
 from .camera import PinholeCamera
 from .frames import Frame, SequenceInfo, Source
@@ -35,7 +35,10 @@ class Sink(Protocol):
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None: ...
     def close(self, outcome: str = "done") -> None:
-        """The run ended: ``done``, ``failed`` or ``interrupted`` (see ``outputs.OUTCOMES``)."""
+        """The run ended: ``done``, ``failed`` or ``interrupted`` (see ``outputs.OUTCOMES``).
+
+        A sink that draws the lane's analysis also has ``start(analysis)``, called before the first frame.
+        """
 
 
 @dataclass
@@ -87,25 +90,8 @@ class ResultsWriter:
             self.staged.finish(outcome)
 
 
-@dataclass
-class TruthScorer:
-    """Online CLEAR-MOT identity bookkeeping for the run summary (when ground truth exists)."""
-
-    matcher: IdentityMatcher = field(default_factory=IdentityMatcher)
-    frames_with_truth: int = 0
-
-    def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        if frame.truth is None:
-            return
-        self.frames_with_truth += 1
-        self.matcher.update(frame.index, frame.truth.ids, frame.truth.boxes, record.output_ids, as_written(record.output_boxes[:, [0, 1, 3, 4]]))
-
-    def close(self, outcome: str = "done") -> None:
-        pass
-
-
 #: Pipeline stages timed per run (seconds in total).
-#: ``scoring`` is the ground-truth CLEAR-MOT scorer every run has; ``sinks`` the caller's (recording, results)
+#: ``scoring`` is the lane's analysis against ground truth (``events.EventDetector``); ``sinks`` the caller's (recording, results)
 STAGES = ("read", "detect", "depth", "descriptors", "motion", "track", "scoring", "sinks")
 
 
@@ -118,6 +104,8 @@ class RunSummary:
     id_switches: int | None
     completed: bool
     timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES)
+    #: the lane's analysis against ground truth: its events, switches and fragmentations
+    analysis: EventDetector | None = None
 
     def ms_per_frame(self, stage: str) -> float:
         return 1000.0 * self.timings.get(stage, 0.0) / max(self.frames, 1)
@@ -164,8 +152,11 @@ def run_lanes(
     """
     motion = ImageMotionEstimator() if estimate_motion else None
     map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
-    scorers = [TruthScorer() for _ in lanes]
-    lane_sinks = [[*lane.sinks, scorer] for lane, scorer in zip(lanes, scorers)]  # closed together
+    analyses = [EventDetector() for _ in lanes]  # one analysis per lane; sinks that draw it are handed it
+    for lane, analysis in zip(lanes, analyses):
+        for sink in lane.sinks:
+            if hasattr(sink, "start"):
+                sink.start(analysis)
     frames = 0
     ids: list[set[int]] = [set() for _ in lanes]
     completed = False
@@ -213,7 +204,7 @@ def run_lanes(
                 t5 = clock()
                 record = lane.tracker.step(desc, frame=frame.index, view=view)
                 t6 = clock()
-                scorers[k].on_frame(shown, desc, record)
+                analyses[k].update(shown, desc, record)
                 t7 = clock()
                 for sink in lane.sinks:
                     sink.on_frame(shown, desc, record)
@@ -228,8 +219,8 @@ def run_lanes(
         outcome = "interrupted"
         raise
     finally:
-        for sinks in lane_sinks:
-            for sink in sinks:
+        for lane in lanes:
+            for sink in lane.sinks:
                 sink.close(outcome)
     return [
         RunSummary(
@@ -237,9 +228,10 @@ def run_lanes(
             tracker=lane.tracker.name,
             frames=frames,
             tracks=len(ids[k]),
-            id_switches=len(scorers[k].matcher.switches) if scorers[k].frames_with_truth else None,
+            id_switches=analyses[k].id_switches,
             completed=completed,
             timings={**timings[k], **shared},
+            analysis=analyses[k],
         )
         for k, lane in enumerate(lanes)
     ]

@@ -1,6 +1,7 @@
 """Track lifecycle rules: birth, confirmation, reporting, coasting and deletion."""
 
 import numpy as np
+import pytest
 
 from tracker import make_tracker
 
@@ -171,3 +172,24 @@ def test_a_track_found_again_is_refiltered_as_if_seen_along_the_straight_line():
         plain.step(np.empty((0, 7)))
     assert plain.step(np.array([back])).reupdated_ids.tolist() == []
     assert not np.allclose(plain.P, straight.P, rtol=0.05)  # coasting left its uncertainty behind
+
+
+@pytest.mark.parametrize("name", ["sort2d", "iou3d", "euclid3d", "depth"])
+def test_the_record_says_which_tracks_are_alive_and_where_each_reported_box_came_from(name):
+    from sort3d_viz.pipeline import run_tracker
+    from sort3d_viz.synthetic import SyntheticSource
+
+    from .sinks import CallSink
+
+    records = []
+    run_tracker(SyntheticSource("crowd", seed=2), make_tracker(name), [CallSink(lambda frame, desc, rec: records.append(rec))])
+    for before, rec in zip(records, records[1:]):
+        # alive after a frame = predicted in the next, plus those whose prediction failed
+        failed = {d.track_id for d in rec.deaths if d.reason == "invalid_prediction"}
+        assert set(before.alive_ids.tolist()) == set(rec.predicted_ids.tolist()) | failed
+    for rec in records:
+        assert set(rec.output_ids.tolist()) <= set(rec.alive_ids.tolist()) | {d.track_id for d in rec.deaths}
+        pairs = set(zip(rec.matched_track_ids.tolist(), rec.matched_det_indices.tolist()))
+        for i in rec.output_ids.tolist():
+            d = rec.detection_of(i)
+            assert d is None or i in rec.births.tolist() or (i, d) in pairs

@@ -73,6 +73,16 @@ class StepRecord:
     reupdated_ids: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
     #: figures of the tracker's own state worth plotting (e.g. ``motion_noise_scale``), by name
     diagnostics: dict[str, float] = field(default_factory=dict)
+    #: tracks alive after this frame (births in, deletions out); None: the tracker does not say
+    alive_ids: np.ndarray | None = None
+
+    def detection_of(self, track_id: int) -> int | None:
+        """The detection a reported track was matched to or born from this frame (None: coasting or not reported)."""
+        rows = np.flatnonzero(self.output_ids == track_id)
+        if rows.size == 0 or len(self.output_det_indices) != len(self.output_ids):
+            return None
+        d = int(self.output_det_indices[rows[0]])
+        return d if d >= 0 else None
 
     def prediction(self, track_id: int) -> tuple[np.ndarray, np.ndarray]:
         """Prior mean and covariance of one track, by its id."""

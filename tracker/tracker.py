@@ -256,6 +256,7 @@ class Tracker:
             predicted_point_covariances=None if located is None else located[1],
             output_points=None if out_located is None else out_located[0],
             diagnostics=assoc.diagnostics or {},
+            alive_ids=c.ids.copy(),
         )
 
     @property

@@ -214,6 +214,10 @@ class RecordingFile:
         """Keep the file open past its sinks' close (to annotate it once all lanes are done)."""
         self._open += 1
 
+    def log_summary(self, markdown: str) -> None:
+        """The end-of-run table of a comparison, beside the lanes."""
+        self.rec.log(L.SUMMARY, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
+
     def release(self, outcome: str = "done") -> None:
         """One holder is done with the file; the last one finalises it (any failure wins)."""
         self._open -= 1
@@ -245,7 +249,8 @@ class RecordingSink:
         self.tracker = tracker
         self.lane = tracker if target.compare else ""
         self.rec, self.info, self.options, self.camera = target.rec, target.info, target.options, target.camera
-        self.events = EventDetector()
+        self.analysis = EventDetector()  # replaced by the pipeline's (``start``); its own only when fed directly
+        self._fed_analysis = False
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
         self._recent: list[Event] = []  # events of the last ``marker_frames`` frames, fragmentations included
@@ -263,9 +268,12 @@ class RecordingSink:
         self._frames_seen = 0
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
-        self._frames_with_truth = 0
         self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps)
         self._log_static()
+
+    def start(self, analysis: EventDetector) -> None:
+        """Draw the events of the lane's analysis, which the pipeline feeds before each frame reaches us."""
+        self.analysis, self._fed_analysis = analysis, True
 
     def _p(self, path: str) -> str:
         return L.lane_path(self.lane, path)
@@ -337,7 +345,7 @@ class RecordingSink:
         self._log_lifecycle(record)
         self._log_events(frame, descriptors, record)
         stats = {
-            "tracks_alive": len(record.predicted_ids) - len(record.deaths) + len(record.births),
+            "tracks_alive": len(self._alive(record)),
             "detections": len(descriptors),
             "matches": len(record.matched_track_ids),
             "births": len(record.births),
@@ -435,16 +443,22 @@ class RecordingSink:
     def _class_ids(self, ids: np.ndarray) -> np.ndarray:
         return self.file.class_ids(ids)
 
+    @staticmethod
+    def _alive(record: StepRecord) -> np.ndarray:
+        """The tracks alive after the frame, as the tracker says (older records: derived from births and deaths)."""
+        if record.alive_ids is not None:
+            return record.alive_ids
+        alive = np.concatenate([record.predicted_ids, record.births])
+        return alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
+
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
-        """Reported boxes; trackers without depth borrow the depth range of the matched detection."""
+        """Reported boxes; trackers without depth borrow the depth range of the detection each came from."""
         boxes = record.output_boxes.copy()
         missing = ~np.isfinite(boxes[:, [2, 5]]).all(axis=1)
-        if missing.any():
-            det_of = dict(zip(record.matched_track_ids.tolist(), record.matched_det_indices.tolist()))
-            for r in np.flatnonzero(missing):
-                d = det_of.get(int(record.output_ids[r]))
-                if d is not None:
-                    boxes[r, [2, 5]] = desc[d, [2, 5]]
+        if missing.any() and len(record.output_det_indices) == len(boxes):
+            det = record.output_det_indices
+            take = missing & (det >= 0)
+            boxes[np.ix_(take, [2, 5])] = desc[det[take]][:, [2, 5]]
         return boxes
 
     def _log_tracks(self, desc: np.ndarray, record: StepRecord) -> None:
@@ -464,9 +478,7 @@ class RecordingSink:
         if pose is not None:
             centres_all = centres_all @ pose[:3, :3].T + pose[:3, 3]
         self._trail.append((ids.copy(), feet, centres_all))
-        alive = np.concatenate([record.predicted_ids, record.births])
-        alive = alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
-        trails = _trails(self._trail, alive)
+        trails = _trails(self._trail, self._alive(record))
         if pose is not None:  # back into this frame's camera
             ids3, strips = trails[1]
             trails = (trails[0], (ids3, Strips((strips.points - pose[:3, 3]) @ pose[:3, :3], strips.lengths)))
@@ -504,8 +516,7 @@ class RecordingSink:
 
     def _log_events(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> None:
         """Events against ground truth: WARN lines, structured rows, fading markers and counters."""
-        new = self.events.update(frame, desc, record)
-        self._frames_with_truth += frame.truth is not None
+        new = self.analysis.latest if self._fed_analysis else self.analysis.update(frame, desc, record)
         if new:
             self._add(L.EVENTS, rr.TextLog, len(new), text=[e.line() for e in new], level=["WARN"] * len(new))
             self._add(L.EVENT_LIST, rr.AnyValues, len(new), **{k: [getattr(e, k) for e in new] for k in EVENT_FIELDS}, tracker=[self.tracker] * len(new))
@@ -556,7 +567,7 @@ class RecordingSink:
 
     def close(self, outcome: str = "done") -> None:
         self.cols.flush()
-        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self._frames_with_truth, first_frame=self.info.first_frame), static=True)
+        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth, first_frame=self.info.first_frame), static=True)
         if len(self._camera_path) > 1 and self.shares:
             self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)
