@@ -27,7 +27,7 @@ from tracker import TRACKERS
 from .evaluation import evaluate, evaluate_kitti
 from .frames import Source
 from .kitti import KittiSequence
-from .motchallenge import MOTSequence, write_sequence
+from .motchallenge import MOTSequence, gt_layout, write_sequence
 from .pipeline import ResultsWriter, RunSummary, run_tracker
 from .runner import plan
 from .synthetic import SyntheticSource
@@ -54,7 +54,7 @@ def variants_with_ablation(trackers: Sequence[str], ablation: bool = True) -> li
     out = []
     for t in trackers:
         out.append(Variant(t))
-        if ablation and t in TRACKERS and "use_depth" in {f.name for f in dataclasses.fields(TRACKERS[t][0])}:
+        if ablation and t in TRACKERS and "use_depth" in {f.name for f in dataclasses.fields(TRACKERS[t].config)}:
             out.append(Variant(t, "none"))
     return out
 
@@ -73,10 +73,7 @@ def _benchmark(source: Source) -> str:
     if isinstance(source, KittiSequence):
         return "KITTI"
     if isinstance(source, MOTSequence):
-        gt = source.folder / "gt" / "gt.txt"
-        if gt.exists():
-            first = gt.read_text().split("\n", 1)[0]
-            return "MOT17" if len(first.split(",")) == 9 else "MOT15"
+        return gt_layout(source.folder / "gt" / "gt.txt") or "none"
     return "none"
 
 

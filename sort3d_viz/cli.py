@@ -12,7 +12,6 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
 
-import rerun as rr
 import typer
 
 from tracker import DEFAULT_TRACKER, TRACKERS, make_config
@@ -21,7 +20,8 @@ from .depth import DepthError
 from .descriptors import DescriptorConfig
 from .detectors import DetectorError
 from .frames import Frame
-from .motchallenge import SequenceError, write_sequence
+from .errors import SequenceError
+from .motchallenge import write_sequence
 from .outputs import OutputError
 from .pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from .recording import RecordingFile, RecordingOptions
@@ -51,13 +51,13 @@ def _parse_settings(tracker: str, settings: list[str]) -> dict[str, Any]:
     """``NAME=VALUE`` pairs typed against the tracker's config fields."""
     if tracker not in TRACKERS:
         fail(f"unknown tracker {tracker!r}; choose from {', '.join(TRACKERS)}")
-    fields = {f.name: f for f in dataclasses.fields(TRACKERS[tracker][0])}
+    fields = {f.name: f for f in dataclasses.fields(TRACKERS[tracker].config)}
     out: dict[str, Any] = {}
     for item in settings:
         name, sep, raw = item.partition("=")
         if not sep or name not in fields:
             fail(f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}")
-        default = getattr(TRACKERS[tracker][0](), name)
+        default = getattr(TRACKERS[tracker].config(), name)
         try:
             if isinstance(default, bool):
                 if raw.lower() not in ("true", "false", "1", "0"):
@@ -220,7 +220,7 @@ def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, 
     ours = [t for t in names if t in TRACKERS]
     for item in settings:
         name = item.partition("=")[0]
-        owners = [t for t in ours if name in {f.name for f in dataclasses.fields(TRACKERS[t][0])}]
+        owners = [t for t in ours if name in {f.name for f in dataclasses.fields(TRACKERS[t].config)}]
         if not owners:
             if not ours:
                 fail(f"--set {item!r}: the peer trackers run with their own defaults")
@@ -429,7 +429,7 @@ def eval_cmd(
 
     from .evaluation import SCORES, EvaluationError, evaluate, evaluate_kitti, evaluate_kitti_3d
     from .kitti import kitti_sequences
-    from .motchallenge import is_sequence_folder, read_seqinfo
+    from .motchallenge import gt_layout, is_sequence_folder, read_seqinfo
 
     if not gt.exists():
         fail(f"{gt}: no such ground-truth folder")
@@ -468,7 +468,7 @@ def eval_cmd(
     seqs = {s: n for s, n in seqs.items() if s in wanted}
     files = {t: {s: p for s, p in v.items() if s in wanted} for t, v in files.items()}
     if benchmark == "auto":
-        benchmark = "KITTI" if kitti else ("MOT17" if len((root / next(iter(seqs)) / "gt" / "gt.txt").read_text().split("\n", 1)[0].split(",")) == 9 else "MOT15")
+        benchmark = "KITTI" if kitti else (gt_layout(root / next(iter(seqs)) / "gt" / "gt.txt") or "MOT15")
     try:
         if benchmark == "KITTI":
             scores = {f"{t} (2D)": v for t, v in evaluate_kitti(root, seqs, files).items()}

@@ -17,7 +17,8 @@ import numpy as np
 
 from .camera import PinholeCamera
 from .frames import Frame, GroundTruth, SequenceInfo
-from .motchallenge import SequenceError, read_poses, read_rows
+from .errors import SequenceError
+from .motchallenge import read_poses, read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
 POSES_DIR = "ego_poses_orbslam3"

@@ -17,10 +17,7 @@ import numpy as np
 
 from .camera import PinholeCamera
 from .frames import Frame, GroundTruth, SequenceInfo, Source
-
-
-class SequenceError(ValueError):
-    """A user-facing problem with an input file: the message names the file and, where known, the line."""
+from .errors import SequenceError
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -192,6 +189,17 @@ def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarr
         conf = 1.0 if scores is None else float(scores[k])
         lines.append(f"{frame},{int(i)},{b[0]:.2f},{b[1]:.2f},{b[2] - b[0]:.2f},{b[3] - b[1]:.2f},{conf:.3f},-1,-1,-1")
     return lines
+
+
+def gt_layout(gt_file: Path) -> str | None:
+    """``MOT15`` (10 columns: ..., conf, x, y, z) or ``MOT17`` (9: ..., consider, class, visibility) ground truth; None without rows."""
+    try:
+        first = next((line for line in Path(gt_file).read_text().splitlines() if line.strip()), None)
+    except OSError:
+        return None
+    if first is None:
+        return None
+    return "MOT17" if len(first.split(",")) == 9 else "MOT15"
 
 
 def write_seqinfo(folder: Path, info: SequenceInfo, im_dir: str = "img1", im_ext: str = ".jpg") -> None:

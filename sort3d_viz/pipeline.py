@@ -26,7 +26,7 @@ from .detectors import Detector
 from .camera import PinholeCamera
 from .frames import Frame, SequenceInfo, Source
 from .kitti import kitti_result_rows
-from .motchallenge import as_written, result_rows
+from .motchallenge import result_rows
 from .outputs import StagedFile
 
 

@@ -93,7 +93,7 @@ def plan(
         if overrides:
             raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
         return RunPlan(source, det, detector, depth_source, PeerTracker(tracker, source.info.fps), results_format)
-    config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker][0])}
+    config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker].config)}
     overrides = dict(overrides)
     if depth == "none" and "use_depth" in config_fields:
         overrides["use_depth"] = False  # the 2D twin: same motion in the image, same lifecycle

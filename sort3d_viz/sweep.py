@@ -30,7 +30,7 @@ from typing import Any
 from tracker import TRACKERS
 
 from .bench import BenchResult, Job, JobResult, Variant, run_bench
-from .motchallenge import SequenceError
+from .errors import SequenceError
 from .sources import open_sources
 
 
@@ -62,7 +62,7 @@ def load_grid(path: Path) -> Grid:
         name = entry.get("name")
         if name not in TRACKERS:
             raise SweepError(f"{path}: trackers #{k}: unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
-        known = {f.name: f for f in fields(TRACKERS[name][0])}
+        known = {f.name: f for f in fields(TRACKERS[name].config)}
         settings = {key: v for key, v in entry.items() if key != "name"}
         for key in settings:
             if key != "depth" and key not in known:

@@ -193,3 +193,21 @@ def test_the_record_says_which_tracks_are_alive_and_where_each_reported_box_came
         for i in rec.output_ids.tolist():
             d = rec.detection_of(i)
             assert d is None or i in rec.births.tolist() or (i, d) in pairs
+
+
+@pytest.mark.parametrize("name", ["sort2d", "depth"])
+def test_reset_gives_what_a_new_tracker_gives(name):
+    from sort3d_viz.pipeline import run_tracker
+    from sort3d_viz.synthetic import SyntheticSource
+
+    from .sinks import CallSink
+
+    def rows(tracker):
+        out = []
+        run_tracker(SyntheticSource("crowd", seed=1), tracker, [CallSink(lambda f, d, rec: out.append((rec.output_ids.tolist(), np.nan_to_num(rec.output_boxes, nan=-1.0).round(6).tolist())))])
+        return out
+
+    used = make_tracker(name)
+    first = rows(used)
+    used.reset()
+    assert rows(used) == first == rows(make_tracker(name))

@@ -1,17 +1,25 @@
 """Depth-aware SORT trackers: pure numpy/scipy, no I/O. Each ``step`` returns a ``StepRecord``."""
 
 from .record import Death, StageRecord, StepRecord
-from .registry import DEFAULT_TRACKER, TRACKERS, make_config, make_tracker
+from .depth import DepthConfig
+from .registry import DEFAULT_TRACKER, TRACKERS, TrackerSpec, make_config, make_tracker
+from .seed3d import Euclid3DConfig, IoU3DConfig
+from .sort2d import Sort2DConfig
 from .tracker import DESCRIPTOR_COLUMNS, Tracker
 
 __all__ = [
     "DEFAULT_TRACKER",
     "DESCRIPTOR_COLUMNS",
+    "DepthConfig",
+    "Euclid3DConfig",
+    "IoU3DConfig",
+    "Sort2DConfig",
     "TRACKERS",
     "Death",
     "StageRecord",
     "StepRecord",
     "Tracker",
+    "TrackerSpec",
     "make_config",
     "make_tracker",
 ]

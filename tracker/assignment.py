@@ -33,8 +33,7 @@ def _empty() -> np.ndarray:
     return np.empty(0, dtype=np.intp)
 
 
-#: above this many pairs, assignment works on the candidate (or allowed) pairs only
-SPARSE_PAIRS = 5_000
+from .costs import SPARSE_PAIRS  # above this many pairs, assignment works on the candidate (or allowed) pairs only
 
 try:  # the optional solver the original SORT prefers; same rule: use it when it is installed
     import lap as _lap

@@ -46,7 +46,7 @@ from .assignment import gated_assignment
 from .lifecycle import LifecycleConfig
 from .motion import acceleration_block, constant_velocity
 from .record import StageRecord
-from .sort2d import with_depth
+from .boxes import with_depth
 from .tracker import Association, Measurement, Predicted
 from .view import CameraPose, View
 

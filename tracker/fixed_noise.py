@@ -56,3 +56,7 @@ class FixedNoiseModel:
     def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> None:
         """These models keep no position in metres (the seed variants mix pixels and depth)."""
         return None
+
+    def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:
+        """No missed track counts as hidden: SORT's lifecycle has no occlusion allowance."""
+        return np.zeros(len(missed), bool)

@@ -4,19 +4,26 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 from .depth import DepthConfig, DepthModel
 from .seed3d import Euclid3DConfig, Euclid3DModel, IoU3DConfig, IoU3DModel
 from .sort2d import Sort2DConfig, Sort2DModel
 from .tracker import KalmanFilter, Tracker
 
-#: name -> (config class, model class, one-line description)
-TRACKERS: dict[str, tuple[type, Callable[[Any], Any], str]] = {
-    "depth": (DepthConfig, DepthModel, "depth-aware SORT: metric depth state, IoU x depth gate, Mahalanobis recovery (default)"),
-    "sort2d": (Sort2DConfig, Sort2DModel, "the original SORT, output identical to it"),
-    "iou3d": (IoU3DConfig, IoU3DModel, "the seed's 3D-IoU variant"),
-    "euclid3d": (Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant"),
+class TrackerSpec(NamedTuple):
+    """What a tracker name stands for: its config class, its track model and a one-line description."""
+
+    config: type
+    model: Callable[[Any], Any]
+    description: str
+
+
+TRACKERS: dict[str, TrackerSpec] = {
+    "depth": TrackerSpec(DepthConfig, DepthModel, "depth-aware SORT: metric depth state, IoU x depth gate, Mahalanobis recovery (default)"),
+    "sort2d": TrackerSpec(Sort2DConfig, Sort2DModel, "the original SORT, output identical to it"),
+    "iou3d": TrackerSpec(IoU3DConfig, IoU3DModel, "the seed's 3D-IoU variant"),
+    "euclid3d": TrackerSpec(Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant"),
 }
 DEFAULT_TRACKER = "depth"
 
@@ -25,7 +32,7 @@ def make_config(name: str, **overrides: Any) -> Any:
     """The config of tracker ``name`` with the given fields changed; unknown names raise ValueError."""
     if name not in TRACKERS:
         raise ValueError(f"unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
-    config_cls = TRACKERS[name][0]
+    config_cls = TRACKERS[name].config
     fields = {f.name for f in dataclasses.fields(config_cls)}
     unknown = set(overrides) - fields
     if unknown:
@@ -36,4 +43,4 @@ def make_config(name: str, **overrides: Any) -> Any:
 def make_tracker(name: str, kalman_filter: KalmanFilter | None = None, **overrides: Any) -> Tracker:
     """A fresh tracker by name (ids start at 1); ``kalman_filter`` swaps the filter arithmetic."""
     config = make_config(name, **overrides)
-    return Tracker(TRACKERS[name][1](config), name=name, kalman_filter=kalman_filter)
+    return Tracker(TRACKERS[name].model(config), name=name, kalman_filter=kalman_filter)

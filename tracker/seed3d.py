@@ -18,7 +18,8 @@ from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import StageRecord
-from .sort2d import area_aspect_to_box, iou_box_stage, with_depth
+from .boxes import area_aspect_to_box, with_depth
+from .sort2d import iou_box_stage
 from .tracker import Association, Measurement, Predicted
 
 

@@ -85,6 +85,9 @@ class TrackModel(Protocol):
     def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
     def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None: ...
     def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association: ...
+    def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:
+        """Which of the ``missed`` tracks are hidden behind ``matched`` ones (they may coast longer)."""
+        ...
 
 
 class KalmanFilter(Protocol):
@@ -107,6 +110,21 @@ class Tracker:
         self.model = model
         self.name = name
         self.kalman_filter: KalmanFilter = kalman if kalman_filter is None else kalman_filter  # type: ignore[assignment]
+        self._clear()
+
+    def reset(self) -> None:
+        """Forget every track and start numbering ids from 1 again (a new sequence, same settings).
+
+        The model is rebuilt from its config too, so adaptive state (the depth tracker's noise
+        scale) starts afresh: after ``reset`` the tracker gives what a new one would.
+        """
+        config = getattr(self.model, "config", None)
+        if config is not None:
+            self.model = type(self.model)(config)
+        self._clear()
+
+    def _clear(self) -> None:
+        model = self.model
         n = model.motion.dim_x
         self.x = np.empty((0, n))
         self.P = np.empty((0, n, n))
@@ -188,8 +206,7 @@ class Tracker:
         is_missed[rows] = False
         missed = np.flatnonzero(is_missed)
         if len(missed):
-            occluded = getattr(model, "occluded", None)
-            hidden = occluded(self.x, self.last_dets, rows, missed, view) if occluded else np.zeros(len(missed), bool)
+            hidden = model.occluded(self.x, self.last_dets, rows, missed, view)
             c.on_miss(missed, hidden)
 
         # Births, in the association's order so that ids are handed out as the original SORT does.

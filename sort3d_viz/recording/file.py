@@ -1,0 +1,126 @@
+"""One ``.rrd`` file with its default blueprint, written under its own name until complete."""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import rerun as rr
+
+from ..camera import PinholeCamera
+from ..frames import SequenceInfo
+from ..outputs import StagedFile
+from . import layout as L
+from .palette import track_colour
+
+if TYPE_CHECKING:  # sink.py imports this module
+    from .sink import RecordingSink
+
+
+def nominal_camera(info: SequenceInfo) -> PinholeCamera:
+    """A stand-in pinhole (focal = image width) for sources without calibration, to place depth in 3D."""
+    w, h = info.width or 1920, info.height or 1080
+    return PinholeCamera(fx=float(w), fy=float(w), cx=w / 2.0, cy=h / 2.0, width=w, height=h)
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    confidence: float = 0.95  #: probability mass inside the drawn covariance ellipsoids
+    trail_frames: int = 30  #: length of the trailing trajectory window
+    jpeg_quality: int = 85
+    log_images: bool = True
+    log_depth: bool = True
+    #: depth maps are stored while they average at most this many bytes per frame; past it a map is
+    #: skipped and the view keeps the last one (what the tracker uses is never affected)
+    depth_bytes_per_frame: int = 150_000
+    marker_frames: int = 15  #: frames an event marker stays visible while it fades
+    series_batch: int = 50  #: per-frame data is sent as columns every this many frames (and at the end)
+
+
+def _batching() -> rr.ChunkBatcherConfig:
+    """Chunks cut by time (Rerun's 200 ms tick) rather than every 2 MB: far fewer, larger chunks.
+
+    With the default size cut, a run of many small entities makes so many chunks that memory
+    grows with the length of the run; cut by time it stays flat (benchmarks/pipeline_split.py).
+    """
+    config = rr.ChunkBatcherConfig.DEFAULT()
+    config.flush_num_bytes = 64 * 1024 * 1024
+    config.flush_num_rows = 100_000
+    return config
+
+
+class RecordingFile:
+    """One ``.rrd`` with its default blueprint; several tracker lanes may write into it.
+
+    It is written beside ``path`` under a name of its own and moved over ``path`` when the last
+    lane's sink is closed after a complete run (the pipeline always closes them); a run that fails
+    or is interrupted leaves ``<stem>.failed.rrd`` / ``<stem>.interrupted.rrd`` and ``path`` untouched.
+    """
+
+    def __init__(
+        self, path: Path, info: SequenceInfo, trackers: list[str], options: RecordingOptions = RecordingOptions(), depth_maps: bool = True
+    ) -> None:
+        """``depth_maps=False``: the run has no depth maps to show, so the layout leaves the depth view out."""
+        self.staged = StagedFile(Path(path))  # raises OutputError when it cannot be written
+        self.path = self.staged.target
+        self.info, self.options, self.trackers = info, options, trackers
+        self.camera = info.camera or nominal_camera(info)
+        self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
+        self.compare = len(trackers) > 1
+        self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
+        size = (self.camera.width, self.camera.height)
+        if self.compare:
+            bp = L.comparison_blueprint(trackers, self.posed, size, fps=info.fps)
+        else:
+            bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth, fps=info.fps)
+        self._context_size = 0  # track ids the shared annotation context describes so far
+        self._sinks = 0
+        self.rec.save(self.staged.temp, default_blueprint=bp)
+        self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
+        self._open = 0
+        self._outcome = "done"
+
+    def sink(self, tracker: str) -> RecordingSink:
+        """The sink of one tracker's lane (its own entity root when comparing)."""
+        from .sink import RecordingSink
+
+        self._open += 1
+        return RecordingSink(self, tracker=tracker)
+
+    def class_ids(self, ids: np.ndarray) -> np.ndarray:
+        """Track ids as Rerun class ids, first extending the one annotation context (at ``world``) that colours and labels them."""
+        top = int(ids.max(initial=0))
+        if top >= self._context_size and self._context_size < 65536:
+            size = max(self._context_size, 256)
+            while size <= top:
+                size *= 2
+            self._context_size = size = min(size, 65536)
+            context = rr.AnnotationContext([(i, f"#{i}", track_colour(i)) for i in range(size)])
+            self.rec.log(L.WORLD, context, static=True)  # covers every entity under world/, every lane's
+        return ids.astype(np.uint16)  # ids past 65535 wrap (Rerun class ids are 16-bit)
+
+    def hold(self) -> None:
+        """Keep the file open past its sinks' close (to annotate it once all lanes are done)."""
+        self._open += 1
+
+    def log_summary(self, markdown: str) -> None:
+        """The end-of-run table of a comparison, beside the lanes."""
+        self.rec.log(L.SUMMARY, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
+
+    def release(self, outcome: str = "done") -> None:
+        """One holder is done with the file; the last one finalises it (any failure wins)."""
+        self._open -= 1
+        if outcome != "done":
+            self._outcome = outcome
+        if self._open <= 0 and self.staged.final is None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.staged.finish(self._outcome)
+
+    @property
+    def final_path(self) -> Path:
+        """Where the recording is (or will be) once finished."""
+        return self.staged.final or self.staged.kept_as(self._outcome)

@@ -1,0 +1,40 @@
+"""Event markers and the "Why" text: one marker per person, labels kept apart, whole causes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..events import Event
+
+
+def why_markdown(events: list[Event], now: int) -> str:
+    """The events whose markers are on screen, newest first, each with its whole cause."""
+    if not events:
+        return f"_No event at frame {now}._"
+    lines = [f"**Frame {now}**, events of the last frames:", ""]
+    lines += [f"- **{e.line().split(': ', 1)[0]}**: {e.line().split(': ', 1)[1]}" for e in sorted(events, key=lambda e: -e.frame)]
+    return "\n".join(lines)
+
+
+#: which event kind names a person's marker when several are on screen
+_MARKER_ORDER = ("id_switch", "lost", "recovered", "occlusion")
+
+
+def label_positions(points: np.ndarray, labels: list[str], image_width: float) -> np.ndarray:
+    """Marker points lifted above the head and, where two labels would overlap, stacked upwards.
+
+    Label sizes are guessed in image pixels for an image shown about 500 screen pixels wide.
+    """
+    char_px, line_px = image_width / 60.0, image_width / 28.0
+    out = points.astype(float).copy()
+    out[:, 1] -= line_px / 2
+    placed: list[tuple[float, float, float]] = []  # centre u, v and half width of each label so far
+    for i in np.argsort(-out[:, 1], kind="stable"):  # lowest first; later ones move up past them
+        half = char_px * len(labels[i]) / 2
+        for _ in range(len(placed) + 1):  # each move goes strictly up, past one placed label
+            clash = [v for u, v, h in placed if abs(out[i, 0] - u) < half + h and v - line_px < out[i, 1] - 1e-6 and out[i, 1] < v + line_px]
+            if not clash:
+                break
+            out[i, 1] = min(clash) - line_px
+        placed.append((out[i, 0], out[i, 1], half))
+    return out
