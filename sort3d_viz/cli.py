@@ -26,7 +26,7 @@ from .outputs import OutputError
 from .pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from .recording import RecordingFile, RecordingOptions
 from .peers import PEERS, PeerError
-from .runner import PlanError, lane_names, plan
+from .runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from .sources import DEFAULT_SOURCE, open_sources, source_slug
 from .synthetic import SCENARIOS, SyntheticSource
 
@@ -124,13 +124,14 @@ def run(
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
     with _sigterm_as_interrupt():
         for src in sources:
-            try:
-                plans = [plan(src, t, per_tracker[t], detector, depth, min_score, DescriptorConfig(statistic=depth_statistic)) for t in names]  # type: ignore[arg-type]
+            try:  # detector and depth once per source, a tracker per lane
+                sp = plan_source(src, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
+                trackers = {t: lane_tracker(sp, t, per_tracker[t]) for t in names}
             except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
                 fail(str(exc))
             stem = run_name(src, names, detector, depth, settings, seed)
             rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
-            _run_one(src, names, plans, rec_path, results, many, options)
+            _run_one(sp, trackers, rec_path, results, many, options)
 
 
 @contextlib.contextmanager
@@ -161,25 +162,19 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
 
 
-def _shows_depth_maps(src: Any, p: Any) -> bool:
-    """Whether the run has depth maps to show: its depth source makes them, or the frames carry their own."""
-    from .runner import auto_depth
-
-    return p.depth.name not in ("detections", "none") or auto_depth(src) in ("gt", "sensor")
-
-
-def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
-    """One source through every lane into one recording (and results files); outputs land only when complete."""
+def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
+    """One planned source through every lane into one recording (and results files); outputs land only when complete."""
+    src, names = sp.source, list(trackers)
     slug = source_slug(src)
     writers: list[ResultsWriter] = []
     try:
-        for t, p in zip(names, plans):
+        for t in names:
             if results is not None:
-                seq_name = src.info.name if p.results_format == "mot" else getattr(src, "seq", slug)
+                seq_name = src.info.name if sp.results_format == "mot" else getattr(src, "seq", slug)
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
                 res_path = results / name if (many or len(names) > 1) else results
-                writers.append(ResultsWriter(res_path, p.results_format, src.info.camera))
-        recording = RecordingFile(rec_path, src.info, names, options, depth_maps=_shows_depth_maps(src, plans[0]))
+                writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera))
+        recording = RecordingFile(rec_path, src.info, names, options, depth_maps=sp.shows_depth_maps)
     except OutputError as exc:
         for w in writers:
             w.close("failed")
@@ -187,13 +182,13 @@ def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: P
         fail(str(exc))
     recording.hold()
     lanes, sinks_of = [], {}
-    for k, (t, p) in enumerate(zip(names, plans)):
+    for k, t in enumerate(names):
         sink = recording.sink(t)
         sinks_of[t] = sink
-        lanes.append(Lane(p.tracker, [sink] + ([writers[k]] if writers else [])))
+        lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else [])))
     label = "+".join(names)
     try:
-        summaries = run_lanes(src, lanes, plans[0].depth, plans[0].detector, progress=_progress(f"{src.info.name} / {label}", src.info.length))
+        summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=_progress(f"{src.info.name} / {label}", src.info.length))
     except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)
@@ -205,7 +200,7 @@ def _run_one(src: Any, names: list[str], plans: list, rec_path: Path, results: P
         kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
         typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
         raise typer.Exit(130)
-    table = _summary(src.info.name, plans, summaries, sinks_of, recording)
+    table = _summary(src.info.name, sp, summaries, sinks_of, recording)
     recording.release()
     typer.echo(table)
     again = " (replaced the earlier one)" if recording.staged.replaced else ""
@@ -230,14 +225,13 @@ def _settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, 
     return out
 
 
-def _summary(name: str, plans: list, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:
+def _summary(name: str, sp: SourcePlan, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:
     """The end-of-run table, from each lane's analysis; with several trackers it is also stored in the recording."""
     from .events import avoided_switches
 
     evs = {s.tracker: s.analysis.events for s in summaries}
     avoided = avoided_switches(evs) if len(summaries) > 1 else {}
-    p0 = plans[0]
-    lines = [f"{name} ({p0.detector_name} detections, {p0.depth.name} depth): {summaries[0].frames} frames", ""]
+    lines = [f"{name} ({sp.detector_name} detections, {sp.depth.name} depth): {summaries[0].frames} frames", ""]
     has_truth = summaries[0].id_switches is not None
     head = "| tracker | tracks |" + (" ID switches | fragmentations | switches the others avoided |" if has_truth else "")
     lines += [head, "|---|---|" + ("---|---|---|" if has_truth else "")]

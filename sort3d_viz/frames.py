@@ -53,9 +53,23 @@ class Frame:
     camera_to_world: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class Offers:
+    """What a source brings to a run, so that planning never asks what class it is."""
+
+    detections: bool  #: its own detections (public det.txt, KITTI 3D boxes, synthetic)
+    images: bool  #: frames a detector can run on
+    depth: str  #: the best depth it offers: ``gt``, ``sensor``, ``detections`` or ``geometry``
+    truth: bool = False  #: ground truth to find events with
+    results_format: str = "mot"  #: how its results are written: ``mot`` or ``kitti``
+
+
 class Source(Protocol):
-    """A sequence to track: metadata plus a frame iterator."""
+    """A sequence to track: metadata, what it offers, and a frame iterator."""
 
     info: SequenceInfo
+
+    @property
+    def offers(self) -> Offers: ...
 
     def frames(self) -> Iterator[Frame]: ...

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from .camera import PinholeCamera
-from .frames import Frame, GroundTruth, SequenceInfo
+from .frames import Frame, GroundTruth, Offers, SequenceInfo
 from .errors import SequenceError
 from .motchallenge import read_poses, read_rows
 
@@ -112,6 +112,11 @@ class KittiSequence:
             np.array([r[1] for r in rows], np.int64), np.array([r[3] for r in rows]), np.ones(len(rows)),
             np.array([r[4] for r in rows]),
         )
+
+    @property
+    def offers(self) -> Offers:
+        images = self._img_dir.is_dir() and any(self._img_dir.glob("*.png"))
+        return Offers(detections=True, images=images, depth="detections", truth=self._labels is not None, results_format="kitti")
 
     def frames(self) -> Iterator[Frame]:
         for k in range(self.info.length):

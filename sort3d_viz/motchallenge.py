@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from .camera import PinholeCamera
-from .frames import Frame, GroundTruth, SequenceInfo, Source
+from .frames import Frame, GroundTruth, Offers, SequenceInfo, Source
 from .errors import SequenceError
 
 
@@ -292,6 +292,11 @@ class MOTSequence:
             if len(self.poses) < info.length:
                 raise SequenceError(f"{poses}: {len(self.poses)} poses for {info.length} frames")
             self.info = dataclasses.replace(self.info, camera_moves=True)
+
+    @property
+    def offers(self) -> Offers:
+        sensor = self.depth_dir.is_dir() and any(self.depth_dir.iterdir())
+        return Offers(detections=self.has_detections, images=self.has_images, depth="sensor" if sensor else "geometry", truth=self._gt is not None)
 
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:

@@ -2,7 +2,9 @@
 
 ``auto`` picks the source's own detections when it has them (else the shipped NanoDet on its
 frames), and the best depth it offers: ground truth for synthetic scenes, the detections' own
-for KITTI, ``depth/`` images for sensor data, the ground-plane model otherwise.
+for KITTI, ``depth/`` images for sensor data, the ground-plane model otherwise. Sources say what
+they offer (``Source.offers``); a source is planned once (detector, depth) and each lane gets its
+tracker from that plan (``lane_tracker``), the same for ``run``, ``bench`` and ``sweep``.
 """
 
 from __future__ import annotations
@@ -17,11 +19,7 @@ from .depth import DepthSource, make_depth_source
 from .descriptors import DescriptorConfig
 from .detectors import Detector, make_detector
 from .frames import Source
-from .kitti import KittiSequence
-from .motchallenge import MOTSequence
 from .peers import PEERS, PeerTracker
-from .synthetic import SyntheticSource
-from .video import ImageFolderSource, VideoSource
 
 
 class PlanError(ValueError):
@@ -29,40 +27,80 @@ class PlanError(ValueError):
 
 
 @dataclass
-class RunPlan:
+class SourcePlan:
+    """What one source runs with, built once and shared by every lane: detector and depth source."""
+
     source: Source
     detector: Detector | None  #: None: the source's own detections
     detector_name: str
     depth: DepthSource
-    tracker: Tracker | PeerTracker
+    depth_name: str  #: the resolved depth choice (``auto`` replaced by what the source offers)
     results_format: str  #: "mot" or "kitti"
 
+    @property
+    def shows_depth_maps(self) -> bool:
+        """Whether the run has depth maps to show: its depth source makes them, or the frames carry their own."""
+        return self.depth_name not in ("detections", "none") or self.source.offers.depth in ("gt", "sensor")
 
-def _has_detections(source: Source) -> bool:
-    if isinstance(source, MOTSequence):
-        return source.has_detections
-    return not isinstance(source, (VideoSource, ImageFolderSource))
 
+@dataclass
+class RunPlan(SourcePlan):
+    """A source plan with one lane's tracker (what ``plan`` returns)."""
 
-def _has_images(source: Source) -> bool:
-    if isinstance(source, MOTSequence):
-        return source.has_images
-    return isinstance(source, (VideoSource, ImageFolderSource, SyntheticSource))
+    tracker: Tracker | PeerTracker | None = None
 
 
 def auto_depth(source: Source) -> str:
-    if isinstance(source, SyntheticSource):
-        return "gt"
-    if isinstance(source, KittiSequence):
-        return "detections"
-    if isinstance(source, MOTSequence) and source.depth_dir.is_dir() and any(source.depth_dir.iterdir()):
-        return "sensor"
-    return "geometry"
+    """The best depth a source offers."""
+    return source.offers.depth
 
 
 def lane_names() -> list[str]:
     """Every tracker a run can use: ours, then the peers (which need the ``[peers]`` extra)."""
     return list(TRACKERS) + list(PEERS)
+
+
+def plan_source(
+    source: Source,
+    detector: str = "auto",
+    depth: str = "auto",
+    score_threshold: float | None = None,
+    descriptor_config: DescriptorConfig = DescriptorConfig(),
+) -> SourcePlan:
+    """Resolve ``auto`` choices from what the source offers and build its detector and depth source once."""
+    name, offers = source.info.name, source.offers
+    if detector == "auto":
+        detector = "public" if offers.detections else "nanodet"
+    if detector == "public":
+        if not offers.detections:
+            raise PlanError(f"{name}: has no detections of its own (det/det.txt); use --detector nanodet or a model file")
+        det = None
+    else:
+        if not offers.images:
+            raise PlanError(f"{name}: has no frames to run the detector {detector!r} on")
+        det = make_detector(detector, score_threshold)
+    depth = offers.depth if depth == "auto" else depth
+    return SourcePlan(source, det, detector, make_depth_source(depth, source.info, descriptor_config), depth, offers.results_format)
+
+
+def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> Tracker | PeerTracker:
+    """One lane's tracker for a planned source: the user's settings, plus what the sequence and its depth imply."""
+    if tracker in PEERS:
+        if overrides:
+            raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
+        return PeerTracker(tracker, sp.source.info.fps)
+    config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker].config)}
+    overrides = dict(overrides)
+    if sp.depth_name == "none" and "use_depth" in config_fields:
+        overrides["use_depth"] = False  # the 2D twin: same motion in the image, same lifecycle
+    # What the sequence and its depth source say, unless the user said otherwise.
+    implied = {"depth_noise_relative": sp.depth.noise_relative, "position": sp.depth.position, "frame_rate": sp.source.info.fps}
+    if sp.depth_name == "none":
+        del implied["depth_noise_relative"], implied["position"]
+    for key, value in implied.items():
+        if key in config_fields and key not in overrides:
+            overrides[key] = value
+    return make_tracker(tracker, **overrides)
 
 
 def plan(
@@ -74,41 +112,6 @@ def plan(
     score_threshold: float | None = None,
     descriptor_config: DescriptorConfig = DescriptorConfig(),
 ) -> RunPlan:
-    """Resolve ``auto`` choices and build the tracker; raises PlanError / ValueError with a clear message."""
-    name = source.info.name
-    if detector == "auto":
-        detector = "public" if _has_detections(source) else "nanodet"
-    if detector == "public":
-        if not _has_detections(source):
-            raise PlanError(f"{name}: has no detections of its own (det/det.txt); use --detector nanodet or a model file")
-        det = None
-    else:
-        if not _has_images(source):
-            raise PlanError(f"{name}: has no frames to run the detector {detector!r} on")
-        det = make_detector(detector, score_threshold)
-    depth = auto_depth(source) if depth == "auto" else depth
-    depth_source = make_depth_source(depth, source.info, descriptor_config)
-    results_format = "kitti" if isinstance(source, KittiSequence) else "mot"
-    if tracker in PEERS:
-        if overrides:
-            raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
-        return RunPlan(source, det, detector, depth_source, PeerTracker(tracker, source.info.fps), results_format)
-    config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker].config)}
-    overrides = dict(overrides)
-    if depth == "none" and "use_depth" in config_fields:
-        overrides["use_depth"] = False  # the 2D twin: same motion in the image, same lifecycle
-    # What the sequence and its depth source say, unless the user said otherwise.
-    implied = {"depth_noise_relative": depth_source.noise_relative, "position": depth_source.position, "frame_rate": source.info.fps}
-    if depth == "none":
-        del implied["depth_noise_relative"], implied["position"]
-    for key, value in implied.items():
-        if key in config_fields and key not in overrides:
-            overrides[key] = value
-    return RunPlan(
-        source=source,
-        detector=det,
-        detector_name=detector,
-        depth=depth_source,
-        tracker=make_tracker(tracker, **overrides),
-        results_format=results_format,
-    )
+    """A source plan and one lane's tracker together; raises PlanError / ValueError with a clear message."""
+    sp = plan_source(source, detector, depth, score_threshold, descriptor_config)
+    return RunPlan(**vars(sp), tracker=lane_tracker(sp, tracker, overrides))

@@ -12,7 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .frames import Frame, SequenceInfo
+from .frames import Frame, Offers, SequenceInfo
 from .errors import SequenceError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
@@ -35,6 +35,10 @@ class VideoSource:
         if length <= 0 or w <= 0:
             raise SequenceError(f"{self.path}: the video has no frames")
         self.info = SequenceInfo(self.path.stem, float(fps), w, h, length)
+
+    @property
+    def offers(self) -> Offers:
+        return Offers(detections=False, images=True, depth="geometry")
 
     def frames(self) -> Iterator[Frame]:
         cap = cv2.VideoCapture(str(self.path))
@@ -64,6 +68,10 @@ class ImageFolderSource:
             raise SequenceError(f"{self.paths[0]}: unreadable image (frame 1)")
         h, w = first.shape[:2]
         self.info = SequenceInfo(self.folder.name, 25.0, w, h, len(self.paths))
+
+    @property
+    def offers(self) -> Offers:
+        return Offers(detections=False, images=True, depth="geometry")
 
     def frames(self) -> Iterator[Frame]:
         for k, path in enumerate(self.paths, 1):

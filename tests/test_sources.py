@@ -160,3 +160,28 @@ def test_kitti_sequence_runs_with_its_own_depth_and_writes_kitti_rows(tmp_path):
     rows = [line.split() for line in (tmp_path / "k.txt").read_text().splitlines()]
     assert rows and all(len(row) == 18 and row[2] == "Pedestrian" for row in rows)
     assert min(int(row[0]) for row in rows) >= 0
+
+
+def test_each_source_says_what_it_offers_and_a_comparison_builds_detector_and_depth_once(sequence, monkeypatch, tmp_path):
+    from sort3d_viz import runner as planning
+    from sort3d_viz.synthetic import SyntheticSource
+
+    assert SyntheticSource("crossing").offers.depth == "gt" and SyntheticSource("crossing").offers.truth
+    from sort3d_viz.motchallenge import MOTSequence
+
+    offers = MOTSequence(sequence).offers
+    assert offers.detections and offers.images and offers.depth == "sensor" and offers.truth
+    built = {"detector": 0, "depth": 0}
+    real_detector, real_depth = planning.make_detector, planning.make_depth_source
+
+    def count(kind, real):
+        def wrapped(*args, **kwargs):
+            built[kind] += 1
+            return real(*args, **kwargs)
+        return wrapped
+
+    monkeypatch.setattr(planning, "make_detector", count("detector", real_detector))
+    monkeypatch.setattr(planning, "make_depth_source", count("depth", real_depth))
+    r = CliRunner().invoke(app, ["run", "synthetic:crossing", "-t", "sort2d,iou3d,depth", "--detector", "nanodet", "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    assert r.exit_code == 0, r.output
+    assert built == {"detector": 1, "depth": 1}  # one ONNX session and one depth source for three lanes

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..frames import Frame, GroundTruth, SequenceInfo
+from ..frames import Frame, GroundTruth, Offers, SequenceInfo
 from .render import RenderedFrame, Renderer
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS, DetectorNoise, Scenario, scenario
 
@@ -53,6 +53,10 @@ class SyntheticSource:
             length=self.scenario.length, camera=cam, camera_moves=self.scenario.pan is not None,
         )
         self._renderer = Renderer(self.scenario)
+
+    @property
+    def offers(self) -> Offers:
+        return Offers(detections=True, images=True, depth="gt", truth=True)
 
     def frames(self) -> Iterator[Frame]:
         sc = self.scenario
