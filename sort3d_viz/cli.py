@@ -358,7 +358,7 @@ def events(
     """List the events stored in a recording, with frames and causes, without opening the viewer."""
     import json
 
-    from .events import EVENT_KINDS
+    from .events import EVENT_KINDS, Event
     from .recording.readback import event_rows, lane_facts
 
     if not recording.is_file():
@@ -396,15 +396,9 @@ def events(
         if as_json:
             typer.echo(json.dumps(r))
             continue
-        who = f"gt {r['gt_id']}"
-        if r["kind"] == "id_switch":
-            who += f": #{r['old_track']} -> #{r['track']}"
-        elif r["kind"] == "occlusion":
-            who += f" behind gt {r['other_gt']}"
-        elif r.get("track", -1) >= 0:
-            who += f", #{r['track']}"
+        event = Event(**{k: r[k] for k in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause") if r.get(k) is not None})
         lane = f"[{r['tracker']}] " if r.get("tracker") else ""
-        typer.echo(f"{r['frame']:>6}  {lane}{r['kind']:<13} {who}" + (f"  -- {r['cause']}" if r.get("cause") else ""))
+        typer.echo(lane + event.line())  # the same line as the recording's WARN log
     if not as_json:
         typer.echo(f"{len(rows)} events", err=True)
 

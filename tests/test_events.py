@@ -9,7 +9,7 @@ from sort3d_viz.cli import app
 from sort3d_viz.events import EventDetector, avoided_switches
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import layout as L
-from sort3d_viz.recording.readback import component_by_frame, entity_paths, event_rows
+from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths, event_rows
 from sort3d_viz.runner import plan
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import make_tracker
@@ -76,8 +76,10 @@ def test_events_command_lists_and_filters(tmp_path):
     assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0
     r = runner.invoke(app, ["events", str(out), "--kind", "id_switch"])
     assert r.exit_code == 0
-    lines = [line for line in r.output.splitlines() if "id_switch" in line]
+    lines = [line for line in r.output.splitlines() if "id switch" in line]
     assert len(lines) == 2 and all("occluded by" in line for line in lines)
+    logged = [t for _, texts in component_rows(out, L.EVENTS, "TextLog:text") for t in texts if "id switch" in t]
+    assert [line.split("] ", 1)[1] for line in lines] == logged  # one formatting: the recording's WARN lines
     r = runner.invoke(app, ["events", str(out), "--gt", "2", "--frames", "60:70", "--json"])
     rows = [json.loads(line) for line in r.output.splitlines() if line.startswith("{")]
     assert rows and all(row["gt_id"] == 2 and 60 <= row["frame"] <= 70 for row in rows)

@@ -10,50 +10,20 @@ with its pose (depth maps, the detections' own depth), so detections can be loca
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
-
-from tracker.view import CameraPose, GroundPlane
 
 from ..camera import PinholeCamera
 from ..descriptors import DescriptorConfig, depth_range
 from ..frames import Frame, SequenceInfo
+from .estimate import DepthError, DepthEstimate, DepthSource, camera_pose
 from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
+
+__all__ = ["DepthError", "DepthEstimate", "DepthSource", "camera_pose", "make_depth_source"]
 
 #: half the front-to-back extent given to a person when depth is known only at one point
 BODY_HALF_DEPTH_M = 0.2
-
-
-class DepthError(ValueError):
-    """Depth that cannot be had or used; the message names the frame or file."""
-
-
-@dataclass(frozen=True)
-class DepthEstimate:
-    z_range: np.ndarray  #: (M, 2) ``[z_min, z_max]`` per detection, NaN when unknown
-    depth_map: np.ndarray | None = None  #: (H, W) metres, for display
-    ground: GroundPlane | None = None  #: the ground plane the depth came from (``geometry``)
-    camera: CameraPose | None = None  #: the camera the depth was measured with, placed by its pose when known
-
-
-class DepthSource(Protocol):
-    name: str
-    #: relative depth error of this source (std / depth), handed to the depth tracker's noise model
-    noise_relative: float
-    #: where the depth tracker locates people with this source: ``ground`` (feet) or ``camera`` (3D)
-    position: str
-
-    def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate: ...
-
-
-def camera_pose(camera: PinholeCamera | None, frame: Frame) -> CameraPose | None:
-    """The frame's camera for the tracker: the sequence's intrinsics, placed by the frame's pose when known."""
-    if camera is None:
-        return None
-    return camera.pose(frame.camera_to_world)
 
 
 def _check_finite(frame: Frame, z: np.ndarray, what: str) -> np.ndarray:

@@ -18,6 +18,7 @@ import onnxruntime as ort
 
 from ..descriptors import DescriptorConfig, depth_range
 from ..frames import Frame
+from .estimate import DepthError, DepthEstimate, camera_pose
 
 #: MiDaS preprocessing: RGB/255 normalised with ImageNet statistics.
 _MEAN = np.array([0.485, 0.456, 0.406], np.float32)
@@ -84,8 +85,6 @@ class ModelDepth:
     position = "camera"
 
     def __init__(self, path: Path, reference, config: DescriptorConfig = DescriptorConfig(), input_size: int = 384) -> None:
-        from ..depth import DepthError
-
         self.path = Path(path)
         if not self.path.is_file():
             raise DepthError(f"{self.path}: no such depth model")
@@ -122,8 +121,6 @@ class ModelDepth:
         return cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
 
     def estimate(self, frame: Frame, dets: np.ndarray):
-        from ..depth import DepthError, DepthEstimate
-
         if frame.image is None:
             raise DepthError(f"frame {frame.index}: model depth needs the video frame")
         disp = self.disparity(frame.image)
@@ -142,8 +139,6 @@ class ModelDepth:
 
     def _check_fit(self, frame_index: int) -> None:
         """Refuse a model whose output does not follow depth, once enough frames were fitted."""
-        from ..depth import DepthError
-
         if len(self._explained) >= CHECK_FRAMES or not np.isfinite(self.alignment.explained):
             return
         self._explained.append(self.alignment.explained)
@@ -157,8 +152,6 @@ class ModelDepth:
 
     def _camera(self, frame: Frame):
         """The calibrated camera, else the one the reference's ground-plane fit implies (None until it is ready)."""
-        from ..depth import camera_pose
-
         ref = self.reference
         cam = ref.camera if ref.camera is not None else ref.fit.camera(frame.image.shape[1], frame.image.shape[0])
         return camera_pose(cam, frame)
