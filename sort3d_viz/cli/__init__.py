@@ -1,0 +1,10 @@
+"""The ``sort3d-viz`` command line: one module per command, each parsing its options and calling the library.
+
+``common`` holds the typer app and what the commands share; importing this package registers them.
+"""
+
+from . import bench, evaluate, events, run, sweep, synth, trackers, view  # noqa: F401  (each registers its command)
+from .common import RECORDINGS_DIR, app, fail
+from .run import run_name
+
+__all__ = ["RECORDINGS_DIR", "app", "fail", "run_name"]

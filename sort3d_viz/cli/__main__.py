@@ -1,0 +1,5 @@
+"""``python -m sort3d_viz.cli``."""
+
+from . import app
+
+app()

@@ -1,0 +1,107 @@
+"""What every command shares: the typer app, one-line user errors, settings parsing, progress, signals."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import signal
+import sys
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any, NoReturn
+
+import typer
+
+from tracker import TRACKERS
+
+from ..frames import Frame
+
+
+app = typer.Typer(
+    help="Depth-aware SORT tracking with a Rerun debugger: see why identities are lost.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help text is shown as written: "[[trackers]]" is TOML, not markup
+)
+
+
+RECORDINGS_DIR = Path("recordings")
+
+
+def fail(message: str) -> NoReturn:
+    """A user mistake: one line on stderr, exit code 2, no traceback."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(2)
+
+
+def parse_settings(tracker: str, settings: list[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` pairs typed against the tracker's config fields."""
+    if tracker not in TRACKERS:
+        fail(f"unknown tracker {tracker!r}; choose from {', '.join(TRACKERS)}")
+    fields = {f.name: f for f in dataclasses.fields(TRACKERS[tracker].config)}
+    out: dict[str, Any] = {}
+    for item in settings:
+        name, sep, raw = item.partition("=")
+        if not sep or name not in fields:
+            fail(f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}")
+        default = getattr(TRACKERS[tracker].config(), name)
+        try:
+            if isinstance(default, bool):
+                if raw.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(raw)
+                out[name] = raw.lower() in ("true", "1")
+            else:
+                out[name] = type(default)(raw)
+        except ValueError:
+            fail(f"--set {item!r}: {raw!r} is not a valid {type(default).__name__}")
+    return out
+
+
+def check_writable(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        fail(f"{path}: cannot write here ({exc.strerror or exc})")
+
+
+def progress_bar(label: str, length: int):
+    def wrap(frames: Iterable[Frame]) -> Iterator[Frame]:
+        with typer.progressbar(frames, length=length, label=label, file=sys.stderr) as bar:
+            yield from bar
+
+    return wrap
+
+
+def settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, Any]]:
+    """``--set`` values typed per tracker; a setting goes to every tracker that has it."""
+    out: dict[str, dict[str, Any]] = {t: {} for t in names}
+    ours = [t for t in names if t in TRACKERS]
+    for item in settings:
+        name = item.partition("=")[0]
+        owners = [t for t in ours if name in {f.name for f in dataclasses.fields(TRACKERS[t].config)}]
+        if not owners:
+            if not ours:
+                fail(f"--set {item!r}: the peer trackers run with their own defaults")
+            parse_settings(ours[0], [item])  # fails with the list of valid names
+        for t in owners:
+            out[t].update(parse_settings(t, [item]))
+    return out
+
+
+@contextlib.contextmanager
+
+
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run as Ctrl-C does: the outputs are kept under their interrupted names."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -1,0 +1,156 @@
+"""``sort3d-viz run``: track a source into a recording (and results), one lane per tracker."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from tracker import DEFAULT_TRACKER, TRACKERS
+
+from ..depth import DepthError
+from ..descriptors import DescriptorConfig
+from ..detectors import DetectorError
+from ..errors import SequenceError
+from ..outputs import OutputError
+from ..pipeline import DetectionError, Lane, ResultsWriter, run_lanes
+from ..recording import RecordingFile, RecordingOptions
+from ..peers import PEERS, PeerError
+from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
+from ..sources import DEFAULT_SOURCE, open_sources, source_slug
+from ..synthetic import SCENARIOS
+from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, app, fail
+
+
+@app.command()
+
+
+def run(
+    source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
+    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; and, with the [peers] extra, roboflow's " + ", ".join(PEERS) + "."),
+    detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
+    depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
+    out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
+    results: Path = typer.Option(None, "--results", help="Also write tracks (MOTChallenge rows, KITTI rows for KITTI); a folder when SOURCE holds several sequences."),
+    settings: list[str] = typer.Option([], "--set", help="Tracker setting NAME=VALUE, repeatable (e.g. --set max_age=20)."),
+    seed: int = typer.Option(0, help="Seed of a synthetic scenario (same seed, same scene)."),
+    min_score: float = typer.Option(None, help="Drop detections scoring below this (public detections), or the detector's score threshold."),
+    depth_statistic: str = typer.Option("robust", help="Depth range inside a box from a depth map: robust (central-region percentiles) or minmax (the seed's)."),
+    no_images: bool = typer.Option(False, "--no-images", help="Leave video frames out of the recording."),
+    no_depth: bool = typer.Option(False, "--no-depth", help="Leave depth maps out of the recording."),
+    confidence: float = typer.Option(0.95, help="Probability inside the drawn covariance ellipsoids."),
+) -> None:
+    """Track SOURCE and write a Rerun recording of every association decision.
+
+    Several trackers (``-t sort2d,depth``) run over the same detections into one recording, side by side.
+    """
+    names = [t.strip() for t in tracker.split(",") if t.strip()]
+    for t in names:
+        if t not in lane_names():
+            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}")
+    per_tracker = settings_for(names, settings)
+    if depth_statistic not in ("robust", "minmax"):
+        fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
+    if not 0.0 < confidence < 1.0:
+        fail("--confidence must lie strictly between 0 and 1")
+    try:
+        sources = open_sources(source, seed=seed, min_score=min_score if min_score is not None else float("-inf"))
+    except SequenceError as exc:
+        fail(str(exc))
+    many = len(sources) > 1
+    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
+    with sigterm_as_interrupt():
+        for src in sources:
+            try:  # detector and depth once per source, a tracker per lane
+                sp = plan_source(src, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
+                trackers = {t: lane_tracker(sp, t, per_tracker[t]) for t in names}
+            except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+                fail(str(exc))
+            stem = run_name(src, names, detector, depth, settings, seed)
+            rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
+            _run_one(sp, trackers, rec_path, results, many, options)
+
+
+def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings: list[str], seed: int) -> str:
+    """The default file stem of a run: source, trackers, and detector, depth and settings when not the defaults.
+
+    Runs that differ in any of them get different files; the same run again replaces its own.
+    """
+    parts = [source_slug(src) + (f"-seed{seed}" if src.info.name.startswith("synthetic-") and seed else ""), "+".join(trackers)]
+    if detector != "auto":
+        parts.append("det_" + (Path(detector).stem if detector.endswith(".onnx") else detector))
+    if depth != "auto":
+        parts.append("depth_" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
+    parts += [item.replace("=", "") for item in sorted(settings)]
+    return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
+
+
+def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
+    """One planned source through every lane into one recording (and results files); outputs land only when complete."""
+    src, names = sp.source, list(trackers)
+    slug = source_slug(src)
+    writers: list[ResultsWriter] = []
+    try:
+        for t in names:
+            if results is not None:
+                seq_name = src.info.name if sp.results_format == "mot" else getattr(src, "seq", slug)
+                name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
+                res_path = results / name if (many or len(names) > 1) else results
+                writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera))
+        recording = RecordingFile(rec_path, src.info, names, options, depth_maps=sp.shows_depth_maps)
+    except OutputError as exc:
+        for w in writers:
+            w.close("failed")
+            w.staged.final.unlink(missing_ok=True)  # type: ignore[union-attr]  # nothing was written
+        fail(str(exc))
+    recording.hold()
+    lanes, sinks_of = [], {}
+    for k, t in enumerate(names):
+        sink = recording.sink(t)
+        sinks_of[t] = sink
+        lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else [])))
+    label = "+".join(names)
+    try:
+        summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=progress_bar(f"{src.info.name} / {label}", src.info.length))
+    except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
+        recording.release("failed")
+        typer.echo(f"error: {exc}", err=True)
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        typer.echo(f"kept what was tracked before the error in {kept}; {rec_path} is untouched", err=True)
+        raise typer.Exit(2)
+    except KeyboardInterrupt:
+        recording.release("interrupted")
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
+        raise typer.Exit(130)
+    table = _summary(src.info.name, sp, summaries, sinks_of, recording)
+    recording.release()
+    typer.echo(table)
+    again = " (replaced the earlier one)" if recording.staged.replaced else ""
+    typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}")
+    for w in writers:
+        typer.echo(f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else ""))
+
+
+def _summary(name: str, sp: SourcePlan, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:
+    """The end-of-run table, from each lane's analysis; with several trackers it is also stored in the recording."""
+    from ..events import avoided_switches
+
+    evs = {s.tracker: s.analysis.events for s in summaries}
+    avoided = avoided_switches(evs) if len(summaries) > 1 else {}
+    lines = [f"{name} ({sp.detector_name} detections, {sp.depth.name} depth): {summaries[0].frames} frames", ""]
+    has_truth = summaries[0].id_switches is not None
+    head = "| tracker | tracks |" + (" ID switches | fragmentations | switches the others avoided |" if has_truth else "")
+    lines += [head, "|---|---|" + ("---|---|---|" if has_truth else "")]
+    for s in summaries:
+        row = f"| {s.tracker} | {s.tracks} |"
+        if has_truth:
+            row += f" {s.analysis.id_switches} | {s.analysis.fragmentations} | {len(avoided.get(s.tracker, [])) if len(summaries) > 1 else '–'} |"
+        lines.append(row)
+    table = "\n".join(lines)
+    if len(summaries) > 1:
+        for t, marks in avoided.items():
+            sinks_of[t].mark_avoided(marks)
+        recording.log_summary(table)
+    return table

@@ -1,0 +1,53 @@
+"""``sort3d-viz sweep``: a grid of settings, locally or on a Dask cluster."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..depth import DepthError
+from ..detectors import DetectorError
+from ..errors import SequenceError
+from ..runner import PlanError
+from .common import check_writable, app, fail
+
+
+@app.command()
+
+
+def sweep(
+    grid: Path = typer.Argument(..., help="TOML grid: sources = [...] and [[trackers]] tables whose list values are swept."),
+    out: Path = typer.Option(Path("sweep"), "--out", "-o", help="Folder for sweep.md, sweep.csv and the results files."),
+    workers: int = typer.Option(1, help="Local worker processes."),
+    cluster: str = typer.Option(None, help="Address of an existing Dask distributed scheduler (e.g. tcp://10.0.0.5:8786)."),
+    record: bool = typer.Option(False, "--record", help="Also write one recording per run, OUT/recordings/<setting>/<sequence>.rrd (a folder the workers share, on a cluster)."),
+) -> None:
+    """Run sequences x tracker settings, locally or on a Dask cluster, into one metrics table."""
+    import time
+
+    from ..bench import write_tables
+    from ..sweep import SweepError, load_grid, run_sweep
+
+    if not grid.is_file():
+        fail(f"{grid}: no such grid file")
+    if workers < 1:
+        fail("--workers must be at least 1")
+    try:
+        g = load_grid(grid)
+    except SweepError as exc:
+        fail(str(exc))
+    check_writable(out / "sweep.md")
+    start = time.perf_counter()
+    try:
+        result = run_sweep(g, out, workers, cluster, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True), record=record)
+    except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
+        fail(str(exc))
+    md, csv_path = write_tables(result, g.variants, out)
+    md = md.rename(out / "sweep.md")
+    csv_path = csv_path.rename(out / "sweep.csv")
+    typer.echo(md.read_text())
+    where = f"cluster {cluster}" if cluster else f"{workers} local process{'es' if workers > 1 else ''}"
+    typer.echo(f"{len(g.variants)} settings on {where} in {time.perf_counter() - start:.1f} s; tables: {md}, {csv_path}")
+    if record:
+        typer.echo(f"recordings: {out / 'recordings'} (one per run)")

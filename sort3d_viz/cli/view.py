@@ -1,0 +1,54 @@
+"""``sort3d-viz view``: open a recording in the native or the web viewer."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import typer
+
+from .common import sigterm_as_interrupt, app, fail
+
+
+@app.command()
+
+
+def view(
+    recording: Path = typer.Argument(..., help="A .rrd file written by sort3d-viz run."),
+    web: bool = typer.Option(False, "--web", help="Serve the bundled web viewer on localhost instead of opening a window."),
+    port: int = typer.Option(0, help="Web viewer port (with --web); 0 picks a free one."),
+) -> None:
+    """Open a recording in the Rerun viewer, on the frame timeline at its first frame."""
+    from ..recording.readback import lane_facts
+    from ..viewer import free_port, web_viewer_link
+
+    if not recording.is_file():
+        fail(f"{recording}: no such recording")
+    try:
+        facts = lane_facts(recording)
+    except Exception as exc:  # the reader raises various errors for non-rrd files
+        fail(f"{recording}: not a readable Rerun recording ({exc})")
+    first = min((f.get("first_frame", 1) for f in facts.values()), default=1)
+    cmd = [sys.executable, "-m", "rerun", str(recording)]
+    if web:
+        web_port, grpc_port = port or free_port(), free_port()
+        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+        typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
+        typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
+    # Its own process group, so that stopping this command stops the viewer binary it starts as well.
+    viewer = subprocess.Popen(cmd, stderr=subprocess.DEVNULL if web else None, start_new_session=True)
+    code = 0
+    try:
+        with sigterm_as_interrupt():
+            code = viewer.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(viewer.pid, signal.SIGTERM)  # no server left behind
+        viewer.wait()
+    raise typer.Exit(code)
