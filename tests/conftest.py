@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -13,8 +14,14 @@ SHARED = ROOT.parent / "shared"
 
 
 def shared_path(*parts: str) -> Path:
-    """A path under ../shared, or skip the test with the reason when it is absent."""
+    """A path under ../shared, or skip the test with the reason when it is absent (tests use the ``shared`` fixture)."""
     p = SHARED.joinpath(*parts)
     if not p.exists():
         pytest.skip(f"{p} not present (the shared data folder is only on development and CI machines)")
     return p
+
+
+@pytest.fixture
+def shared() -> Callable[..., Path]:
+    """``shared("data", "MOT15", ...)``: a path under ../shared, or the test is skipped with the reason."""
+    return shared_path

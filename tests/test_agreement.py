@@ -12,8 +12,6 @@ from sort3d_viz.cli import app
 from sort3d_viz.motchallenge import write_sequence
 from sort3d_viz.synthetic import SyntheticSource
 
-from .conftest import shared_path
-
 runner = CliRunner()
 
 
@@ -30,8 +28,8 @@ def _three_counts(seq, tracker, tmp_path):
 
 
 @pytest.mark.parametrize("tracker", ["sort2d", "depth"])
-def test_summary_events_and_eval_agree_on_pets09(tracker, tmp_path):
-    seq = shared_path("data", "MOT15", "train", "PETS09-S2L1")
+def test_summary_events_and_eval_agree_on_pets09(tracker, tmp_path, shared):
+    seq = shared("data", "MOT15", "train", "PETS09-S2L1")
     summary, listed, trackeval = _three_counts(seq, tracker, tmp_path)
     assert summary == listed == trackeval and trackeval[0] > 10
 

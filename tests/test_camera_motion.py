@@ -15,8 +15,6 @@ from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.runner import plan
 from sort3d_viz.synthetic import SyntheticSource
 
-from .conftest import shared_path
-
 runner = CliRunner()
 CAM_PARA = """RotationMatrices
 0.13917 -0.99027 0.00000
@@ -162,8 +160,8 @@ def test_a_moving_camera_is_drawn_where_it_stands_with_its_path(panning, tmp_pat
     assert f"/{L.CAMERA_PATH}" in entity_paths(out)
 
 
-def test_kitti_poses_put_tracks_in_a_world_that_stays_put():
-    root = shared_path("data", "KITTI", "tracking", "training")
+def test_kitti_poses_put_tracks_in_a_world_that_stays_put(shared):
+    root = shared("data", "KITTI", "tracking", "training")
     seq = KittiSequence(root, "0013")
     assert seq.info.camera_moves
     frames = list(seq.frames())

@@ -10,7 +10,6 @@ from sort3d_viz.detectors import NANODET_PATH, DetectorError, NanoDetDetector, Y
 from sort3d_viz.motchallenge import read_rows  # noqa: E402
 from tracker.costs import iou_2d  # noqa: E402
 
-from .conftest import shared_path  # noqa: E402
 from .onnx_graphs import yolov8_like  # noqa: E402
 
 
@@ -48,15 +47,15 @@ def test_nms_keeps_the_best_of_overlapping_boxes():
     assert nms(boxes, np.array([0.5, 0.9, 0.3]), 0.5).tolist() == [1, 2]
 
 
-def test_shipped_nanodet_equals_the_reference_conversion():
-    reference = shared_path("models", "human_nanodet.onnx")
-    frame = cv2.imread(str(shared_path("data", "MOT15", "train", "PETS09-S2L1", "img1", "000100.jpg")))[:, :, ::-1].copy()
+def test_shipped_nanodet_equals_the_reference_conversion(shared):
+    reference = shared("models", "human_nanodet.onnx")
+    frame = cv2.imread(str(shared("data", "MOT15", "train", "PETS09-S2L1", "img1", "000100.jpg")))[:, :, ::-1].copy()
     ours, theirs = NanoDetDetector(NANODET_PATH), NanoDetDetector(reference)
     np.testing.assert_array_equal(ours.detect(frame), theirs.detect(frame))
 
 
-def test_shipped_nanodet_finds_the_people_of_a_real_frame():
-    seq = shared_path("data", "MOT15", "train", "PETS09-S2L1")
+def test_shipped_nanodet_finds_the_people_of_a_real_frame(shared):
+    seq = shared("data", "MOT15", "train", "PETS09-S2L1")
     frame = cv2.imread(str(seq / "img1" / "000100.jpg"))[:, :, ::-1].copy()
     out = NanoDetDetector().detect(frame)
     gt = read_rows(seq / "gt" / "gt.txt", 6)

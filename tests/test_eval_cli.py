@@ -7,14 +7,12 @@ from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
 
-from .conftest import shared_path
-
 runner = CliRunner()
 
 
-def test_eval_prints_the_official_scores_as_json_and_csv():
-    gt = shared_path("data", "MOT17", "train")
-    res = shared_path("data", "MOT17", "trackers", "MoTT", "data")
+def test_eval_prints_the_official_scores_as_json_and_csv(shared):
+    gt = shared("data", "MOT17", "train")
+    res = shared("data", "MOT17", "trackers", "MoTT", "data")
     r = runner.invoke(app, ["eval", str(gt), str(res), "--json"])
     assert r.exit_code == 0, r.output
     scores = json.loads(r.output)["MoTT"]
@@ -24,8 +22,8 @@ def test_eval_prints_the_official_scores_as_json_and_csv():
     assert {row["sequence"] for row in rows} >= {"MOT17-04-FRCNN", "COMBINED_SEQ"}
 
 
-def test_kitti_ground_truth_scored_as_results_is_perfect_in_2d_and_3d(tmp_path):
-    root = shared_path("data", "KITTI", "tracking", "training")
+def test_kitti_ground_truth_scored_as_results_is_perfect_in_2d_and_3d(tmp_path, shared):
+    root = shared("data", "KITTI", "tracking", "training")
     res = tmp_path / "labels"
     res.mkdir()
     (res / "0001.txt").write_text((root / "label_02" / "0001.txt").read_text())

@@ -12,16 +12,14 @@ from sort3d_viz.pipeline import ResultsWriter, run_tracker  # noqa: E402
 from sort3d_viz.synthetic import SyntheticSource  # noqa: E402
 from tracker import make_tracker  # noqa: E402
 
-from .conftest import shared_path  # noqa: E402
-
 from .sinks import CallSink
 
 _CSV_KEYS = {"HOTA": "HOTA___AUC", "DetA": "DetA___AUC", "AssA": "AssA___AUC", "LocA": "LocA___AUC", "MOTA": "MOTA", "MOTP": "MOTP", "IDF1": "IDF1"}
 
 
-def test_reproduces_the_official_trackeval_scores_of_a_third_party_tracker():
-    gt_root = shared_path("data", "MOT17", "train")
-    tracker_dir = shared_path("data", "MOT17", "trackers", "MoTT")
+def test_reproduces_the_official_trackeval_scores_of_a_third_party_tracker(shared):
+    gt_root = shared("data", "MOT17", "train")
+    tracker_dir = shared("data", "MOT17", "trackers", "MoTT")
     seqs = {p.name: seq_length(p) for p in sorted(gt_root.iterdir()) if p.is_dir()}
     scores = evaluate(gt_root, seqs, {"MoTT": {s: tracker_dir / "data" / f"{s}.txt" for s in seqs}})["MoTT"]
     with open(tracker_dir / "trackeval_pedestrian_detailed.csv") as fh:

@@ -13,8 +13,6 @@ from sort3d_viz.pipeline import ResultsWriter, run_tracker
 from sort3d_viz.runner import plan
 from sort3d_viz.synthetic import SyntheticSource
 
-from .conftest import shared_path
-
 from .sinks import CallSink
 
 runner = CliRunner()
@@ -62,9 +60,9 @@ def _hota(folder, tracker, tmp_path, depth="auto"):
 
 
 @needs_peers
-def test_with_a_calibrated_camera_the_default_beats_its_2d_twin_and_bytetrack(tmp_path):
+def test_with_a_calibrated_camera_the_default_beats_its_2d_twin_and_bytetrack(tmp_path, shared):
     """MOT17-09 with YOLOX detections and UCMCTrack's camera: metres help, on the same detections."""
-    folder = shared_path("data", "MOT17", "yolox", "MOT17-09")
+    folder = shared("data", "MOT17", "yolox", "MOT17-09")
     ours = _hota(folder, "depth", tmp_path)
     assert ours > _hota(folder, "depth", tmp_path, depth="none") + 1.0
     assert ours > _hota(folder, "rf-bytetrack", tmp_path)

@@ -15,7 +15,6 @@ from sort3d_viz.motchallenge import MOTSequence
 from sort3d_viz.synthetic import SyntheticSource
 from tracker import assignment, make_tracker
 
-from .conftest import shared_path
 from .walkers import crossing_boxes
 
 
@@ -49,8 +48,8 @@ def test_sort2d_equals_the_per_track_loop_on_a_synthetic_crowd(solver):
 
 
 @pytest.mark.parametrize("seq", ["PETS09-S2L1", "TUD-Campus", "TUD-Stadtmitte", "ETH-Sunnyday", "ETH-Pedcross2", "ADL-Rundle-6", "KITTI-13"])
-def test_sort2d_equals_the_original_on_mot15_ids_included(seq, solver):
-    folder = shared_path("data", "MOT15", "train", seq)
+def test_sort2d_equals_the_original_on_mot15_ids_included(seq, solver, shared):
+    folder = shared("data", "MOT15", "train", seq)
     src = MOTSequence(folder)
     dets = [f.detections for f in src.frames()]
     # The original SORT runs frames 1..last frame with a detection.

@@ -13,8 +13,6 @@ from sort3d_viz.recording.readback import component_by_frame, component_rows
 from sort3d_viz.synthetic import SyntheticSource
 from sort3d_viz.video import VideoSource
 
-from .conftest import shared_path
-
 runner = CliRunner()
 
 
@@ -152,8 +150,8 @@ def test_one_unreadable_video_frame_is_a_warning_and_a_gap(tmp_path):
     assert warnings == [f"frame 6: {video}: frame 6 unreadable, skipped"]
 
 
-def test_kitti_sequence_runs_with_its_own_depth_and_writes_kitti_rows(tmp_path):
-    det = shared_path("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0001.txt")
+def test_kitti_sequence_runs_with_its_own_depth_and_writes_kitti_rows(tmp_path, shared):
+    det = shared("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0001.txt")
     r = runner.invoke(app, ["run", str(det), "-o", str(tmp_path / "k.rrd"), "--results", str(tmp_path / "k.txt")])
     assert r.exit_code == 0, r.output
     assert "detections depth" in r.output

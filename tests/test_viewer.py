@@ -51,10 +51,8 @@ def test_views_open_without_reports(viewer, tmp_path, trackers):
     assert errors == []
 
 
-def test_a_run_without_depth_maps_has_no_empty_depth_view(viewer, tmp_path):
-    from .conftest import shared_path
-
-    det = shared_path("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0001.txt")
+def test_a_run_without_depth_maps_has_no_empty_depth_view(viewer, tmp_path, shared):
+    det = shared("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0001.txt")
     out = tmp_path / "k.rrd"
     assert CliRunner().invoke(app, ["run", str(det), "-o", str(out)]).exit_code == 0
     viewer.open(str(out))
