@@ -45,7 +45,7 @@ from . import costs
 from .assignment import gated_assignment
 from .lifecycle import LifecycleConfig
 from .motion import acceleration_block, constant_velocity
-from .record import StageRecord
+from .record import StageRecord, stage_record
 from .boxes import with_depth
 from .tracker import Association, Measurement, Predicted
 from .view import CameraPose, View
@@ -480,8 +480,7 @@ class DepthModel:
             contested.append((allowed.sum(axis=0)[a.det_cols] > 1) | (allowed.sum(axis=1)[a.track_rows] > 1))
             matched = cost[a.track_rows, a.det_cols]
             stage_of.append(np.full(len(r), len(stages), np.int64))
-            stages.append(StageRecord(name, label, pred.ids[rows], cols, cost, allowed, self._gate(iou_threshold, metric_min_iou),
-                                      pred.ids[r], k, matched))
+            stages.append(stage_record(name, label, self._gate(iou_threshold, metric_min_iou), pred.ids[rows], cols, cost, allowed, a.track_rows, a.det_cols))
             rows_out.append(r)
             cols_out.append(k)
             costs_out.append(matched)

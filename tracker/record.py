@@ -26,6 +26,18 @@ class StageRecord:
     matched_costs: np.ndarray  #: (K,)
 
 
+def stage_record(
+    name: str, cost_label: str, gate: str, track_ids: np.ndarray, det_indices: np.ndarray,
+    cost: np.ndarray, allowed: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+) -> StageRecord:
+    """The one way a stage is recorded: its matrix over ``track_ids`` x ``det_indices`` and the pairs
+    chosen, given as ``rows`` and ``cols`` positions in that matrix."""
+    return StageRecord(
+        name=name, cost_label=cost_label, track_ids=track_ids, det_indices=det_indices, cost=cost, allowed=allowed,
+        gate=gate, matched_track_ids=track_ids[rows], matched_det_indices=det_indices[cols], matched_costs=cost[rows, cols],
+    )
+
+
 @dataclass(frozen=True)
 class Death:
     """A track removed this frame and why (``"max_age"``, ``"tentative_miss"``, ``"invalid_prediction"``)."""

@@ -17,7 +17,7 @@ from .assignment import gated_assignment
 from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
-from .record import StageRecord
+from .record import stage_record
 from .boxes import area_aspect_to_box, with_depth
 from .sort2d import iou_box_stage
 from .tracker import Association, Measurement, Predicted
@@ -134,17 +134,5 @@ class Euclid3DModel(_SeedModel):
         dist = costs.euclidean(centres, meas.z)
         allowed = dist <= self.config.max_distance
         a = gated_assignment(dist, allowed)
-        matched = dist[a.track_rows, a.det_cols]
-        stage = StageRecord(
-            name="euclidean",
-            cost_label="centroid distance",
-            track_ids=pred.ids,
-            det_indices=np.arange(len(dets)),
-            cost=dist,
-            allowed=allowed,
-            gate=f"distance <= {self.config.max_distance:g}",
-            matched_track_ids=pred.ids[a.track_rows],
-            matched_det_indices=a.det_cols,
-            matched_costs=matched,
-        )
-        return Association((stage,), a.track_rows, a.det_cols, matched, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
+        stage = stage_record("euclidean", "centroid distance", f"distance <= {self.config.max_distance:g}", pred.ids, np.arange(len(dets)), dist, allowed, a.track_rows, a.det_cols)
+        return Association.single(stage, a)

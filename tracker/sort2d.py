@@ -16,7 +16,7 @@ from .boxes import area_aspect_to_box, box_to_area_aspect
 from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
-from .record import StageRecord
+from .record import stage_record
 from .tracker import Association, Measurement, Predicted
 
 
@@ -43,20 +43,8 @@ def iou_stage(
 def _stage_record(
     pred: Predicted, dets: np.ndarray, a: Assignment, cost: np.ndarray, allowed: np.ndarray, threshold: float, label: str
 ) -> Association:
-    matched_costs = cost[a.track_rows, a.det_cols]
-    stage = StageRecord(
-        name="iou",
-        cost_label=f"1 - {label}",
-        track_ids=pred.ids,
-        det_indices=np.arange(len(dets)),
-        cost=cost,
-        allowed=allowed,
-        gate=f"{label} >= {threshold:g}",
-        matched_track_ids=pred.ids[a.track_rows],
-        matched_det_indices=a.det_cols,
-        matched_costs=matched_costs,
-    )
-    return Association((stage,), a.track_rows, a.det_cols, matched_costs, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
+    stage = stage_record("iou", f"1 - {label}", f"{label} >= {threshold:g}", pred.ids, np.arange(len(dets)), cost, allowed, a.track_rows, a.det_cols)
+    return Association.single(stage, a)
 
 
 def iou_box_stage(pred: Predicted, dets: np.ndarray, threshold: float, volume: bool) -> Association:

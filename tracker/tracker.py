@@ -15,6 +15,7 @@ import numpy as np
 from . import kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
+from .assignment import Assignment
 from .record import Death, StageRecord, StepRecord
 from .view import NO_VIEW, View
 
@@ -66,6 +67,12 @@ class Association:
     diagnostics: dict[str, float] | None = None
     #: per match, whether another track could have had that detection (None: unknown, treat as yes)
     contested: np.ndarray | None = None
+
+    @classmethod
+    def single(cls, stage: StageRecord, a: Assignment) -> Association:
+        """A one-stage association (SORT and the seed variants): that stage's pairs and leftovers."""
+        matched = stage.cost[a.track_rows, a.det_cols]
+        return cls((stage,), a.track_rows, a.det_cols, matched, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
 
 
 class TrackModel(Protocol):
