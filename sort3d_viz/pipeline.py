@@ -101,11 +101,15 @@ class RunSummary:
     tracker: str
     frames: int
     tracks: int
-    id_switches: int | None
     completed: bool
-    timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES)
     #: the lane's analysis against ground truth: its events, switches and fragmentations
-    analysis: EventDetector | None = None
+    analysis: EventDetector
+    timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES)
+
+    @property
+    def id_switches(self) -> int | None:
+        """ID switches of the lane (TrackEval's IDSW), None without ground truth."""
+        return self.analysis.id_switches
 
     def ms_per_frame(self, stage: str) -> float:
         return 1000.0 * self.timings.get(stage, 0.0) / max(self.frames, 1)
@@ -228,7 +232,6 @@ def run_lanes(
             tracker=lane.tracker.name,
             frames=frames,
             tracks=len(ids[k]),
-            id_switches=analyses[k].id_switches,
             completed=completed,
             timings={**timings[k], **shared},
             analysis=analyses[k],

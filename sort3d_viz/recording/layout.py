@@ -53,6 +53,7 @@ SERIES_COLOURS = {
     "id_switch": (255, 40, 40), "fragmentation": (200, 80, 255), "lost": (255, 160, 0),
     "recovered": (60, 220, 90), "occlusion": (120, 160, 255),
 }
+#: marker colours, most telling event first (that order names a person's marker when several are on screen)
 MARKER_COLOURS = {k: SERIES_COLOURS[k] for k in ("id_switch", "lost", "recovered", "occlusion")}
 
 #: Events log columns: the frame and the whole line (entity path, level and the time column hidden).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..events import Event
+from . import layout as L
 
 
 def why_markdown(events: list[Event], now: int) -> str:
@@ -16,8 +17,19 @@ def why_markdown(events: list[Event], now: int) -> str:
     return "\n".join(lines)
 
 
-#: which event kind names a person's marker when several are on screen
-_MARKER_ORDER = ("id_switch", "lost", "recovered", "occlusion")
+def person_marks(events: list[Event]) -> list[tuple[Event, str]]:
+    """One marker per person: named by their most telling event on screen (the order of
+    ``layout.MARKER_COLOURS``, newest first among equals), ``+k`` when k other kinds happened too."""
+    order = list(L.MARKER_COLOURS)
+    by_gt: dict[int, list[Event]] = {}
+    for e in events:
+        by_gt.setdefault(e.gt_id, []).append(e)
+    marks = []
+    for es in by_gt.values():
+        top = min(es, key=lambda e: (order.index(e.kind), -e.frame))
+        more = len({e.kind for e in es}) - 1
+        marks.append((top, f"{top.kind.replace('_', ' ')} gt {top.gt_id}" + (f" +{more}" if more else "")))
+    return marks
 
 
 def label_positions(points: np.ndarray, labels: list[str], image_width: float) -> np.ndarray:

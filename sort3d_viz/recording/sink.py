@@ -20,7 +20,7 @@ from .cost_table import cost_markdown
 from .depth_image import depth_millimetres
 from .file import RecordingFile, RecordingOptions
 from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes, in_front_of_camera
-from .markers import _MARKER_ORDER, label_positions, why_markdown
+from .markers import label_positions, person_marks, why_markdown
 from .palette import track_colour
 from .trails import rows_of, trails
 
@@ -334,14 +334,7 @@ class RecordingSink:
     def _log_markers(self, now: int) -> None:
         """One marker per person above the head, naming every event of theirs on screen, labels kept apart."""
         fade = self.options.marker_frames
-        by_gt: dict[int, list[Event]] = {}
-        for e in self._markers:
-            by_gt.setdefault(e.gt_id, []).append(e)
-        marks = []
-        for es in by_gt.values():
-            top = min(es, key=lambda e: (_MARKER_ORDER.index(e.kind), -e.frame))  # the most telling event names the marker
-            more = len({e.kind for e in es}) - 1
-            marks.append((top, f"{top.kind.replace('_', ' ')} gt {top.gt_id}" + (f" +{more}" if more else "")))
+        marks = person_marks(self._markers)
         colours = np.array(
             [(*L.MARKER_COLOURS.get(e.kind, (255, 255, 255)), int(255 * (1 - (now - e.frame) / fade))) for e, _ in marks], np.uint8
         ).reshape(-1, 4)
