@@ -45,9 +45,9 @@ from . import costs
 from .assignment import gated_assignment
 from .lifecycle import LifecycleConfig
 from .motion import acceleration_block, constant_velocity
-from .record import StageRecord, stage_record
+from .record import stage_record
 from .boxes import with_depth
-from .tracker import Association, Measurement, Predicted
+from .tracker import Association, Measurement, Predicted, StageMatch
 from .view import CameraPose, View
 
 Position = Literal["ground", "camera"]
@@ -459,54 +459,49 @@ class DepthModel:
             scale = min(max(scale * (min(v, 50.0) / expected) ** rate, 1.0), top)
         self.noise_scale = scale
 
+    def _match_stage(self, name: str, pred: Predicted, dets: np.ndarray, meas: Measurement, rows: np.ndarray,
+                     cols: np.ndarray, iou_threshold: float, boxes: np.ndarray | None = None,
+                     metric_min_iou: float | None = None) -> StageMatch:
+        """One stage of the cascade: tracks ``rows`` against detections ``cols``, gated and solved."""
+        cost, allowed = self._costs(pred, rows, dets, meas, cols, iou_threshold, boxes, metric_min_iou)
+        a = gated_assignment(cost, allowed)
+        contested = (allowed.sum(axis=0)[a.det_cols] > 1) | (allowed.sum(axis=1)[a.track_rows] > 1)
+        record = stage_record(name, self._label(), self._gate(iou_threshold, metric_min_iou), pred.ids[rows], cols,
+                              cost, allowed, a.track_rows, a.det_cols)
+        return StageMatch(record, rows[a.track_rows], cols[a.det_cols], contested)
+
     def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association:
+        """ByteTrack's cascade (see the module docstring): each stage takes what the earlier ones left."""
         c = self.config
         n, m = len(pred.ids), len(dets)
-        label = self._label()
         score = dets[:, 6]
         high = score >= c.high_score
         low = (score >= c.low_score) & ~high
-        free = np.ones(m, dtype=bool)
-        taken = np.zeros(n, dtype=bool)
-        stages: list[StageRecord] = []
-        rows_out, cols_out, costs_out, stage_of, contested = [], [], [], [], []
 
-        def stage(name: str, rows: np.ndarray, cols: np.ndarray, iou_threshold: float, boxes: np.ndarray | None = None,
-                  metric_min_iou: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-            cost, allowed = self._costs(pred, rows, dets, meas, cols, iou_threshold, boxes, metric_min_iou)
-            a = gated_assignment(cost, allowed)
-            r, k = rows[a.track_rows], cols[a.det_cols]
-            # Another track was in the gate of the same detection, or this track had another detection in its gate.
-            contested.append((allowed.sum(axis=0)[a.det_cols] > 1) | (allowed.sum(axis=1)[a.track_rows] > 1))
-            matched = cost[a.track_rows, a.det_cols]
-            stage_of.append(np.full(len(r), len(stages), np.int64))
-            stages.append(stage_record(name, label, self._gate(iou_threshold, metric_min_iou), pred.ids[rows], cols, cost, allowed, a.track_rows, a.det_cols))
-            rows_out.append(r)
-            cols_out.append(k)
-            costs_out.append(matched)
-            free[k] = False
-            taken[r] = True
-            return r, k
+        first = self._match_stage("confirmed", pred, dets, meas, np.flatnonzero(pred.confirmed), np.flatnonzero(high), c.iou_threshold)
+        if len(first.track_rows):
+            r, k = first.track_rows, first.det_cols
+            self._adapt_noise(pred, r, meas, k, costs.iou_2d_pairs(pred.boxes[r][:, [0, 1, 3, 4]], dets[k][:, [0, 1, 3, 4]]))
+        done = [first]
 
-        r, k = stage("confirmed", np.flatnonzero(pred.confirmed), np.flatnonzero(high), c.iou_threshold)
-        if len(r):
-            iou = costs.iou_2d_pairs(pred.boxes[r][:, [0, 1, 3, 4]], dets[k][:, [0, 1, 3, 4]])
-            self._adapt_noise(pred, r, meas, k, iou)
-        recent = pred.confirmed & ~taken & (pred.time_since_update <= 1)
-        stage("low score", np.flatnonzero(recent), np.flatnonzero(low & free), c.low_score_iou_threshold)
+        free_tracks, free_dets = StageMatch.left_over(n, m, done)
+        recent = pred.confirmed & free_tracks & (pred.time_since_update <= 1)
+        done.append(self._match_stage("low score", pred, dets, meas, np.flatnonzero(recent), np.flatnonzero(low & free_dets),
+                                      c.low_score_iou_threshold))
         if c.recovery_iou_threshold is not None and pred.last_boxes is not None:
-            lost = pred.confirmed & ~taken & (pred.time_since_update > 1)
-            stage("last seen", np.flatnonzero(lost), np.flatnonzero(high & free), c.recovery_iou_threshold, pred.last_boxes,
-                  c.recovery_metric_min_iou)
-        stage("tentative", np.flatnonzero(~pred.confirmed), np.flatnonzero(high & free), c.tentative_iou_threshold)
-        unmatched = np.flatnonzero(free & (score >= c.low_score))
-        births = np.flatnonzero(free & (score >= c.birth_score))
-        return Association(
-            tuple(stages), np.concatenate(rows_out), np.concatenate(cols_out), np.concatenate(costs_out),
-            np.concatenate(stage_of), unmatched, births=births, contested=np.concatenate(contested),
+            free_tracks, free_dets = StageMatch.left_over(n, m, done)
+            lost = pred.confirmed & free_tracks & (pred.time_since_update > 1)
+            done.append(self._match_stage("last seen", pred, dets, meas, np.flatnonzero(lost), np.flatnonzero(high & free_dets),
+                                          c.recovery_iou_threshold, pred.last_boxes, c.recovery_metric_min_iou))
+        _, free_dets = StageMatch.left_over(n, m, done)
+        done.append(self._match_stage("tentative", pred, dets, meas, np.flatnonzero(~pred.confirmed), np.flatnonzero(high & free_dets),
+                                      c.tentative_iou_threshold))
+
+        _, free_dets = StageMatch.left_over(n, m, done)
+        return Association.cascade(
+            done, np.flatnonzero(free_dets & (score >= c.low_score)), births=np.flatnonzero(free_dets & (score >= c.birth_score)),
             diagnostics={"motion_noise_scale": self.noise_scale} if self.metric_dim else None,
         )
-
 
 
 def _located(P: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ Each ``step`` returns a ``StepRecord``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, Sequence
 
 import numpy as np
 
@@ -73,6 +73,39 @@ class Association:
         """A one-stage association (SORT and the seed variants): that stage's pairs and leftovers."""
         matched = stage.cost[a.track_rows, a.det_cols]
         return cls((stage,), a.track_rows, a.det_cols, matched, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
+
+    @classmethod
+    def cascade(cls, matches: Sequence[StageMatch], unmatched_dets: np.ndarray, births: np.ndarray | None = None,
+                diagnostics: dict[str, float] | None = None) -> Association:
+        """Several stages run one after another, each on what the earlier ones left (the depth tracker)."""
+        return cls(
+            tuple(s.record for s in matches),
+            np.concatenate([s.track_rows for s in matches]), np.concatenate([s.det_cols for s in matches]),
+            np.concatenate([s.record.matched_costs for s in matches]),
+            np.concatenate([np.full(len(s.track_rows), i, np.int64) for i, s in enumerate(matches)]),
+            unmatched_dets, births=births, diagnostics=diagnostics,
+            contested=np.concatenate([s.contested for s in matches]),
+        )
+
+
+@dataclass(frozen=True)
+class StageMatch:
+    """What one stage of a cascade decided: its record and its pairs as rows of ``Predicted`` and detection columns."""
+
+    record: StageRecord
+    track_rows: np.ndarray
+    det_cols: np.ndarray
+    #: per pair, whether another track had that detection in its gate, or this track another detection
+    contested: np.ndarray
+
+    @staticmethod
+    def left_over(n_tracks: int, n_dets: int, done: Sequence[StageMatch]) -> tuple[np.ndarray, np.ndarray]:
+        """Which tracks and which detections no stage in ``done`` has matched yet, as boolean masks."""
+        free_tracks, free_dets = np.ones(n_tracks, dtype=bool), np.ones(n_dets, dtype=bool)
+        for s in done:
+            free_tracks[s.track_rows] = False
+            free_dets[s.det_cols] = False
+        return free_tracks, free_dets
 
 
 class TrackModel(Protocol):
