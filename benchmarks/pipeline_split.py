@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 
 from benchmarks.common import machine_line
-from sort3d_viz.motchallenge import MOTSequence
+from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.pipeline import STAGES, run_tracker
 from sort3d_viz.recording import RecordingSink
 from sort3d_viz.runner import plan

@@ -17,7 +17,7 @@ from benchmarks.common import machine_line
 from sort3d_viz.depth import MapDepth
 from sort3d_viz.descriptors import build_descriptors
 from sort3d_viz.recording import RecordingOptions, RecordingSink
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import make_tracker
 
 

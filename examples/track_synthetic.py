@@ -11,7 +11,7 @@ from pathlib import Path
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingSink
 from sort3d_viz.runner import plan
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 
 scenario = sys.argv[1] if len(sys.argv) > 1 else "crossing"
 for name in ("sort2d", "depth"):

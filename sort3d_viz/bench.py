@@ -25,12 +25,12 @@ import numpy as np
 from tracker import TRACKERS
 
 from .evaluation import evaluate, evaluate_kitti
-from .frames import Source
-from .kitti import KittiSequence
-from .motchallenge import MOTSequence, gt_layout, write_sequence
+from .sources.frames import Source
+from .sources.kitti import KittiSequence
+from .sources.motchallenge import MOTSequence, gt_layout, write_sequence
 from .pipeline import ResultsWriter, RunSummary, run_tracker
 from .runner import plan
-from .synthetic import SyntheticSource
+from .sources.synthetic import SyntheticSource
 
 METRICS = ("HOTA", "MOTA", "IDF1", "IDSW")
 

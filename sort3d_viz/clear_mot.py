@@ -23,6 +23,21 @@ from tracker.costs import iou_2d
 _EPS = np.finfo(float).eps
 
 
+def distractor_tracks(track_boxes: np.ndarray, annotated_boxes: np.ndarray, distractor: np.ndarray, threshold: float = 0.5) -> np.ndarray:
+    """Which tracked boxes TrackEval's MOT17 preprocessing removes: those its IoU matching (Hungarian,
+    IoU >= ``threshold``) pairs with an annotated distractor (a static person, a reflection, ...)."""
+    drop = np.zeros(len(track_boxes), bool)
+    if not len(track_boxes) or not len(annotated_boxes) or not np.any(distractor):
+        return drop
+    score = iou_2d(np.asarray(annotated_boxes, float).reshape(-1, 4), np.asarray(track_boxes, float).reshape(-1, 4))
+    score[score < threshold - _EPS] = 0.0
+    rows, cols = linear_sum_assignment(-score)
+    ok = score[rows, cols] > _EPS
+    rows, cols = rows[ok], cols[ok]
+    drop[cols[np.asarray(distractor, bool)[rows]]] = True
+    return drop
+
+
 @dataclass(frozen=True)
 class IdSwitch:
     frame: int

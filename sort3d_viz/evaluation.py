@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .sources.results import ResultsError, read_results
+
 #: Scores reported per sequence (TrackEval's names; HOTA-family values are percentages here).
 SCORES = ("HOTA", "DetA", "AssA", "LocA", "MOTA", "MOTP", "IDF1", "IDSW", "MT", "ML", "Frag")
 
@@ -48,42 +50,12 @@ def _run(te, dataset) -> dict:
 
 
 def check_results_file(path: Path, length: int, kitti: bool = False) -> None:
-    """Raise EvaluationError naming the file and line of the first row TrackEval would choke on.
-
-    MOTChallenge rows: ``frame,id,x,y,w,h,score,...`` numbers, frames 1..length; KITTI rows:
-    ``frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry [score]``, frames 0..length-1.
-    An id (other than KITTI's -1 of DontCare regions) may appear once per frame.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise EvaluationError(f"{path}: results file not found")
+    """Raise EvaluationError naming the file and line of the first row TrackEval would choke on
+    (the rules are ``sources.results.read_results``'s, the reader results lanes use too)."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise EvaluationError(f"{path}: not a readable text file ({getattr(exc, 'strerror', None) or exc})") from None
-    first, fields = (0, 17) if kitti else (1, 6)
-    kind = "KITTI tracking row (frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry)" if kitti else "MOTChallenge row (frame,id,x,y,w,h,score,...)"
-    seen: set[tuple[int, int]] = set()
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        parts = line.split() if kitti else line.split(",")
-        numbers = [parts[0], parts[1], *parts[3:]] if kitti else parts
-        try:
-            values = [float(x) for x in numbers]
-        except ValueError:
-            values = []
-        where = f"{path}:{number}"
-        if len(parts) < fields or not values or not all(np.isfinite(values)):
-            raise EvaluationError(f"{where}: not a {kind}: {line.strip()[:60]!r}")
-        frame, track = values[0], values[1]
-        if frame != int(frame) or track != int(track):
-            raise EvaluationError(f"{where}: frame and id must be whole numbers: {line.strip()[:60]!r}")
-        if not first <= frame < first + length:
-            raise EvaluationError(f"{where}: frame {int(frame)} is outside the sequence ({first}..{first + length - 1})")
-        if track >= 0 and (int(frame), int(track)) in seen:
-            raise EvaluationError(f"{where}: id {int(track)} appears twice in frame {int(frame)}")
-        seen.add((int(frame), int(track)))
+        read_results(Path(path), length, "kitti" if kitti else "mot")
+    except ResultsError as exc:
+        raise EvaluationError(str(exc)) from None
 
 
 def _stage_results(results: Mapping[str, Mapping[str, Path]], trackers_dir: Path, seq_lengths: Mapping[str, int], kitti: bool = False) -> None:
@@ -143,7 +115,7 @@ def evaluate_kitti_3d(
     location (camera metres), fed to TrackEval's own HOTA, CLEAR and Identity code: CLEAR's 0.5
     similarity threshold then means within 1 m. Tracks without a 3D location never match.
     """
-    from .kitti import read_kitti_rows
+    from .sources.kitti import read_kitti_rows
 
     te = _trackeval()
     metrics = [te.metrics.HOTA(), te.metrics.CLEAR({"PRINT_CONFIG": False}), te.metrics.Identity({"PRINT_CONFIG": False})]
@@ -209,7 +181,7 @@ def evaluate(
 
 def seq_length(folder: Path) -> int:
     """Sequence length from ``seqinfo.ini``."""
-    from .motchallenge import read_seqinfo
+    from .sources.motchallenge import read_seqinfo
 
     info = read_seqinfo(folder)
     if info is None:

@@ -15,9 +15,9 @@ import numpy as np
 from tracker import StepRecord
 from tracker.costs import iou_2d
 
-from .clear_mot import IdentityMatcher
-from .frames import Frame
-from .motchallenge import as_written
+from .clear_mot import IdentityMatcher, distractor_tracks
+from .sources.frames import Frame
+from .sources.motchallenge import as_written
 
 EVENT_KINDS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion", "switch_avoided_by_other")
 #: a person overlapping another by this much of the smaller box counts as occluded
@@ -87,8 +87,13 @@ class EventDetector:
     tracks to people, so every count of switches and fragmentations is this one.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, exact_boxes: bool = False) -> None:
+        #: the lane's boxes are already a file's numbers (a results lane): match them as they are,
+        #: not rounded as our results files write them
+        self.exact_boxes = exact_boxes
         self.matcher = IdentityMatcher()
+        self.first_seen: dict[int, int] = {}  # track -> first frame it was reported
+        self.last_seen: dict[int, int] = {}  # track -> last frame it was reported
         self.people: dict[int, _Person] = {}
         self.deaths: dict[int, tuple[int, str]] = {}  # track -> (frame, reason)
         self.occluding: set[tuple[int, int]] = set()  # (behind, in front) pairs overlapping now
@@ -113,6 +118,9 @@ class EventDetector:
     def _update(self, frame: Frame, desc: np.ndarray, record: StepRecord) -> list[Event]:
         for d in record.deaths:
             self.deaths[d.track_id] = (record.frame, d.reason)
+        for t in record.output_ids.tolist():
+            self.first_seen.setdefault(t, record.frame)
+            self.last_seen[t] = record.frame
         truth = frame.truth
         if truth is None:
             return []
@@ -125,7 +133,13 @@ class EventDetector:
         detected = np.zeros(len(boxes), bool)
         if len(desc) and len(boxes):
             detected = iou_2d(boxes, desc[:, [0, 1, 3, 4]]).max(axis=1) >= 0.5
-        fm = self.matcher.update(k, truth.ids, boxes, record.output_ids, as_written(record.output_boxes[:, [0, 1, 3, 4]]))
+        tracked = record.output_boxes[:, [0, 1, 3, 4]]
+        tracked = tracked if self.exact_boxes else as_written(tracked)
+        track_ids = record.output_ids
+        if truth.annotated_boxes is not None and truth.annotated_distractor is not None:  # TrackEval's MOT17 preprocessing
+            keep = ~distractor_tracks(tracked, truth.annotated_boxes, truth.annotated_distractor)
+            tracked, track_ids = tracked[keep], track_ids[keep]
+        fm = self.matcher.update(k, truth.ids, boxes, track_ids, tracked)
         fragmented = set(fm.fragmented)
         matched = dict(zip(fm.gt_ids.tolist(), fm.track_ids.tolist()))
         switches = {s.gt_id: s for s in fm.switches}
@@ -139,7 +153,8 @@ class EventDetector:
             if g in matched:
                 t = matched[g]
                 if g in switches:
-                    out.append(Event(k, "id_switch", g, t, switches[g].old_track, cause=self._cause(k, g, p, switches[g].old_track, t, record), **mark))
+                    cause = self._cause(k, g, p, switches[g].old_track, t, record, boxes[i])
+                    out.append(Event(k, "id_switch", g, t, switches[g].old_track, cause=cause, **mark))
                 elif p.ever_matched and not p.matched_prev:
                     gap = k - p.untracked_since
                     out.append(Event(k, "recovered", g, t, p.last_track, cause=f"untracked for {frames(gap)}", **mark))
@@ -181,7 +196,7 @@ class EventDetector:
         recent = [o for o, f in self.people[g].occluders.items() if k - f <= MEMORY_FRAMES]
         return f"occluded by gt {', gt '.join(map(str, sorted(recent)))}" if recent else ""
 
-    def _cause(self, k: int, g: int, p: _Person, old: int, new: int, record: StepRecord) -> str:
+    def _cause(self, k: int, g: int, p: _Person, old: int, new: int, record: StepRecord, person_box: np.ndarray) -> str:
         """The likely reason the person moved from track ``old`` to track ``new``."""
         parts = []
         occ = self._occluded_by(g, k)
@@ -190,7 +205,9 @@ class EventDetector:
         if p.longest_miss > 0:
             parts.append(f"missed by the detector for {frames(p.longest_miss)}")
         det = record.detection_of(new)
-        if old not in record.predicted_ids.tolist():
+        if not record.stages:  # a lane that tells only what it reported (a results file, a peer)
+            parts += self._reported_cause(k, g, old, new, record, person_box)
+        elif old not in record.predicted_ids.tolist():
             died = self.deaths.get(old)
             parts.append(f"old track #{old} was deleted at frame {died[0]} ({died[1]})" if died else f"old track #{old} no longer exists")
         elif det is not None:
@@ -198,6 +215,24 @@ class EventDetector:
         else:
             parts.append(f"new track #{new} was reported while #{old} still existed")
         return "; ".join(parts)
+
+    def _reported_cause(self, k: int, g: int, old: int, new: int, record: StepRecord, person_box: np.ndarray) -> list[str]:
+        """What the reported boxes alone tell of a switch: where the old id went and where the new one came from."""
+        parts = []
+        out = record.output_ids.tolist()
+        if old in out:
+            box = record.output_boxes[out.index(old)][[0, 1, 3, 4]]
+            iou = float(iou_2d(person_box[None], box[None])[0, 0])
+            parts.append(f"#{old}'s box drifted off the person (IoU {iou:.2f} with gt {g})")
+        elif old in self.deaths:
+            parts.append(f"old track #{old} ended at frame {self.last_seen.get(old, self.deaths[old][0] - 1)}")
+        else:
+            parts.append(f"old track #{old} was last reported at frame {self.last_seen[old]}" if old in self.last_seen else f"old track #{old} is not reported")
+        first = self.first_seen.get(new, k)
+        det = record.detection_of(new)
+        on = f" on d{det}" if det is not None else ""
+        parts.append(f"new id #{new} began at frame {k}{on}" if first == k else f"#{new} (reported since frame {first}) took the person{on}")
+        return parts
 
     @staticmethod
     def _assignment(record: StepRecord, old: int, new: int, det: int) -> str:

@@ -24,9 +24,9 @@ from .descriptors import build_descriptors
 from .events import EventDetector
 from .detectors import Detector
 from .camera import PinholeCamera
-from .frames import Frame, SequenceInfo, Source
-from .kitti import kitti_result_rows
-from .motchallenge import result_rows
+from .sources.frames import Frame, SequenceInfo, Source
+from .sources.kitti import kitti_result_rows
+from .sources.motchallenge import result_rows
 from .outputs import StagedFile
 
 
@@ -121,10 +121,15 @@ class DetectionError(ValueError):
 
 @dataclass
 class Lane:
-    """One tracker and the sinks that receive its decisions; several lanes share one pass over a source."""
+    """One tracker and the sinks that receive its decisions; several lanes share one pass over a source.
+
+    The tracker is ours, a peer (``peers.PeerTracker``) or a results file (``replay.ResultsLane``):
+    anything with a ``name`` and our ``step``.
+    """
 
     tracker: Tracker
     sinks: Sequence[Sink] = ()
+    name: str | None = None  #: what the lane is called (default: the tracker's name)
 
 
 def run_tracker(
@@ -156,7 +161,9 @@ def run_lanes(
     """
     motion = ImageMotionEstimator() if estimate_motion else None
     map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
-    analyses = [EventDetector() for _ in lanes]  # one analysis per lane; sinks that draw it are handed it
+    # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
+    # numbers (a results lane says so with ``reports_file_boxes``) is matched as written.
+    analyses = [EventDetector(exact_boxes=getattr(lane.tracker, "reports_file_boxes", False)) for lane in lanes]
     for lane, analysis in zip(lanes, analyses):
         for sink in lane.sinks:
             if hasattr(sink, "start"):
@@ -229,7 +236,7 @@ def run_lanes(
     return [
         RunSummary(
             sequence=source.info,
-            tracker=lane.tracker.name,
+            tracker=lane.name or lane.tracker.name,
             frames=frames,
             tracks=len(ids[k]),
             completed=completed,

@@ -18,8 +18,9 @@ from tracker import TRACKERS, Tracker, make_tracker
 from .depth import DepthSource, make_depth_source
 from .descriptors import DescriptorConfig
 from .detectors import Detector, make_detector
-from .frames import Source
+from .sources.frames import Source
 from .peers import PEERS, PeerTracker
+from .replay import ResultsLane, is_results_lane
 
 
 class PlanError(ValueError):
@@ -47,7 +48,7 @@ class SourcePlan:
 class RunPlan(SourcePlan):
     """A source plan with one lane's tracker (what ``plan`` returns)."""
 
-    tracker: Tracker | PeerTracker | None = None
+    tracker: Tracker | PeerTracker | ResultsLane | None = None
 
 
 def auto_depth(source: Source) -> str:
@@ -83,8 +84,13 @@ def plan_source(
     return SourcePlan(source, det, detector, make_depth_source(depth, source.info, descriptor_config), depth, offers.results_format)
 
 
-def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> Tracker | PeerTracker:
-    """One lane's tracker for a planned source: the user's settings, plus what the sequence and its depth imply."""
+def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> Tracker | PeerTracker | ResultsLane:
+    """One lane's tracker for a planned source: the user's settings, plus what the sequence and its depth imply;
+    ``results:PATH`` replays that file's rows for the source."""
+    if is_results_lane(tracker):
+        if overrides:
+            raise PlanError(f"{tracker}: a results file is replayed as written; --set applies to our trackers only")
+        return ResultsLane.open(tracker, sp.source.info, sp.results_format, getattr(sp.source, "seq", None))
     if tracker in PEERS:
         if overrides:
             raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")

@@ -9,8 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.motchallenge import write_sequence
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.motchallenge import write_sequence
+from sort3d_viz.sources.synthetic import SyntheticSource
 
 runner = CliRunner()
 

@@ -4,7 +4,7 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.motchallenge import MOTSequence, read_rows
+from sort3d_viz.sources.motchallenge import MOTSequence, read_rows
 from sort3d_viz.recording.readback import component_by_frame
 
 runner = CliRunner()

@@ -6,8 +6,8 @@ import pytest
 from sort3d_viz.depth import DepthError, GeometryDepth, MapDepth, make_depth_source
 from sort3d_viz.depth.geometry import GroundPlaneFit, calibrated_foot_depth
 from sort3d_viz.depth.model import DisparityAlignment
-from sort3d_viz.frames import Frame, SequenceInfo
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.frames import Frame, SequenceInfo
+from sort3d_viz.sources.synthetic import SyntheticSource
 
 
 def _frames(name="crowd"):

@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("onnx", reason="building test graphs needs the onnx package (pip install -e '.[test]')")
 
 from sort3d_viz.detectors import NANODET_PATH, DetectorError, NanoDetDetector, YoloV8Detector, nms  # noqa: E402
-from sort3d_viz.motchallenge import read_rows  # noqa: E402
+from sort3d_viz.sources.motchallenge import read_rows  # noqa: E402
 from tracker.costs import iou_2d  # noqa: E402
 
 from .onnx_graphs import yolov8_like  # noqa: E402

@@ -11,7 +11,7 @@ from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths, event_rows
 from sort3d_viz.runner import plan
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import make_tracker
 
 from .sinks import CallSink
@@ -89,8 +89,8 @@ def test_events_command_lists_and_filters(tmp_path):
 
 
 def test_events_says_when_the_run_had_no_ground_truth(tmp_path):
-    from sort3d_viz.motchallenge import write_sequence
-    from sort3d_viz.synthetic import SyntheticSource
+    from sort3d_viz.sources.motchallenge import write_sequence
+    from sort3d_viz.sources.synthetic import SyntheticSource
 
     seq = tmp_path / "no-truth"
     write_sequence(SyntheticSource("crossing"), seq)

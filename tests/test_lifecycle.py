@@ -177,7 +177,7 @@ def test_a_track_found_again_is_refiltered_as_if_seen_along_the_straight_line():
 @pytest.mark.parametrize("name", ["sort2d", "iou3d", "euclid3d", "depth"])
 def test_the_record_says_which_tracks_are_alive_and_where_each_reported_box_came_from(name):
     from sort3d_viz.pipeline import run_tracker
-    from sort3d_viz.synthetic import SyntheticSource
+    from sort3d_viz.sources.synthetic import SyntheticSource
 
     from .sinks import CallSink
 
@@ -198,7 +198,7 @@ def test_the_record_says_which_tracks_are_alive_and_where_each_reported_box_came
 @pytest.mark.parametrize("name", ["sort2d", "depth"])
 def test_reset_gives_what_a_new_tracker_gives(name):
     from sort3d_viz.pipeline import run_tracker
-    from sort3d_viz.synthetic import SyntheticSource
+    from sort3d_viz.sources.synthetic import SyntheticSource
 
     from .sinks import CallSink
 

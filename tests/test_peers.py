@@ -7,11 +7,11 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.motchallenge import MOTSequence
+from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.peers import PEERS, PeerTracker, available
 from sort3d_viz.pipeline import ResultsWriter, run_tracker
 from sort3d_viz.runner import plan
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 
 from .sinks import CallSink
 

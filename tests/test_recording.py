@@ -9,7 +9,7 @@ from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.geometry import ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import make_tracker
 
 from .sinks import CallSink

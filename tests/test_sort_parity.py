@@ -11,8 +11,8 @@ import pytest
 
 from benchmarks.filterpy_sort import FilterpySort
 from sort3d_viz.descriptors import build_descriptors
-from sort3d_viz.motchallenge import MOTSequence
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.motchallenge import MOTSequence
+from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import assignment, make_tracker
 
 from .walkers import crossing_boxes

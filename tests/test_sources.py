@@ -8,10 +8,10 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.motchallenge import write_sequence
+from sort3d_viz.sources.motchallenge import write_sequence
 from sort3d_viz.recording.readback import component_by_frame, component_rows
-from sort3d_viz.synthetic import SyntheticSource
-from sort3d_viz.video import VideoSource
+from sort3d_viz.sources.synthetic import SyntheticSource
+from sort3d_viz.sources.video import VideoSource
 
 runner = CliRunner()
 
@@ -162,10 +162,10 @@ def test_kitti_sequence_runs_with_its_own_depth_and_writes_kitti_rows(tmp_path, 
 
 def test_each_source_says_what_it_offers_and_a_comparison_builds_detector_and_depth_once(sequence, monkeypatch, tmp_path):
     from sort3d_viz import runner as planning
-    from sort3d_viz.synthetic import SyntheticSource
+    from sort3d_viz.sources.synthetic import SyntheticSource
 
     assert SyntheticSource("crossing").offers.depth == "gt" and SyntheticSource("crossing").offers.truth
-    from sort3d_viz.motchallenge import MOTSequence
+    from sort3d_viz.sources.motchallenge import MOTSequence
 
     offers = MOTSequence(sequence).offers
     assert offers.detections and offers.images and offers.depth == "sensor" and offers.truth

@@ -64,8 +64,8 @@ def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from sort3d_viz.cli import app
-    from sort3d_viz.motchallenge import write_sequence
-    from sort3d_viz.synthetic import SyntheticSource
+    from sort3d_viz.sources.motchallenge import write_sequence
+    from sort3d_viz.sources.synthetic import SyntheticSource
 
     write_sequence(SyntheticSource("crossing"), tmp_path / "data" / "crossing")
     (tmp_path / "grids").mkdir()

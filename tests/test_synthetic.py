@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from sort3d_viz.synthetic import SyntheticSource
+from sort3d_viz.sources.synthetic import SyntheticSource
 
 
 def test_same_seed_same_scene_other_seed_other_detections():

@@ -12,7 +12,7 @@ from ..errors import SequenceError
 from ..peers import PEERS, PeerError
 from ..runner import PlanError, lane_names
 from ..sources import open_sources
-from ..synthetic import SCENARIOS
+from ..sources.synthetic import SCENARIOS
 from .common import check_writable, app, fail
 
 

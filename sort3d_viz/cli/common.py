@@ -14,7 +14,7 @@ import typer
 
 from tracker import TRACKERS
 
-from ..frames import Frame
+from ..sources.frames import Frame
 
 
 app = typer.Typer(

@@ -25,8 +25,8 @@ def eval_cmd(
     import json
 
     from ..evaluation import SCORES, EvaluationError, evaluate, evaluate_kitti, evaluate_kitti_3d
-    from ..kitti import kitti_sequences
-    from ..motchallenge import gt_layout, is_sequence_folder, read_seqinfo
+    from ..sources.kitti import kitti_sequences
+    from ..sources.motchallenge import gt_layout, is_sequence_folder, read_seqinfo
 
     if not gt.exists():
         fail(f"{gt}: no such ground-truth folder")

@@ -17,9 +17,10 @@ from ..outputs import OutputError
 from ..pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
 from ..peers import PEERS, PeerError
+from ..replay import is_results_lane, lane_label
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
-from ..synthetic import SCENARIOS
+from ..sources.synthetic import SCENARIOS
 from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, app, fail
 
 
@@ -28,7 +29,7 @@ from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_inter
 
 def run(
     source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
-    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; and, with the [peers] extra, roboflow's " + ", ".join(PEERS) + "."),
+    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; with the [peers] extra, roboflow's " + ", ".join(PEERS) + "; and results:PATH, any tracker's results file (MOTChallenge or KITTI rows) or a folder of them, one per sequence, as a lane."),
     detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
     depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
     out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
@@ -47,9 +48,10 @@ def run(
     """
     names = [t.strip() for t in tracker.split(",") if t.strip()]
     for t in names:
-        if t not in lane_names():
-            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}")
+        if t not in lane_names() and not is_results_lane(t):
+            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}, or results:PATH (a results file or folder)")
     per_tracker = settings_for(names, settings)
+    labels = lane_labels(names)
     if depth_statistic not in ("robust", "minmax"):
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
     if not 0.0 < confidence < 1.0:
@@ -64,12 +66,26 @@ def run(
         for src in sources:
             try:  # detector and depth once per source, a tracker per lane
                 sp = plan_source(src, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
-                trackers = {t: lane_tracker(sp, t, per_tracker[t]) for t in names}
+                trackers = {labels[t]: lane_tracker(sp, t, per_tracker[t]) for t in names}
             except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
                 fail(str(exc))
-            stem = run_name(src, names, detector, depth, settings, seed)
+            stem = run_name(src, list(trackers), detector, depth, settings, seed)
             rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
             _run_one(sp, trackers, rec_path, results, many, options)
+
+
+def lane_labels(specs: list[str]) -> dict[str, str]:
+    """The name each lane shows: a tracker's own, a results file's tracker folder or stem (made unique)."""
+    out = {t: t for t in specs if not is_results_lane(t)}  # trackers keep their own names
+    for t in specs:
+        if is_results_lane(t):
+            label = lane_label(t)
+            base = label = f"{label}-results" if label in out.values() or label in lane_names() else label
+            n = 2
+            while label in out.values():
+                label, n = f"{base}-{n}", n + 1
+            out[t] = label
+    return {t: out[t] for t in specs}
 
 
 def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings: list[str], seed: int) -> str:
@@ -109,7 +125,7 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     for k, t in enumerate(names):
         sink = recording.sink(t)
         sinks_of[t] = sink
-        lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else [])))
+        lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else []), name=t))
     label = "+".join(names)
     try:
         summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=progress_bar(f"{src.info.name} / {label}", src.info.length))

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import typer
 
-from ..motchallenge import write_sequence
-from ..synthetic import SCENARIOS, SyntheticSource
+from ..sources.motchallenge import write_sequence
+from ..sources.synthetic import SCENARIOS, SyntheticSource
 from .common import app, fail
 
 

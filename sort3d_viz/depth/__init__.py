@@ -16,7 +16,7 @@ import numpy as np
 
 from ..camera import PinholeCamera
 from ..descriptors import DescriptorConfig, depth_range
-from ..frames import Frame, SequenceInfo
+from ..sources.frames import Frame, SequenceInfo
 from .estimate import DepthError, DepthEstimate, DepthSource, camera_pose
 from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
 

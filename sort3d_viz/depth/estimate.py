@@ -10,7 +10,7 @@ import numpy as np
 from tracker.view import CameraPose, GroundPlane
 
 from ..camera import PinholeCamera
-from ..frames import Frame
+from ..sources.frames import Frame
 
 
 class DepthError(ValueError):

@@ -17,7 +17,7 @@ import numpy as np
 import onnxruntime as ort
 
 from ..descriptors import DescriptorConfig, depth_range
-from ..frames import Frame
+from ..sources.frames import Frame
 from .estimate import DepthError, DepthEstimate, camera_pose
 
 #: MiDaS preprocessing: RGB/255 normalised with ImageNet statistics.

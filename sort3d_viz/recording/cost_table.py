@@ -31,7 +31,7 @@ def cost_markdown(record: StepRecord) -> str:
             rows.append(f"| #{tid} | " + " | ".join(cells) + " |")
         parts.append("\n".join(rows) + "\n")
     if len(record.births):
-        parts.append("Births: " + ", ".join(f"#{i} from d{d}" for i, d in zip(record.births, record.birth_det_indices)))
+        parts.append("Births: " + ", ".join(f"#{i} from d{d}" if d >= 0 else f"#{i}" for i, d in zip(record.births, record.birth_det_indices)))
     if record.deaths:
         parts.append("Deaths: " + ", ".join(f"#{d.track_id} ({d.reason})" for d in record.deaths))
     return "\n".join(parts)

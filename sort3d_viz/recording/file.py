@@ -11,7 +11,7 @@ import numpy as np
 import rerun as rr
 
 from ..camera import PinholeCamera
-from ..frames import SequenceInfo
+from ..sources.frames import SequenceInfo
 from ..outputs import StagedFile
 from . import layout as L
 from .palette import track_colour

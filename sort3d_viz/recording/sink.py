@@ -13,7 +13,7 @@ import rerun as rr
 from tracker import StepRecord
 
 from ..events import Event, EventDetector
-from ..frames import Frame, SequenceInfo
+from ..sources.frames import Frame, SequenceInfo
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
@@ -300,11 +300,13 @@ class RecordingSink:
 
     def _log_lifecycle(self, record: StepRecord) -> None:
         f = record.frame
-        lines = [(f"frame {f}: track #{tid} born from detection d{di}", "DEBUG") for tid, di in zip(record.births.tolist(), record.birth_det_indices.tolist())]
+        lines = [(f"frame {f}: track #{tid} " + (f"born from detection d{di}" if di >= 0 else "first reported (on no detection)"), "DEBUG")
+                 for tid, di in zip(record.births.tolist(), record.birth_det_indices.tolist())]
         lines += [(f"frame {f}: track #{tid} confirmed", "INFO") for tid in record.confirmations.tolist()]
         lines += [(f"frame {f}: track #{tid} found again; re-filtered through the gap from a straight path", "DEBUG") for tid in record.reupdated_ids.tolist()]
         lines += [
-            (f"frame {f}: track #{d.track_id} deleted ({d.reason}, age {d.age}, {d.hits} hits)", "WARN" if d.reason == "max_age" else "DEBUG")
+            (f"frame {f}: track #{d.track_id} " + (f"ended: its last row was frame {f - 1} ({d.hits} rows)" if d.reason == "last_row"
+                                                  else f"deleted ({d.reason}, age {d.age}, {d.hits} hits)"), "WARN" if d.reason == "max_age" else "DEBUG")
             for d in record.deaths
         ]
         if lines:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .frames import Source
 from .kitti import DETECTIONS_DIR, KittiSequence, kitti_sequences
-from .errors import SequenceError
+from ..errors import SequenceError
 from .motchallenge import MOTSequence, is_sequence_folder
 from .synthetic import DEFAULT_SCENARIO, SCENARIOS, SyntheticSource
 from .video import IMAGE_SUFFIXES, VIDEO_SUFFIXES, ImageFolderSource, VideoSource

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..camera import PinholeCamera
+from ...camera import PinholeCamera
 
 
 @dataclass(frozen=True)

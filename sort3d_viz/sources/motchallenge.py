@@ -15,9 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .camera import PinholeCamera
+from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo, Source
-from .errors import SequenceError
+from ..errors import SequenceError
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -255,6 +255,17 @@ def write_sequence(source: Source, folder: Path, progress: Iterable | None = Non
     return info
 
 
+#: MOT16+ ground-truth classes TrackEval treats as distractors: person on vehicle, static person,
+#: distractor, reflection (MOT20 adds non-MOT vehicle)
+DISTRACTOR_CLASSES = (2, 7, 8, 12)
+DISTRACTOR_CLASSES_MOT20 = DISTRACTOR_CLASSES + (6,)
+
+
+def _xyxy(rows: np.ndarray) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` of MOTChallenge rows (``frame, id, x, y, w, h, ...``)."""
+    return np.stack([rows[:, 2], rows[:, 3], rows[:, 2] + rows[:, 4], rows[:, 3] + rows[:, 5]], axis=1)
+
+
 class MOTSequence:
     """A MOTChallenge sequence folder as a source: ``det/det.txt`` and/or ``img1/``, optional ``gt/``, ``depth/``."""
 
@@ -303,13 +314,15 @@ class MOTSequence:
             return None
         g = self._gt[self._gt[:, 0] == k]
         mot16 = g.shape[1] == 9  # MOT16+ rows: ..., consider flag, class, visibility (MOT15: ..., conf, X, Y, Z)
+        annotated = distractor = None
         if mot16:
+            annotated = _xyxy(g)
+            distractor = np.isin(g[:, 7], DISTRACTOR_CLASSES_MOT20 if self.info.name.startswith("MOT20") else DISTRACTOR_CLASSES)
             g = g[(g[:, 6] != 0) & (g[:, 7] == 1)]
         else:
             g = g[g[:, 6] != 0]  # zero-marked rows are not people to find (TrackEval drops them too)
         vis = g[:, 8] if mot16 else np.ones(len(g))
-        boxes = np.stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]], axis=1)
-        return GroundTruth(g[:, 1].astype(np.int64), boxes, vis)
+        return GroundTruth(g[:, 1].astype(np.int64), _xyxy(g), vis, annotated_boxes=annotated, annotated_distractor=distractor)
 
     def _image(self, k: int) -> tuple[np.ndarray | None, bytes | None]:
         if not self.has_images:

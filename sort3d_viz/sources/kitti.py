@@ -15,9 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .camera import PinholeCamera
+from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo
-from .errors import SequenceError
+from ..errors import SequenceError
 from .motchallenge import read_poses, read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"

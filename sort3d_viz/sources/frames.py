@@ -8,7 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .camera import PinholeCamera
+from ..camera import PinholeCamera
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,11 @@ class GroundTruth:
     boxes: np.ndarray
     visibility: np.ndarray
     centres_cam: np.ndarray | None = None  #: (K, 3) metres in camera frame, when known
+    #: MOT16+ ground truth: every annotated box of the frame, people or not, ``[x1, y1, x2, y2]`` ...
+    annotated_boxes: np.ndarray | None = None
+    #: ... and which of them are distractors (static people, reflections, ...): TrackEval drops the
+    #: tracked boxes these take in its preprocessing matching before it scores
+    annotated_distractor: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from .frames import Frame, Offers, SequenceInfo
-from .errors import SequenceError
+from ..errors import SequenceError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")

@@ -1,0 +1,106 @@
+"""Another tracker's results read back: MOTChallenge rows (``frame,id,x,y,w,h,score,...``) or KITTI rows.
+
+One reader serves both ``eval`` (which checks a file before TrackEval sees it) and the results lane
+(``sort3d_viz.replay``), so a file either lane or scorer accepts is read the same way. Every
+problem is a ``ResultsError`` naming the file and line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SequenceError
+
+#: how a bad row is described, per format
+_ROW = {
+    "mot": "MOTChallenge row (frame,id,x,y,w,h,score,...)",
+    "kitti": "KITTI tracking row (frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry)",
+}
+
+
+class ResultsError(SequenceError):
+    """A results file that cannot be read as the format says (the message names file and line)."""
+
+
+@dataclass(frozen=True)
+class TrackResults:
+    """Every reported box of a results file: row arrays sorted by frame, boxes ``[x1, y1, x2, y2]`` as written."""
+
+    path: Path
+    frames: np.ndarray  #: (R,) int
+    ids: np.ndarray  #: (R,) int
+    boxes: np.ndarray  #: (R, 4) float, exactly the file's numbers (x + w for MOTChallenge)
+    scores: np.ndarray  #: (R,) float (1 where the file gives none)
+
+    def rows_of(self, frame: int) -> slice:
+        """The rows of one frame (the arrays are sorted by frame)."""
+        lo, hi = np.searchsorted(self.frames, [frame, frame + 1])
+        return slice(int(lo), int(hi))
+
+    def spans(self) -> dict[int, tuple[int, int]]:
+        """Each id's first and last frame."""
+        out: dict[int, tuple[int, int]] = {}
+        for f, i in zip(self.frames.tolist(), self.ids.tolist()):
+            first, _ = out.get(i, (f, f))
+            out[i] = (min(first, f), f)
+        return out
+
+
+def read_results(path: Path, length: int, fmt: str = "mot", first_frame: int | None = None) -> TrackResults:
+    """Read and check a results file of a sequence of ``length`` frames.
+
+    MOTChallenge frames run 1..length, KITTI frames 0..length-1 (``first_frame`` overrides); ids are
+    whole numbers and appear once per frame (KITTI's DontCare rows, id -1, and its other classes are
+    skipped). Raises ResultsError at the first row TrackEval would choke on.
+    """
+    path = Path(path)
+    kitti = fmt == "kitti"
+    if not path.is_file():
+        raise ResultsError(f"{path}: results file not found")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{path}: not a readable text file ({getattr(exc, 'strerror', None) or exc})") from None
+    first = (0 if kitti else 1) if first_frame is None else first_frame
+    fields = 17 if kitti else 6
+    seen: set[tuple[int, int]] = set()
+    frames, ids, boxes, scores = [], [], [], []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        parts = line.split() if kitti else line.split(",")
+        numbers = [parts[0], parts[1], *parts[3:]] if kitti else parts
+        try:
+            values = [float(x) for x in numbers]
+        except ValueError:
+            values = []
+        where = f"{path}:{number}"
+        if len(parts) < fields or not values or not all(np.isfinite(values)):
+            raise ResultsError(f"{where}: not a {_ROW[fmt]}: {line.strip()[:60]!r}")
+        frame, track = values[0], values[1]
+        if frame != int(frame) or track != int(track):
+            raise ResultsError(f"{where}: frame and id must be whole numbers: {line.strip()[:60]!r}")
+        if not first <= frame < first + length:
+            raise ResultsError(f"{where}: frame {int(frame)} is outside the sequence ({first}..{first + length - 1})")
+        if track >= 0 and (int(frame), int(track)) in seen:
+            raise ResultsError(f"{where}: id {int(track)} appears twice in frame {int(frame)}")
+        seen.add((int(frame), int(track)))
+        if kitti:
+            if parts[2] != "Pedestrian" or track < 0:
+                continue
+            box, score = values[5:9], values[16] if len(values) > 16 else 1.0
+        else:
+            x, y, w, h = values[2:6]
+            box, score = [x, y, x + w, y + h], values[6] if len(values) > 6 else 1.0
+        frames.append(int(frame))
+        ids.append(int(track))
+        boxes.append(box)
+        scores.append(score)
+    order = np.argsort(np.asarray(frames, np.int64), kind="stable")
+    return TrackResults(
+        path, np.asarray(frames, np.int64)[order], np.asarray(ids, np.int64)[order],
+        np.asarray(boxes, float).reshape(-1, 4)[order], np.asarray(scores, float)[order],
+    )
