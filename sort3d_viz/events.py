@@ -224,6 +224,10 @@ class EventDetector:
             box = record.output_boxes[out.index(old)][[0, 1, 3, 4]]
             iou = float(iou_2d(person_box[None], box[None])[0, 0])
             parts.append(f"#{old}'s box drifted off the person (IoU {iou:.2f} with gt {g})")
+        elif old in record.predicted_ids.tolist():  # a peer that shows its predictions
+            box = record.predicted_boxes[record.predicted_ids.tolist().index(old)][[0, 1, 3, 4]]
+            iou = float(iou_2d(person_box[None], box[None])[0, 0])
+            parts.append(f"old track #{old} was predicted (IoU {iou:.2f} with gt {g}) but not reported")
         elif old in self.deaths:
             parts.append(f"old track #{old} ended at frame {self.last_seen.get(old, self.deaths[old][0] - 1)}")
         else:

@@ -1,8 +1,9 @@
 """Trackers people already use, run on the same detections as ours: roboflow ``trackers`` (extra ``[peers]``).
 
 Each peer sits behind the same ``step`` as our trackers and returns a ``StepRecord`` of what it
-reported (ids, boxes, scores, the detection each id took), so a run, a bench or a recording treats
-it as one more lane. Peers are built with their constructor defaults and the sequence's frame rate;
+reported (ids, boxes, scores, the detection each id took) and the box it predicted for each
+confirmed track before associating, so a run, a bench or a recording treats it as one more lane
+and shows where a peer expected a person the detector missed. Peers are built with their constructor defaults and the sequence's frame rate;
 only the tracks they confirm (an id other than -1) are reported. BoT-SORT gets no frames, so it
 runs without camera-motion compensation, as in ``../shared/peers.md``.
 """
@@ -18,6 +19,8 @@ from tracker.view import View
 
 #: lane name -> roboflow class name
 PEERS = {"rf-sort": "SORTTracker", "rf-bytetrack": "ByteTrackTracker", "rf-ocsort": "OCSORTTracker", "rf-botsort": "BoTSORTTracker"}
+#: the names people know them by (``-t bytetrack,ocsort,botsort``) -> lane name
+PEER_ALIASES = {"bytetrack": "rf-bytetrack", "ocsort": "rf-ocsort", "botsort": "rf-botsort"}
 
 
 class PeerError(ValueError):
@@ -41,7 +44,8 @@ def _empty(shape: tuple[int, ...] = (0,), dtype: Any = float) -> np.ndarray:
 class PeerTracker:
     """A roboflow tracker behind our ``step``: descriptors in, a ``StepRecord`` of its output back."""
 
-    def __init__(self, name: str, frame_rate: float = 30.0) -> None:
+    def __init__(self, name: str, frame_rate: float = 30.0, predictions: bool = True) -> None:
+        name = PEER_ALIASES.get(name, name)
         if name not in PEERS:
             raise PeerError(f"unknown peer tracker {name!r}; choose from {', '.join(PEERS)}")
         if not available():
@@ -51,6 +55,26 @@ class PeerTracker:
         self.name = name
         self._impl = getattr(trackers, PEERS[name])(frame_rate=frame_rate)
         self.frame_count = 0
+        self._priors: list[tuple[int, np.ndarray]] = []
+        if predictions:
+            self._watch_predictions()
+
+    def _watch_predictions(self) -> None:
+        """Keep each confirmed track's predicted box of the frame, as the library computes it before associating.
+
+        roboflow's trackers predict every tracklet in ``_predict_tracklets`` (2.6); where a version has
+        no such step the lane simply shows no predictions.
+        """
+        impl = self._impl
+        predict = getattr(impl, "_predict_tracklets", None)
+        if predict is None:
+            return
+
+        def predict_and_keep(tracklets: list, timing: Any) -> None:
+            predict(tracklets, timing)
+            self._priors = [(int(t.tracker_id) + 1, np.asarray(t.get_state_bbox(), float).reshape(4)) for t in tracklets if t.tracker_id >= 0]
+
+        impl._predict_tracklets = predict_and_keep
 
     def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
         """Hand this frame's detections to the peer; its confirmed tracks come back as the record's output."""
@@ -58,6 +82,7 @@ class PeerTracker:
 
         self.frame_count += 1
         frame = self.frame_count if frame is None else frame
+        self._priors = []
         dets = np.asarray(dets, float).reshape(-1, 7)
         found = self._impl.update(sv.Detections(xyxy=dets[:, [0, 1, 3, 4]].copy(), confidence=dets[:, 6].copy(), data={"row": np.arange(len(dets))}))
         ids = np.asarray(found.tracker_id if found.tracker_id is not None else np.full(len(found), -1), np.int64)
@@ -68,9 +93,13 @@ class PeerTracker:
         boxes[:, [0, 1, 3, 4]] = found.xyxy[keep] if len(found) else _empty((0, 4))
         boxes[:, [2, 5]] = dets[rows][:, [2, 5]]
         none = _empty(dtype=np.int64)
+        pred_ids = np.array([i for i, _ in self._priors], np.int64)
+        pred_boxes = np.full((len(pred_ids), 6), np.nan)
+        if len(pred_ids):
+            pred_boxes[:, [0, 1, 3, 4]] = np.stack([b for _, b in self._priors])
         return StepRecord(
-            frame=frame, state_names=(), position_axes=(), predicted_ids=none, predicted_means=_empty((0, 0)),
-            predicted_covariances=_empty((0, 0, 0)), predicted_boxes=_empty((0, 6)), stages=(),
+            frame=frame, state_names=(), position_axes=(), predicted_ids=pred_ids, predicted_means=_empty((len(pred_ids), 0)),
+            predicted_covariances=_empty((len(pred_ids), 0, 0)), predicted_boxes=pred_boxes, stages=(),
             matched_track_ids=out_ids, matched_det_indices=rows, matched_costs=np.zeros(len(rows)),
             matched_stage=np.zeros(len(rows), np.int64), unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), rows),
             unmatched_track_ids=none, births=none, birth_det_indices=none, confirmations=none, deaths=(),

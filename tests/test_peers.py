@@ -37,6 +37,26 @@ def test_a_peer_reports_confirmed_tracks_on_our_detections(name):
 
 
 @needs_peers
+@pytest.mark.parametrize("alias", ["bytetrack", "ocsort", "botsort"])
+def test_a_peer_shows_where_it_predicted_each_confirmed_track(alias):
+    src = SyntheticSource("long-occlusion")
+    p = plan(src, alias, {})
+    assert p.tracker.name == "rf-" + alias  # the names people know them by
+    reported: set[int] = set()
+    coasting = []
+
+    def check(frame, desc, record):
+        # predictions are of tracks the peer has confirmed (reported before), made before this frame's update
+        assert set(record.predicted_ids.tolist()) <= reported | set(record.output_ids.tolist())
+        assert np.isfinite(record.predicted_boxes[:, [0, 1, 3, 4]]).all()
+        coasting.extend(set(record.predicted_ids.tolist()) - set(record.output_ids.tolist()))
+        reported.update(record.output_ids.tolist())
+
+    run_tracker(src, p.tracker, [CallSink(check)], p.depth)
+    assert coasting  # someone walks behind the occluder: the peer predicts them without reporting them
+
+
+@needs_peers
 def test_bench_runs_the_peers_beside_ours(tmp_path):
     r = runner.invoke(app, ["bench", "synthetic:crossing", "--trackers", "depth", "--no-ablation", "-o", str(tmp_path)])
     assert r.exit_code == 0, r.output

@@ -16,7 +16,7 @@ from ..errors import SequenceError
 from ..outputs import OutputError
 from ..pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
-from ..peers import PEERS, PeerError
+from ..peers import PEER_ALIASES, PEERS, PeerError
 from ..replay import is_results_lane, lane_label
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
@@ -29,7 +29,7 @@ from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_inter
 
 def run(
     source: str = typer.Argument(DEFAULT_SOURCE, help="synthetic:NAME (" + ", ".join(SCENARIOS) + "), a MOTChallenge sequence or folder of them, a KITTI training root or sequence file, a video, or a folder of images."),
-    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; with the [peers] extra, roboflow's " + ", ".join(PEERS) + "; and results:PATH, any tracker's results file (MOTChallenge or KITTI rows) or a folder of them, one per sequence, as a lane."),
+    tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; with the [peers] extra, roboflow's " + ", ".join(PEERS) + " (or bytetrack, ocsort, botsort); and results:PATH, any tracker's results file (MOTChallenge or KITTI rows) or a folder of them, one per sequence, as a lane."),
     detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
     depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
     out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
@@ -46,7 +46,7 @@ def run(
 
     Several trackers (``-t sort2d,depth``) run over the same detections into one recording, side by side.
     """
-    names = [t.strip() for t in tracker.split(",") if t.strip()]
+    names = [PEER_ALIASES.get(t.strip(), t.strip()) for t in tracker.split(",") if t.strip()]
     for t in names:
         if t not in lane_names() and not is_results_lane(t):
             fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}, or results:PATH (a results file or folder)")

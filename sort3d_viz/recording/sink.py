@@ -213,8 +213,8 @@ class RecordingSink:
         boxes = record.predicted_boxes
         centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
         self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, class_ids=cls)
-        if not record.position_axes:  # a peer tracker: it tells what it reports, not what it predicts
-            self._pred_centres = np.empty((0, 3))
+        if not record.position_axes:  # a peer tracker: its predicted boxes, without a state to draw
+            self._pred_centres = np.full((n, 3), np.nan)
             return
         ax = list(record.position_axes)
         means = record.predicted_means[:, ax] if n else np.empty((0, len(ax)))
@@ -291,7 +291,8 @@ class RecordingSink:
         ids = record.matched_track_ids[predicted]
         colours = colours_array([track_colour(t) for t in ids])
         names = [st.name for st in record.stages]
-        labels = [f"#{t}->d{di} {names[st]} {c:.2f}" for t, di, c, st in zip(ids.tolist(), dets.tolist(), record.matched_costs[predicted].tolist(), record.matched_stage[predicted].tolist())]
+        labels = [f"#{t}->d{di} {names[st]} {c:.2f}" if names else f"#{t}->d{di}"  # a peer: no stages or costs to show
+                  for t, di, c, st in zip(ids.tolist(), dets.tolist(), record.matched_costs[predicted].tolist(), record.matched_stage[predicted].tolist())]
         self._add(L.MATCHES_2D, rr.LineStrips2D, len(rows), strips=Strips.segments(centre(p), centre(d)), colors=colours, labels=labels)
         pred_centres = self._pred_centres[rows]
         det_centres = self._det_centres[dets]
