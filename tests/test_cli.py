@@ -35,6 +35,7 @@ def test_run_writes_to_recordings_by_default(tmp_path, monkeypatch):
         (["run", "-t", "kalmanzilla"], "unknown tracker"),
         (["run", "--set", "min_hits=soon"], "not a valid int"),
         (["run", "--set", "nonsense=1"], "expected NAME=VALUE"),
+        (["run", "--set", "max_age=soon"], "not a valid int"),  # an optional setting (default None) is typed by its annotation
         (["run", "/no/such/sequence"], "no such file"),
         (["synth", "atlantis", "x"], "unknown scenario"),
         (["view", "missing.rrd"], "no such recording"),
@@ -46,6 +47,17 @@ def test_user_mistakes_give_one_line_and_exit_2(args, needle):
     assert needle in r.output
     assert "Traceback" not in r.output
     assert len([line for line in r.output.splitlines() if line.startswith("error:")]) == 1
+
+
+def test_an_optional_setting_takes_a_number_or_none():
+    from sort3d_viz.cli.common import parse_settings
+
+    assert parse_settings("depth", ["max_age=5"]) == {"max_age": 5}
+    assert parse_settings("depth", ["max_age=none"]) == {"max_age": None}
+    from tracker import make_tracker
+
+    assert make_tracker("depth", max_age=5, frame_rate=7.0).model.lifecycle.max_age == 5  # frames, not seconds
+    assert make_tracker("depth", frame_rate=7.0).model.lifecycle.max_age == round(1.5 * 7)
 
 
 def test_unwritable_output_path_is_a_user_error(tmp_path):

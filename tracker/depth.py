@@ -105,6 +105,8 @@ class DepthConfig:
     #: MOT17 FRCNN +0.3 HOTA, synthetic +1.8, at the cost of MOT15's moving cameras -0.2
     report_hidden_seconds: float = 0.2
     max_age_seconds: float = 1.5  #: a confirmed track may go unmatched this long in the open (MOT17 FRCNN)
+    #: the same limit in frames, SORT's ``max_age``: when set it replaces ``max_age_seconds``
+    max_age: int | None = None
     #: and this long while a nearer matched track covers it, depth order telling who hides whom (MOT17 FRCNN)
     max_age_occluded_seconds: float = 3.0
     std_position: float = 1.0 / 20.0  #: image position noise as a fraction of box size (DeepSORT, BoT-SORT)
@@ -136,6 +138,8 @@ class DepthConfig:
             raise ValueError("scores must satisfy low_score <= high_score <= birth_score")
         if self.frame_rate <= 0:
             raise ValueError("frame_rate must be positive")
+        if self.max_age is not None and self.max_age < 1:
+            raise ValueError("max_age must be at least 1 frame")
 
 
 class DepthModel:
@@ -160,7 +164,7 @@ class DepthModel:
         self.dim_z = len(measured)
         fps = c.frame_rate
         self.lifecycle = LifecycleConfig(
-            max_age=max(1, round(c.max_age_seconds * fps)), min_hits=c.min_hits, report_rule="confirmed",
+            max_age=c.max_age if c.max_age is not None else max(1, round(c.max_age_seconds * fps)), min_hits=c.min_hits, report_rule="confirmed",
             max_age_tentative=0,
             max_age_occluded=max(1, round(c.max_age_occluded_seconds * fps)) if c.use_depth else None,
             report_after_gap=c.report_after_gap,

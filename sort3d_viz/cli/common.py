@@ -46,15 +46,21 @@ def parse_settings(tracker: str, settings: list[str]) -> dict[str, Any]:
         if not sep or name not in fields:
             fail(f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(fields)}")
         default = getattr(TRACKERS[tracker].config(), name)
+        kind = type(default)
+        if default is None:  # an optional setting: its annotation says what it holds ("int | None")
+            annotation = str(fields[name].type)
+            kind = int if annotation.startswith("int") else float if annotation.startswith("float") else str
         try:
-            if isinstance(default, bool):
+            if raw.lower() == "none" and (default is None or "None" in str(fields[name].type)):
+                out[name] = None
+            elif isinstance(default, bool):
                 if raw.lower() not in ("true", "false", "1", "0"):
                     raise ValueError(raw)
                 out[name] = raw.lower() in ("true", "1")
             else:
-                out[name] = type(default)(raw)
+                out[name] = kind(raw)
         except ValueError:
-            fail(f"--set {item!r}: {raw!r} is not a valid {type(default).__name__}")
+            fail(f"--set {item!r}: {raw!r} is not a valid {kind.__name__}")
     return out
 
 

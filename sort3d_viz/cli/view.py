@@ -18,22 +18,25 @@ from .common import sigterm_as_interrupt, app, fail
 
 
 def view(
-    recording: Path = typer.Argument(..., help="A .rrd file written by sort3d-viz run."),
+    recordings: list[Path] = typer.Argument(..., help="A .rrd file written by sort3d-viz run (and layers over it, such as a diff's).", metavar="RECORDING..."),
     web: bool = typer.Option(False, "--web", help="Serve the bundled web viewer on localhost instead of opening a window."),
     port: int = typer.Option(0, help="Web viewer port (with --web); 0 picks a free one."),
 ) -> None:
-    """Open a recording in the Rerun viewer, on the frame timeline at its first frame."""
+    """Open a recording in the Rerun viewer, on the frame timeline at its first frame (several files sharing
+    a recording id, such as a run and its diff layer, open as one)."""
     from ..recording.readback import lane_facts
     from ..viewer import free_port, web_viewer_link
 
-    if not recording.is_file():
-        fail(f"{recording}: no such recording")
-    try:
-        facts = lane_facts(recording)
-    except Exception as exc:  # the reader raises various errors for non-rrd files
-        fail(f"{recording}: not a readable Rerun recording ({exc})")
+    facts: dict = {}
+    for recording in recordings:
+        if not recording.is_file():
+            fail(f"{recording}: no such recording")
+        try:
+            facts.update(lane_facts(recording))
+        except Exception as exc:  # the reader raises various errors for non-rrd files
+            fail(f"{recording}: not a readable Rerun recording ({exc})")
     first = min((f.get("first_frame", 1) for f in facts.values()), default=1)
-    cmd = [sys.executable, "-m", "rerun", str(recording)]
+    cmd = [sys.executable, "-m", "rerun", *map(str, recordings)]
     if web:
         web_port, grpc_port = port or free_port(), free_port()
         cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]

@@ -47,7 +47,7 @@ def event_rows(path: Path) -> list[dict[str, Any]]:
             continue
         batch = chunk.to_record_batch()
         names = batch.schema.names
-        cols = {n: batch.column(n).to_pylist() for n in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause", "tracker") if n in names}
+        cols = {n: batch.column(n).to_pylist() for n in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v", "tracker") if n in names}
         for k in range(batch.num_rows):
             # A frame with several events holds them as instances of one row.
             kinds = cols.get("kind", [None] * batch.num_rows)[k]
@@ -56,6 +56,14 @@ def event_rows(path: Path) -> list[dict[str, Any]]:
                 if row.get("kind") is not None:
                     rows.append(row)
     return sorted(rows, key=lambda r: (r["frame"], r.get("tracker", "")))
+
+
+def recording_id(path: Path) -> str:
+    """The recording id of a ``.rrd`` (files sharing it are merged when the viewer opens them together)."""
+    stores = [s for s in RrdReader(Path(path)).recordings() if s.kind == "recording"]
+    if not stores:
+        raise ValueError(f"{path}: holds no recording")
+    return stores[0].recording_id
 
 
 def lane_facts(path: Path) -> dict[str, dict[str, int]]:

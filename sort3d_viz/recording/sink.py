@@ -28,7 +28,7 @@ from .trails import rows_of, trails
 _GREY, _WHITE = (200, 200, 200), (255, 255, 255)  # detections, ground truth
 
 #: the fields of an event row in ``events/list`` (plus the tracker's name)
-EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause")
+EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v")
 
 
 class RecordingSink:
