@@ -25,3 +25,9 @@ def shared_path(*parts: str) -> Path:
 def shared() -> Callable[..., Path]:
     """``shared("data", "MOT15", ...)``: a path under ../shared, or the test is skipped with the reason."""
     return shared_path
+
+
+@pytest.fixture
+def shared_if_present() -> Callable[..., Path | None]:
+    """``shared_if_present("data", ...)``: the path under ../shared, or None (for tests that also run without it)."""
+    return lambda *parts: p if (p := SHARED.joinpath(*parts)).exists() else None

@@ -5,6 +5,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import signal
+import threading
+import time
 import sys
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -73,12 +75,40 @@ def check_writable(path: Path) -> None:
         fail(f"{path}: cannot write here ({exc.strerror or exc})")
 
 
-def progress_bar(label: str, length: int):
+def progress_bar(label: str, length: int, pace_fps: float | None = None, stop: threading.Event | None = None):
+    """Wrap a run's frames in a progress bar (no total for a live stream); ``pace_fps`` plays them at that
+    rate (``--realtime``), and once ``stop`` is set no further frame is read (a live run's Ctrl-C)."""
+
     def wrap(frames: Iterable[Frame]) -> Iterator[Frame]:
-        with typer.progressbar(frames, length=length, label=label, file=sys.stderr) as bar:
-            yield from bar
+        start = time.monotonic()
+        with typer.progressbar(frames, length=length or None, label=label, file=sys.stderr) as bar:
+            for k, frame in enumerate(bar):
+                if pace_fps:
+                    time.sleep(max(0.0, start + k / pace_fps - time.monotonic()))
+                if stop is not None and stop.is_set():
+                    return
+                yield frame
 
     return wrap
+
+
+@contextlib.contextmanager
+def stop_on_signal() -> Iterator[threading.Event]:
+    """Ctrl-C (or SIGTERM) sets the event instead of interrupting, so a live run ends after the frame in
+    hand with its outputs complete; a second Ctrl-C interrupts as usual."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, previous_int)
+
+    previous_int = signal.signal(signal.SIGINT, handler)
+    previous_term = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous_int)
+        signal.signal(signal.SIGTERM, previous_term)
 
 
 def settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, Any]]:

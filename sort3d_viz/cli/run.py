@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from ..replay import is_results_lane, lane_label
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
 from ..sources.synthetic import SCENARIOS
-from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, app, fail
+from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, stop_on_signal, app, fail
 
 
 @app.command()
@@ -41,6 +42,9 @@ def run(
     no_images: bool = typer.Option(False, "--no-images", help="Leave video frames out of the recording."),
     no_depth: bool = typer.Option(False, "--no-depth", help="Leave depth maps out of the recording."),
     confidence: float = typer.Option(0.95, help="Probability inside the drawn covariance ellipsoids."),
+    live: bool = typer.Option(False, "--live", help="Also stream to a viewer while tracking (spawns one; see --connect)."),
+    connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
+    realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
 
@@ -61,7 +65,10 @@ def run(
     except SequenceError as exc:
         fail(str(exc))
     many = len(sources) > 1
-    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth)
+    live_url = connect if connect is not None else (spawn_viewer() if live else None)
+    if connect is not None:
+        check_viewer(connect)
+    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url)
     with sigterm_as_interrupt():
         for src in sources:
             try:  # detector and depth once per source, a tracker per lane
@@ -71,7 +78,7 @@ def run(
                 fail(str(exc))
             stem = run_name(src, list(trackers), detector, depth, settings, seed)
             rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
-            _run_one(sp, trackers, rec_path, results, many, options)
+            _run_one(sp, trackers, rec_path, results, many, options, realtime)
 
 
 def lane_labels(specs: list[str]) -> dict[str, str]:
@@ -102,7 +109,35 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
 
 
-def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions) -> None:
+def spawn_viewer() -> str:
+    """Start a viewer on a free port (it stays open after the run) and return its URL."""
+    import rerun as rr
+
+    from ..viewer import free_port
+
+    port = free_port()
+    rr.spawn(port=port, connect=False, hide_welcome_screen=True)
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    typer.echo(f"streaming to the viewer at {url}", err=True)
+    return url
+
+
+def check_viewer(url: str) -> None:
+    """Fail with one line when nothing listens at a viewer URL (rather than streaming into the void)."""
+    import socket
+    from urllib.parse import urlparse
+
+    parsed = urlparse(url)
+    if not parsed.scheme.startswith("rerun") or not parsed.hostname or not parsed.port:
+        fail(f"--connect {url!r}: expected a viewer URL such as rerun+http://127.0.0.1:9876/proxy")
+    try:
+        socket.create_connection((parsed.hostname, parsed.port), timeout=3).close()
+    except OSError as exc:
+        fail(f"--connect {url}: no viewer answers there ({exc.strerror or exc})")
+
+
+def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
+             realtime: bool = False) -> None:
     """One planned source through every lane into one recording (and results files); outputs land only when complete."""
     src, names = sp.source, list(trackers)
     slug = source_slug(src)
@@ -127,8 +162,11 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
         sinks_of[t] = sink
         lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else []), name=t))
     label = "+".join(names)
+    stopping = stop_on_signal() if src.offers.live else contextlib.nullcontext(None)
     try:
-        summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=progress_bar(f"{src.info.name} / {label}", src.info.length))
+        with stopping as stop:  # a camera or stream ends when the user stops it: Ctrl-C completes the outputs
+            feed = progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
+            summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
     except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)

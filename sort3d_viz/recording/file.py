@@ -38,6 +38,9 @@ class RecordingOptions:
     depth_bytes_per_frame: int = 150_000
     marker_frames: int = 15  #: frames an event marker stays visible while it fades
     series_batch: int = 50  #: per-frame data is sent as columns every this many frames (and at the end)
+    #: also stream to the viewer at this gRPC URL while writing the file (``run --live`` / ``--connect``);
+    #: per-frame data then goes out every frame
+    live_url: str | None = None
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -78,7 +81,10 @@ class RecordingFile:
             bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth, fps=info.fps)
         self._context_size = 0  # track ids the shared annotation context describes so far
         self._sinks = 0
-        self.rec.save(self.staged.temp, default_blueprint=bp)
+        if options.live_url:  # the file and the viewer get the same stream
+            self.rec.set_sinks(rr.FileSink(str(self.staged.temp)), rr.GrpcSink(options.live_url), default_blueprint=bp)
+        else:
+            self.rec.save(self.staged.temp, default_blueprint=bp)
         self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
         self._open = 0
         self._outcome = "done"

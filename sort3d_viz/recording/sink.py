@@ -151,7 +151,7 @@ class RecordingSink:
         for name, value in stats.items():
             self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(value)]))
         self._batched += 1
-        if self._batched >= self.options.series_batch:
+        if self._batched >= (1 if self.options.live_url else self.options.series_batch):  # live: every frame
             self.cols.flush()
             self._batched = 0
 

@@ -1,5 +1,10 @@
 """Turn what the user typed into sources: ``synthetic:NAME``, a MOTChallenge sequence or folder of
-sequences, a KITTI training root or one of its sequence files, a video file or a folder of images."""
+sequences, a KITTI training root or one of its sequence files, a video file or a folder of images,
+a camera (``webcam:0``) or a stream (``rtsp://…``).
+
+One module per kind: ``frames`` (what every source yields), ``motchallenge``, ``kitti``, ``video``,
+``stream``, ``synthetic``, and ``results`` (another tracker's results, read back for results lanes
+and ``eval``)."""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ from .kitti import DETECTIONS_DIR, KittiSequence, kitti_sequences
 from ..errors import SequenceError
 from .motchallenge import MOTSequence, is_sequence_folder
 from .synthetic import DEFAULT_SCENARIO, SCENARIOS, SyntheticSource
+from .stream import StreamSource, is_stream
 from .video import IMAGE_SUFFIXES, VIDEO_SUFFIXES, ImageFolderSource, VideoSource
 
 SYNTHETIC_PREFIX = "synthetic:"
@@ -31,6 +37,8 @@ def open_sources(spec: str, seed: int = 0, min_score: float = float("-inf")) -> 
         if name not in SCENARIOS:
             raise SequenceError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
         return [SyntheticSource(name, seed=seed)]
+    if is_stream(spec):
+        return [StreamSource(spec)]
     path = Path(spec)
     if not path.exists():
         raise SequenceError(f"{spec}: no such file or folder (a source is synthetic:NAME, a sequence folder, a video or images)")

@@ -17,7 +17,7 @@ class SequenceInfo:
     fps: float
     width: int
     height: int
-    length: int  #: number of frames (frame numbers run 1..length)
+    length: int  #: number of frames (frame numbers run 1..length); 0: unknown (a live stream)
     camera: PinholeCamera | None = None
     first_frame: int = 1  #: number of the first frame (MOTChallenge 1, KITTI 0)
     #: the camera moves and each frame says where it stands (``Frame.camera_to_world``)
@@ -67,6 +67,8 @@ class Offers:
     depth: str  #: the best depth it offers: ``gt``, ``sensor``, ``detections`` or ``geometry``
     truth: bool = False  #: ground truth to find events with
     results_format: str = "mot"  #: how its results are written: ``mot`` or ``kitti``
+    #: a camera or stream: no known length, and stopping it (Ctrl-C) is how it ends
+    live: bool = False
 
 
 class Source(Protocol):

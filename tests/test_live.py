@@ -1,0 +1,132 @@
+"""Live runs: streaming to a viewer while tracking, and cameras or streams as sources that Ctrl-C ends cleanly."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.recording.readback import component_rows
+from sort3d_viz.sources import open_sources
+from sort3d_viz.sources.synthetic import SyntheticSource
+
+runner = CliRunner()
+_TIMELINES = ("frame", "time", "log_time", "log_tick")
+
+
+def _contents(path: Path) -> dict[tuple[str, str], list]:
+    """Every component row of a recording by entity and component, with its frame (the start time left out)."""
+    out: dict[tuple[str, str], list] = {}
+    for chunk in RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        frames = batch.column("frame").to_pylist() if "frame" in batch.schema.names else [-1] * batch.num_rows
+        for name in batch.schema.names:
+            if ":" not in name or name in _TIMELINES or name == "RecordingInfo:start_time":
+                continue
+            for f, v in zip(frames, batch.column(name).to_pylist()):
+                if v is not None:
+                    out.setdefault((chunk.entity_path, name), []).append((f, repr(v)))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_connect_streams_to_a_headless_viewer_while_tracking_and_writes_the_same_file(tmp_path):
+    import rerun as rr
+
+    port = _free_port()
+    try:
+        viewer = rr.experimental.ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
+    except Exception as exc:  # no GPU and no software Vulkan (mesa-vulkan-drivers) on this machine
+        pytest.skip(f"a headless Rerun viewer cannot start here: {exc}")
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    live = tmp_path / "live.rrd"
+    try:
+        run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", "synthetic:crossing", "--connect", url, "--realtime", "-o", str(live)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        seen_while_running = []
+        while run.poll() is None:
+            state = viewer.get_state()
+            if run.poll() is None and state.recordings:
+                frame = next((t for t in state.recordings[0].timelines if t.name == "frame"), None)
+                if frame is not None:
+                    seen_while_running.append(frame.end)
+            time.sleep(0.5)
+        out, err = run.communicate()
+        assert run.returncode == 0, err
+        # Frames arrived in the viewer while the run was still going, more of them each time.
+        partial = sorted({f for f in seen_while_running if f < 90})  # the run writes its last frames as it finishes
+        assert len(partial) >= 3 and seen_while_running == sorted(seen_while_running), seen_while_running
+        paths = {e.entity_path for e in viewer.get_recording_schema(paths_only=True).entities}
+        assert {"/world/camera/image/tracks", "/association/cost", "/events"} <= paths
+    finally:
+        viewer.quit()
+    plain = tmp_path / "plain.rrd"
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(plain)])
+    assert r.exit_code == 0, r.output
+    assert _contents(live) == _contents(plain)  # the same recording, whether streamed or not
+
+
+def test_connect_to_nothing_is_one_line(tmp_path):
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--connect", f"rerun+http://127.0.0.1:{_free_port()}/proxy", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "no viewer answers there" in r.output and "Traceback" not in r.output
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--connect", "localhost", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "expected a viewer URL" in r.output
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def _video(path: Path, pets: Path | None, frames: int = 60) -> tuple[Path, bool]:
+    """An MP4 of real footage (PETS09's first frames, where ../shared has them) or of the synthetic crossing:
+    what a camera gives, frames and nothing else. Also says whether it is real (the detector finds people there)."""
+    images = [cv2.imread(str(p)) for p in sorted(pets.glob("*.jpg"))[:frames]] if pets is not None else []
+    real = bool(images)
+    if not real:
+        images = [cv2.cvtColor(f.image, cv2.COLOR_RGB2BGR) for _, f in zip(range(frames), SyntheticSource("crossing").frames())]
+    h, w = images[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (w, h))
+    for image in images:
+        writer.write(image)
+    writer.release()
+    return path, real
+
+
+def test_a_stream_runs_until_ctrl_c_and_its_recording_is_complete(tmp_path, shared_if_present):
+    video, real = _video(tmp_path / "cam.mp4", shared_if_present("data", "MOT15", "train", "PETS09-S2L1", "img1"))
+    url = video.resolve().as_uri()  # file:///…/cam.mp4: opened as a stream, with no length known up front
+    (source,) = open_sources(url)
+    assert source.offers.live and source.info.length == 0 and source.info.width > 0
+    out = tmp_path / "cam.rrd"
+    run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", url, "-t", "sort2d", "--realtime", "-o", str(out), "--results", str(tmp_path / "cam.txt")],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)  # start-up, then a few frames at the stream's rate
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 0, err
+    assert out.is_file() and not list(tmp_path.glob("*.interrupted.*")) and not list(tmp_path.glob("*.partial.*"))
+    frames = {f for f, _ in component_rows(out, "stats/detections", "Scalars:scalars")}
+    assert 0 < len(frames) < 60 and frames == set(range(1, max(frames) + 1)), sorted(frames)
+    rows = np.loadtxt(tmp_path / "cam.txt", delimiter=",", ndmin=2) if (tmp_path / "cam.txt").stat().st_size else np.empty((0, 10))
+    assert not len(rows) or rows[:, 0].max() <= max(frames)  # whole rows of the frames tracked, nothing after
+    if real:  # the shipped detector finds PETS09's walkers: the stream was tracked, not just read
+        assert len(rows) > 20
+
+
+def test_a_camera_that_is_not_there_is_one_line(tmp_path):
+    r = runner.invoke(app, ["run", "webcam:7", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "webcam:7" in r.output and "Traceback" not in r.output
+    r = runner.invoke(app, ["run", "webcam:front", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "webcam:N" in r.output
