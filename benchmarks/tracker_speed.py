@@ -5,7 +5,9 @@ sees the same detections. Each tracker is timed with its batched filter and with
 filter per track (same association and lifecycle: ``benchmarks.filterpy_filter``); ``sort2d`` is
 also timed against the whole original SORT loop (``benchmarks.filterpy_sort``). The process is
 pinned to one core with one BLAS thread. Prints the median over repeats of the mean time per frame.
-Run: python -m benchmarks.tracker_speed [--objects 10 50 200 1000] [--frames 200] [--repeats 5]
+Then, where ../shared holds them, the same on real detections against the real peers (the original
+SORT with ``--original-sort DIR``, roboflow's SORT, ByteTrack and OC-SORT): ``benchmarks.real_speed``.
+Run: python -m benchmarks.tracker_speed [--objects 10 50 200 1000] [--frames 200] [--repeats 5] [--original-sort DIR]
 """
 
 from __future__ import annotations
@@ -81,6 +83,9 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=200)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--trackers", nargs="+", default=list(TRACKERS), choices=list(TRACKERS))
+    p.add_argument("--original-sort", type=str, default=os.environ.get("SORT3D_ORIGINAL_SORT"),
+                   help="a clone of abewley/sort: also time it on the real detections (benchmarks.real_speed)")
+    p.add_argument("--no-real", action="store_true", help="skip the real-detection table (MOT15, MOT17, MOT20-07 from ../shared)")
     args = p.parse_args()
     print(machine_line())
     print(pin_to_one_core())
@@ -108,6 +113,13 @@ def main() -> None:
             if "sort" in med:
                 line += f" | {med['sort'] * 1e3:18.3f} | {med['sort'] / ours:7.1f}x"
             print(line, flush=True)
+    if not args.no_real:
+        from benchmarks import real_speed
+
+        print()
+        print("real detections, against the real peers (python -m benchmarks.real_speed):")
+        real_speed.main(["--repeats", str(max(1, args.repeats // 2 + 1))] + (["--original-sort", args.original_sort] if args.original_sort else []),
+                        header=False)
 
 
 if __name__ == "__main__":

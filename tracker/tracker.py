@@ -23,6 +23,17 @@ from .view import NO_VIEW, View
 DESCRIPTOR_COLUMNS = ("x_min", "y_min", "z_min", "x_max", "y_max", "z_max", "confidence")
 
 
+_CHECKED_2D = [0, 1, 3, 4]  #: descriptor columns that must be finite (the box) ...
+_CHECKED_DEPTH = [0, 1, 2, 3, 4, 5]  #: ... and the depth range too, for a tracker that uses it
+
+
+def _complement(n: int, taken: np.ndarray) -> np.ndarray:
+    """``0..n-1`` without ``taken``, ascending."""
+    free = np.ones(n, dtype=bool)
+    free[taken] = False
+    return np.flatnonzero(free)
+
+
 @dataclass(frozen=True)
 class Predicted:
     """What association may look at: the prior of every live track."""
@@ -188,12 +199,13 @@ class Tracker:
             return np.empty((0, 7))
         if dets.ndim != 2 or dets.shape[1] != 7:
             raise ValueError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
-        cols = [0, 1, 3, 4] + ([2, 5] if self.model.uses_depth else [])
-        bad = ~np.isfinite(dets[:, cols]).all(axis=1)
-        if bad.any():
+        cols = _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D
+        # One reduction each on the good path; the row is looked for only when something is wrong.
+        if not np.isfinite(dets[:, cols].sum()):
+            bad = ~np.isfinite(dets[:, cols]).all(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
-        degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])
-        if degenerate.any():
+        if (dets[:, 3:5] <= dets[:, 0:2]).any():
+            degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
         return dets
 
@@ -298,7 +310,7 @@ class Tracker:
             matched_det_indices=cols,
             matched_costs=assoc.costs,
             matched_stage=assoc.stage_of_match,
-            unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), cols),
+            unmatched_det_indices=_complement(len(dets), cols),
             unmatched_track_ids=pred.ids[is_missed[: len(pred.ids)]],
             births=new_ids,
             birth_det_indices=born,

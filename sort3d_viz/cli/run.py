@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import time
 from pathlib import Path
 from typing import Any
 
@@ -45,11 +46,13 @@ def run(
     live: bool = typer.Option(False, "--live", help="Also stream to a viewer while tracking (spawns one; see --connect)."),
     connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
+    timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
 
     Several trackers (``-t sort2d,depth``) run over the same detections into one recording, side by side.
     """
+    started = time.perf_counter()
     names = [PEER_ALIASES.get(t.strip(), t.strip()) for t in tracker.split(",") if t.strip()]
     for t in names:
         if t not in lane_names() and not is_results_lane(t):
@@ -69,6 +72,7 @@ def run(
     if connect is not None:
         check_viewer(connect)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url)
+    opened = time.perf_counter()
     with sigterm_as_interrupt():
         for src in sources:
             try:  # detector and depth once per source, a tracker per lane
@@ -78,7 +82,11 @@ def run(
                 fail(str(exc))
             stem = run_name(src, list(trackers), detector, depth, settings, seed)
             rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
-            _run_one(sp, trackers, rec_path, results, many, options, realtime)
+            spent = _run_one(sp, trackers, rec_path, results, many, options, realtime)
+            if timings:
+                typer.echo(spent)
+    if timings and many:
+        typer.echo(f"all {len(sources)} sources: {time.perf_counter() - started:.1f} s, of which opening them {opened - started:.1f} s")
 
 
 def lane_labels(specs: list[str]) -> dict[str, str]:
@@ -137,7 +145,8 @@ def check_viewer(url: str) -> None:
 
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
-             realtime: bool = False) -> None:
+             realtime: bool = False) -> str:
+    """Returns where the time went (``--timings``)."""
     """One planned source through every lane into one recording (and results files); outputs land only when complete."""
     src, names = sp.source, list(trackers)
     slug = source_slug(src)
@@ -166,7 +175,9 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     try:
         with stopping as stop:  # a camera or stream ends when the user stops it: Ctrl-C completes the outputs
             feed = progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
+            t_run = time.perf_counter()
             summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
+            t_done = time.perf_counter()
     except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)
@@ -180,11 +191,26 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
         raise typer.Exit(130)
     table = _summary(src.info.name, sp, summaries, sinks_of, recording)
     recording.release()
+    t_end = time.perf_counter()
     typer.echo(table)
     again = " (replaced the earlier one)" if recording.staged.replaced else ""
     typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}")
     for w in writers:
         typer.echo(f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else ""))
+    return _timings(summaries, t_done - t_run, t_end - t_done)
+
+
+def _timings(summaries: list, pipeline_s: float, finish_s: float) -> str:
+    """One line of the split: ms per frame by stage (shared stages once, lane stages summed over lanes)."""
+    frames = max(summaries[0].frames, 1)
+    shared = ("read", "detect", "depth", "descriptors", "motion")
+    per = {k: summaries[0].timings.get(k, 0.0) for k in shared}
+    for k in ("track", "scoring", "sinks"):
+        per[k] = sum(s.timings.get(k, 0.0) for s in summaries)
+    parts = " | ".join(f"{k} {1000 * v / frames:.2f}" for k, v in per.items())
+    rest = pipeline_s - sum(per.values())
+    return (f"timings, ms per frame over {frames} frames: {parts} | other {1000 * rest / frames:.2f}; "
+            f"{frames / pipeline_s:.0f} frames/s; finishing the files {finish_s:.1f} s")
 
 
 def _summary(name: str, sp: SourcePlan, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:

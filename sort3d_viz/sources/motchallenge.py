@@ -9,6 +9,7 @@ from __future__ import annotations
 import configparser
 import dataclasses
 import json
+import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -21,7 +22,25 @@ from ..errors import SequenceError
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
-    """Numeric CSV rows of a MOT text file as an ``(N, C)`` array; bad lines raise ``SequenceError``."""
+    """Numeric CSV rows of a MOT text file as an ``(N, C)`` array; bad lines raise ``SequenceError``.
+
+    A well-formed file is read by numpy in one go; anything else (ragged rows, words, trailing
+    commas) goes through the line-by-line reader, which pads ragged rows and names a bad line.
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty file: the careful reader below says so
+            fast = np.loadtxt(path, delimiter=",", ndmin=2, dtype=float)
+        if fast.size and fast.shape[1] >= min_columns and np.isfinite(fast[:, :min_columns]).all():
+            return fast
+    except (ValueError, UnicodeDecodeError):
+        pass
+    except OSError as exc:
+        raise SequenceError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    return _read_rows_line_by_line(path, min_columns)
+
+
+def _read_rows_line_by_line(path: Path, min_columns: int) -> np.ndarray:
     rows: list[list[float]] = []
     width = None
     with open(path, encoding="utf-8") as fh:
@@ -255,6 +274,22 @@ def write_sequence(source: Source, folder: Path, progress: Iterable | None = Non
     return info
 
 
+class _FrameRows:
+    """Rows of a MOT file grouped by frame (column 0), so each frame is a slice rather than a scan."""
+
+    def __init__(self, rows: np.ndarray) -> None:
+        order = np.argsort(rows[:, 0], kind="stable")  # file order kept within a frame
+        self.sorted = rows[order]
+        self._frames = self.sorted[:, 0]
+
+    def rows(self, frame: int) -> np.ndarray:
+        lo, hi = np.searchsorted(self._frames, [frame, frame + 1])
+        return self.sorted[lo:hi]
+
+    def __len__(self) -> int:
+        return len(self.sorted)
+
+
 #: MOT16+ ground-truth classes TrackEval treats as distractors: person on vehicle, static person,
 #: distractor, reflection (MOT20 adds non-MOT vehicle)
 DISTRACTOR_CLASSES = (2, 7, 8, 12)
@@ -292,9 +327,10 @@ class MOTSequence:
                 h, w = first.shape[:2] if first is not None else (0, 0)
             info = SequenceInfo(self.folder.name, 30.0, w, h, max(last, n_img))
         self.info = info
-        self._dets = dets[dets[:, 6] >= min_score]
+        self._dets = _FrameRows(dets[dets[:, 6] >= min_score])
         gt_file = self.folder / "gt" / "gt.txt"
         self._gt = read_rows(gt_file, 6) if gt_file.exists() else None
+        self._gt_of = _FrameRows(self._gt) if self._gt is not None else None
         gmc = self.folder / GMC_FILE
         self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
         poses = self.folder / POSES_FILE
@@ -312,7 +348,7 @@ class MOTSequence:
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:
             return None
-        g = self._gt[self._gt[:, 0] == k]
+        g = self._gt_of.rows(k)
         mot16 = g.shape[1] == 9  # MOT16+ rows: ..., consider flag, class, visibility (MOT15: ..., conf, X, Y, Z)
         annotated = distractor = None
         if mot16:
@@ -359,7 +395,7 @@ class MOTSequence:
 
     def frames(self) -> Iterator[Frame]:
         for k in range(1, self.info.length + 1):
-            d = self._dets[self._dets[:, 0] == k]
+            d = self._dets.rows(k)
             boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
             image, jpeg = self._image(k)
             yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=self._depth(k), truth=self._gt_frame(k),
