@@ -51,6 +51,8 @@ def load_grid(path: Path) -> Grid:
         data = tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise SweepError(f"{path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise SweepError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
     sources = data.get("sources")
     if not isinstance(sources, list) or not sources or not all(isinstance(s, str) for s in sources):
         raise SweepError(f"{path}: 'sources' must be a non-empty list of source strings")

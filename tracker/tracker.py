@@ -23,6 +23,9 @@ from .view import NO_VIEW, View
 DESCRIPTOR_COLUMNS = ("x_min", "y_min", "z_min", "x_max", "y_max", "z_max", "confidence")
 
 
+#: no image is this many pixels across and nobody is this many metres away; past it the filter's
+#: arithmetic (areas, and their squares in the covariances) would overflow, so such a box is refused
+MAX_COORDINATE = 1e8
 _CHECKED_2D = [0, 1, 3, 4]  #: descriptor columns that must be finite (the box) ...
 _CHECKED_DEPTH = [0, 1, 2, 3, 4, 5]  #: ... and the depth range too, for a tracker that uses it
 
@@ -204,6 +207,9 @@ class Tracker:
         if not np.isfinite(dets[:, cols].sum()):
             bad = ~np.isfinite(dets[:, cols]).all(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
+        if np.abs(dets[:, cols]).max() > MAX_COORDINATE:
+            far = (np.abs(dets[:, cols]) > MAX_COORDINATE).any(axis=1)
+            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(far)[0])} lies beyond {MAX_COORDINATE:g} (pixels or metres): not a box in an image")
         if (dets[:, 3:5] <= dets[:, 0:2]).any():
             degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
@@ -214,9 +220,9 @@ class Tracker:
 
         ``view`` is what is known of the camera in this frame (ground plane, pose, image motion).
         """
+        frame = self.frame_count + 1 if frame is None else frame
+        dets = self._validate(dets, frame)  # before anything changes: a refused frame leaves the tracker as it was
         self.frame_count += 1
-        frame = self.frame_count if frame is None else frame
-        dets = self._validate(dets, frame)
         view = NO_VIEW if view is None else view
         model, c = self.model, self.counters
         deaths: list[Death] = []

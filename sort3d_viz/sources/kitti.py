@@ -18,6 +18,7 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo
 from ..errors import SequenceError
+from .text import read_text
 from .motchallenge import read_poses, read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
@@ -30,7 +31,7 @@ def read_calibration(path: Path) -> np.ndarray:
     """The left colour camera's 3x4 projection ``P2``."""
     if not path.exists():
         raise SequenceError(f"{path}: no calibration file")
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    for lineno, line in enumerate(read_text(path).splitlines(), 1):
         if line.startswith("P2:"):
             try:
                 values = [float(v) for v in line.split()[1:]]
@@ -45,7 +46,7 @@ def read_calibration(path: Path) -> np.ndarray:
 def read_labels(path: Path) -> list[tuple[int, int, str, np.ndarray, np.ndarray]]:
     """Label rows ``(frame, id, type, box[4], location_xyz[3])``; bad lines raise SequenceError."""
     rows = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    for lineno, line in enumerate(read_text(path).splitlines(), 1):
         parts = line.split()
         if not parts:
             continue

@@ -9,6 +9,7 @@ from __future__ import annotations
 import configparser
 import dataclasses
 import json
+import math
 import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
+from .text import read_text
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -43,8 +45,8 @@ def read_rows(path: Path, min_columns: int) -> np.ndarray:
 def _read_rows_line_by_line(path: Path, min_columns: int) -> np.ndarray:
     rows: list[list[float]] = []
     width = None
-    with open(path, encoding="utf-8") as fh:
-        for lineno, line in enumerate(fh, 1):
+    if True:
+        for lineno, line in enumerate(read_text(path).splitlines(), 1):
             line = line.strip()
             if not line:
                 continue
@@ -98,6 +100,8 @@ def read_seqinfo(folder: Path) -> SequenceInfo | None:
         )
     except (KeyError, ValueError, configparser.Error) as exc:
         raise SequenceError(f"{ini}: malformed seqinfo ({exc})") from None
+    if not (math.isfinite(info.fps) and info.fps > 0) or info.length < 1 or info.width < 0 or info.height < 0:
+        raise SequenceError(f"{ini}: frameRate must be positive, seqLength at least 1 and the image size not negative")
     cam_file, cam_para = folder / "camera.json", folder / CAM_PARA
     if cam_file.exists():
         info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_json(cam_file))
@@ -213,7 +217,7 @@ def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarr
 def gt_layout(gt_file: Path) -> str | None:
     """``MOT15`` (10 columns: ..., conf, x, y, z) or ``MOT17`` (9: ..., consider, class, visibility) ground truth; None without rows."""
     try:
-        first = next((line for line in Path(gt_file).read_text().splitlines() if line.strip()), None)
+        first = next((line for line in Path(gt_file).read_text(encoding="utf-8", errors="replace").splitlines() if line.strip()), None)
     except OSError:
         return None
     if first is None:
