@@ -6,7 +6,9 @@ the run fails or is interrupted, so a recording always holds what was done.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -27,7 +29,7 @@ from .camera import PinholeCamera
 from .sources.frames import Frame, SequenceInfo, Source
 from .sources.kitti import kitti_result_rows
 from .sources.motchallenge import result_rows
-from .outputs import StagedFile
+from .outputs import OutputError, StagedFile
 
 
 class Sink(Protocol):
@@ -55,7 +57,23 @@ class ResultsWriter:
 
     def __post_init__(self) -> None:
         self.staged = StagedFile(Path(self.path))  # raises OutputError when it cannot be written
-        self._fh = open(self.staged.temp, "w", encoding="utf-8")
+        # Unbuffered, one write per frame: a run killed at any moment leaves whole rows only.
+        self._fh = open(self.staged.temp, "wb", buffering=0)
+        self._size = 0
+        self.write_error: str | None = None
+
+    def _write(self, text: str) -> None:
+        data = text.encode("utf-8")
+        try:
+            written = self._fh.write(data)
+            if written != len(data):  # the disk filled mid-frame: take the half frame back
+                raise OSError(28, "No space left on device")
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fh.fileno(), self._size)
+            self.write_error = exc.strerror or str(exc)
+            raise OutputError(f"{self.path}: cannot be written ({self.write_error})") from None
+        self._size += len(data)
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
         boxes = record.output_boxes[:, [0, 1, 3, 4]]
@@ -64,7 +82,7 @@ class ResultsWriter:
         else:
             rows = result_rows(frame.index, record.output_ids, boxes, record.output_scores)
         if rows:
-            self._fh.write("\n".join(rows) + "\n")
+            self._write("\n".join(rows) + "\n")
 
     def _feet(self, desc: np.ndarray, record: StepRecord) -> np.ndarray | None:
         """Bottom-centre of each reported box in camera metres: the track's own position where the
@@ -86,8 +104,9 @@ class ResultsWriter:
 
     def close(self, outcome: str = "done") -> None:
         if not self._fh.closed:
-            self._fh.close()
-            self.staged.finish(outcome)
+            with contextlib.suppress(OSError):
+                self._fh.close()
+            self.staged.finish("failed" if self.write_error is not None else outcome)
 
 
 #: Pipeline stages timed per run (seconds in total).

@@ -178,7 +178,7 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
             t_run = time.perf_counter()
             summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
             t_done = time.perf_counter()
-    except (SequenceError, DetectorError, DepthError, DetectionError, ValueError) as exc:
+    except (SequenceError, DetectorError, DepthError, DetectionError, ValueError, OutputError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)
         kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
@@ -192,6 +192,10 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     table = _summary(src.info.name, sp, summaries, sinks_of, recording)
     recording.release()
     t_end = time.perf_counter()
+    if recording.write_error is not None:  # the last frames could not be written (a full disk)
+        typer.echo(f"error: {rec_path}: cannot be written ({recording.write_error})", err=True)
+        typer.echo(f"kept what was written in {recording.final_path}; {rec_path} is untouched", err=True)
+        raise typer.Exit(2)
     typer.echo(table)
     again = " (replaced the earlier one)" if recording.staged.replaced else ""
     typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import shutil
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,8 +14,9 @@ import rerun as rr
 
 from ..camera import PinholeCamera
 from ..sources.frames import SequenceInfo
-from ..outputs import StagedFile
+from ..outputs import OutputError, StagedFile
 from . import layout as L
+from .framing import cut_to_whole_messages
 from .palette import track_colour
 
 if TYPE_CHECKING:  # sink.py imports this module
@@ -41,6 +44,10 @@ class RecordingOptions:
     #: also stream to the viewer at this gRPC URL while writing the file (``run --live`` / ``--connect``);
     #: per-frame data then goes out every frame
     live_url: str | None = None
+
+
+#: fewer free bytes than this on the recording's disk count as a full disk
+_DISK_FULL = 256 * 1024
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -88,6 +95,7 @@ class RecordingFile:
         self.rec.send_recording_name(f"{info.name} / {' vs '.join(trackers)}")
         self._open = 0
         self._outcome = "done"
+        self.write_error: str | None = None  #: why the file could not be written (a full disk), once it is known
 
     def sink(self, tracker: str) -> RecordingSink:
         """The sink of one tracker's lane (its own entity root when comparing)."""
@@ -116,15 +124,48 @@ class RecordingFile:
         """The end-of-run table of a comparison, beside the lanes."""
         self.rec.log(L.SUMMARY, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
 
+    def check_written(self) -> None:
+        """Raise OutputError when the file can no longer be written (a full disk): Rerun's writer runs in
+        its own thread and only reports a failed write when the stream is flushed."""
+        if self.write_error is None:
+            try:
+                self.rec.flush()
+                if shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL:  # Rerun's writer only logs it
+                    self.write_error = "no space left on the disk"
+            except RuntimeError as exc:
+                self.write_error = self._why(exc)
+            except OSError:
+                pass
+        if self.write_error is not None:
+            raise OutputError(f"{self.path}: cannot be written ({self.write_error})")
+
+    def _why(self, exc: BaseException) -> str:
+        try:
+            if shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL:
+                return "no space left on the disk"
+        except OSError:
+            pass
+        return str(exc)
+
     def release(self, outcome: str = "done") -> None:
-        """One holder is done with the file; the last one finalises it (any failure wins)."""
+        """One holder is done with the file; the last one finalises it (any failure wins). It never raises:
+        a file that could not be written is kept as failed and ``write_error`` says why."""
         self._open -= 1
         if outcome != "done":
             self._outcome = outcome
         if self._open <= 0 and self.staged.final is None:
-            self.rec.flush()
-            self.rec.disconnect()
-            self.staged.finish(self._outcome)
+            try:
+                self.rec.flush()
+            except RuntimeError as exc:
+                self.write_error = self.write_error or self._why(exc)
+            with contextlib.suppress(RuntimeError):
+                self.rec.disconnect()
+            if self.write_error is not None:
+                self._outcome = "failed"
+            kept = self.staged.finish(self._outcome)
+            if self._outcome != "done":
+                with contextlib.suppress(OSError):
+                    cut_to_whole_messages(kept)  # a write cut off by a full disk: keep the whole messages
 
     @property
     def final_path(self) -> Path:

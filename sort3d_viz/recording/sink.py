@@ -154,6 +154,7 @@ class RecordingSink:
         if self._batched >= (1 if self.options.live_url else self.options.series_batch):  # live: every frame
             self.cols.flush()
             self._batched = 0
+            self.file.check_written()  # a full disk stops the run here, not after the last frame
 
     def _log_frame_media(self, frame: Frame) -> None:
         """The video frame and the depth map, once per recording whatever the number of lanes."""

@@ -1,0 +1,135 @@
+"""Injected faults: runs killed with SIGKILL or stopped with SIGTERM at random moments, and a disk that fills up.
+
+Whatever happens, the earlier outputs at the target are untouched, the run's own recording reads
+back frame by frame up to where it got, and its results file holds whole rows only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.recording.readback import component_rows
+
+runner = CliRunner()
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _earlier_run(folder: Path) -> dict[str, str]:
+    """A complete run at the target first: what no later run may damage."""
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--no-depth", "-o", str(folder / "x.rrd"), "--results", str(folder / "x.txt")])
+    assert r.exit_code == 0, r.output
+    return {name: _digest(folder / name) for name in ("x.rrd", "x.txt")}
+
+
+def _whole_rows(path: Path) -> int:
+    """The number of rows of a results file, asserting that each is whole (ten fields and its newline)."""
+    text = path.read_text()
+    assert text == "" or text.endswith("\n"), "a half-written last row"
+    lines = text.splitlines()
+    assert all(len(line.split(",")) == 10 for line in lines)
+    return len(lines)
+
+
+def _frames_read_back(path: Path) -> list[int]:
+    return sorted({f for f, _ in component_rows(path, "stats/detections", "Scalars:scalars")})
+
+
+def _start(folder: Path) -> subprocess.Popen:
+    """A long run (the crowd scene played at its frame rate) onto the same target as the earlier run."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "sort3d_viz.cli", "run", "synthetic:crowd", "-t", "sort2d", "--realtime", "-o", str(folder / "x.rrd"), "--results", str(folder / "x.txt")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_run_killed_at_a_random_moment_keeps_the_earlier_outputs_and_whole_rows(tmp_path, seed):
+    before = _earlier_run(tmp_path)
+    run = _start(tmp_path)
+    time.sleep(float(np.random.default_rng(seed).uniform(4.0, 12.0)))  # start-up takes a few seconds, then frames at 10/s
+    run.send_signal(signal.SIGKILL)
+    run.communicate(timeout=30)
+    assert {name: _digest(tmp_path / name) for name in before} == before
+    partial_rrd, partial_txt = tmp_path / "x.partial.rrd", tmp_path / "x.partial.txt"
+    assert partial_rrd.is_file() and partial_txt.is_file()  # what a SIGKILL leaves: the run's own files, never renamed
+    frames = _frames_read_back(partial_rrd)
+    assert frames == list(range(1, len(frames) + 1))  # every frame up to the last flushed batch
+    _whole_rows(partial_txt)
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path):
+    before = _earlier_run(tmp_path)
+    run = _start(tmp_path)
+    time.sleep(7.0)
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert {name: _digest(tmp_path / name) for name in before} == before
+    frames = _frames_read_back(tmp_path / "x.interrupted.rrd")
+    assert frames and frames == list(range(1, len(frames) + 1))  # the interrupted run flushed all it had
+    assert _whole_rows(tmp_path / "x.interrupted.txt") > 0
+    assert not list(tmp_path.glob("*.partial.*"))
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 2 MB tmpfs (needs root and permission to mount; skipped with the reason otherwise)."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mount)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip() or r.returncode}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], capture_output=True)
+
+
+@pytest.mark.parametrize("scene", ["crossing", "crowd"])
+def test_a_full_disk_stops_the_run_with_one_line_and_keeps_the_earlier_recording(small_disk, scene):
+    before = _earlier_run(small_disk)
+    # With frames and depth maps the recording needs far more than the disk has left.
+    r = subprocess.run([sys.executable, "-m", "sort3d_viz.cli", "run", f"synthetic:{scene}", "-t", "sort2d", "-o", str(small_disk / "x.rrd"),
+                        "--results", str(small_disk / "x.txt")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "x.rrd" in errors[0] and "no space" in errors[0].lower(), r.stderr[-2000:]
+    assert {name: _digest(small_disk / name) for name in before} == before
+    assert not list(small_disk.glob("*.partial.*"))  # nothing left half-renamed
+    frames = _frames_read_back(small_disk / "x.failed.rrd")  # readable: cut back to its whole messages
+    assert frames == list(range(1, len(frames) + 1))  # the batches that fitted (none, when the first did not)
+
+
+def test_a_recording_cut_off_anywhere_reads_back_its_whole_frames(tmp_path):
+    rec = tmp_path / "x.rrd"
+    r = runner.invoke(app, ["run", "synthetic:crowd", "-t", "sort2d", "--no-images", "--no-depth", "-o", str(rec)])
+    assert r.exit_code == 0, r.output
+    data = rec.read_bytes()
+    full = _frames_read_back(rec)
+    rng = np.random.default_rng(5)
+    cut = tmp_path / "cut.rrd"
+    shorter = 0
+    for at in [len(data) // 4, *sorted(rng.integers(len(data) // 3, len(data), 5))]:
+        cut.write_bytes(data[:at])  # what a SIGKILL or a full disk mid-write leaves
+        frames = _frames_read_back(cut)
+        assert frames == full[: len(frames)], at
+        shorter += len(frames) < len(full)
+    assert shorter  # the cuts do lose frames: these are not all cuts of the footer
