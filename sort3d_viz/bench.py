@@ -66,6 +66,9 @@ class BenchResult:
     groups: dict[str, str] = field(default_factory=dict)  #: sequence -> group, e.g. ``MOT17 train`` or ``KITTI``
     #: group -> variant -> metric: TrackEval's combination over the group's sequences
     combined: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    #: variant -> sequence -> why the run failed (a failed run is reported, never dropped; its variant
+    #: is not combined over a group it did not finish)
+    failed: dict[str, dict[str, str]] = field(default_factory=dict)
 
 
 def _benchmark(source: Source) -> str:
@@ -119,7 +122,8 @@ class JobResult:
     label: str
     seq: str
     results: str  #: the results file's text (also written to ``Job.out`` by the caller)
-    summary: RunSummary
+    summary: RunSummary | None
+    error: str = ""  #: why the run failed ("" when it did not)
 
 
 def open_job_source(job: Job) -> Source:
@@ -132,7 +136,15 @@ def job_sequence(job: Job) -> str:
 
 
 def run_job(job: Job) -> JobResult:
-    """Run one job where it lands (this process, a pool worker, a cluster worker)."""
+    """Run one job where it lands (this process, a pool worker, a cluster worker); a job that fails for its
+    own reasons (its data, its settings) comes back as a failed result rather than stopping the others."""
+    try:
+        return _run_job(job)
+    except Exception as exc:  # noqa: BLE001  (a worker boundary: whatever this run hit, the sweep reports it)
+        return JobResult(job.variant.label, job_sequence(job), "", None, error=f"{type(exc).__name__}: {exc}")
+
+
+def _run_job(job: Job) -> JobResult:
     src = open_job_source(job)
     p = plan(src, job.variant.tracker, dict(job.variant.overrides), job.detector, job.variant.depth)
     out = Path(job.out)
@@ -185,6 +197,9 @@ def run_bench(
         if group != "none":
             lengths.setdefault(group, {})[seq] = src.info.length
     for job, done in zip(jobs, map_jobs(run_job, jobs)):
+        if done.error:
+            result.failed.setdefault(done.label, {})[done.seq] = done.error
+            continue
         out = Path(job.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(done.results)  # a remote worker's file lives on its own machine
@@ -196,21 +211,29 @@ def run_bench(
             files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
     for group, per_variant in files.items():
         lens = lengths[group]
-        if kinds[group] == "KITTI":
-            roots = {folders[s] for s in lens}
-            if len(roots) != 1:
-                raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
-            scores = evaluate_kitti(roots.pop(), lens, per_variant)
-        else:
-            with _one_root({s: folders[s] for s in lens}) as root:
-                scores = evaluate(root, lens, per_variant, benchmark=kinds[group])
-        for v, per_seq in scores.items():
-            for s, m in per_seq.items():
-                if s == "COMBINED_SEQ":
-                    result.combined.setdefault(group, {})[v] = m
-                else:
-                    result.scores.setdefault(v, {})[s] = m
+        complete = {v: f for v, f in per_variant.items() if len(f) == len(lens)}
+        # A variant with a failed run in the group is scored on the sequences it finished, never combined over the group.
+        batches = [(lens, complete, True)] if complete else []
+        batches += [({s: lens[s] for s in f}, {v: f}, False) for v, f in per_variant.items() if v not in complete]
+        for seq_lens, variants_files, whole in batches:
+            for v, per_seq in _score(kinds[group], folders, seq_lens, variants_files).items():
+                for s, m in per_seq.items():
+                    if s != "COMBINED_SEQ":
+                        result.scores.setdefault(v, {})[s] = m
+                    elif whole:
+                        result.combined.setdefault(group, {})[v] = m
     return result
+
+
+def _score(kind: str, folders: dict[str, Path], lens: dict[str, int], per_variant: dict[str, dict[str, Path]]) -> dict:
+    """TrackEval's scores of some variants' results files on some sequences of one benchmark."""
+    if kind == "KITTI":
+        roots = {folders[s] for s in lens}
+        if len(roots) != 1:
+            raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
+        return evaluate_kitti(roots.pop(), lens, per_variant)
+    with _one_root({s: folders[s] for s in lens}) as root:
+        return evaluate(root, lens, per_variant, benchmark=kind)
 
 
 @contextlib.contextmanager
@@ -243,9 +266,11 @@ def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path
         for s in seqs:
             for lab in labels:
                 m = result.scores.get(lab, {}).get(s)
-                t = result.timings[lab][s]
                 if m is None:
+                    if s in result.failed.get(lab, {}):
+                        w.writerow([s, result.groups[s], lab, *(["failed"] * (len(METRICS) + 2)), "", "", "", ""])
                     continue
+                t = result.timings[lab][s]
                 w.writerow([s, result.groups[s], lab, *(f"{m[k]:.3f}" for k in METRICS), f"{m['DetA']:.3f}", f"{m['AssA']:.3f}",
                             t.frames, f"{t.ms_per_frame('track'):.3f}", f"{t.ms_per_frame('detect'):.3f}", f"{t.ms_per_frame('depth'):.3f}"])
         for g in sorted(result.combined):
@@ -263,10 +288,17 @@ def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path
     def cell(m: dict[str, float]) -> str:
         return f"{m['HOTA']:.1f} / {m['MOTA']:.1f} / {m['IDF1']:.1f} / {m['IDSW']:.0f}" if m else "–"
 
+    def seq_cell(lab: str, s: str) -> str:
+        return "**failed**" if s in result.failed.get(lab, {}) else cell(result.scores.get(lab, {}).get(s, {}))
+
     for s in seqs:
-        lines.append(f"| {s} | " + " | ".join(cell(result.scores.get(lab, {}).get(s, {})) for lab in labels) + " |")
+        lines.append(f"| {s} | " + " | ".join(seq_cell(lab, s) for lab in labels) + " |")
     for g in sorted(result.combined):
         lines.append(f"| **{g} combined** | " + " | ".join(cell(combined(result, lab, g)) for lab in labels) + " |")
+    failures = [(lab, s, why) for lab in labels for s, why in sorted(result.failed.get(lab, {}).items())]
+    if failures:
+        lines += ["", f"{len(failures)} run(s) failed (not combined over their group):"]
+        lines += [f"- {lab} on {s}: {why}" for lab, s, why in failures]
     md_path.write_text("\n".join(lines) + "\n")
     return md_path, csv_path
 

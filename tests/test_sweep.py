@@ -77,3 +77,61 @@ def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
     assert "crossing" in (elsewhere / "out" / "sweep.md").read_text()
     assert "[[trackers]]" in CliRunner().invoke(app, ["sweep", "--help"]).output  # TOML, not eaten as markup
+
+
+def _crossing_without_depth_maps(tmp_path):
+    import shutil
+
+    from sort3d_viz.sources.motchallenge import write_sequence
+    from sort3d_viz.sources.synthetic import SyntheticSource
+
+    seq = tmp_path / "data" / "crossing"
+    write_sequence(SyntheticSource("crossing"), seq)
+    shutil.rmtree(seq / "depth")  # so a setting asking for sensor depth fails on its first frame
+    shutil.rmtree(seq / "img1")
+    return seq
+
+
+def test_a_job_that_fails_for_its_own_reasons_is_reported_not_dropped(tmp_path):
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+
+    seq = _crossing_without_depth_maps(tmp_path)
+    grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\n[[trackers]]\nname = "depth"\ndepth = ["auto", "sensor"]\n')
+    result = run_sweep(load_grid(grid), tmp_path / "out", workers=2)
+    assert set(result.failed) == {"depth/sensor"} and "no depth map" in result.failed["depth/sensor"]["crossing"]
+    assert set(result.scores) == {"sort2d", "depth"}  # the others are scored as usual
+    r = CliRunner().invoke(app, ["sweep", str(grid), "-o", str(tmp_path / "cli")])
+    assert r.exit_code == 1
+    table = (tmp_path / "cli" / "sweep.md").read_text()
+    assert "**failed**" in table and "depth/sensor on crossing: DepthError" in table
+
+
+def test_a_worker_killed_mid_sweep_has_its_jobs_run_elsewhere_and_the_table_is_complete(tmp_path):
+    import os
+    import signal
+    import threading
+    import time
+
+    distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
+    seq = _crossing_without_depth_maps(tmp_path)
+    grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\n[[trackers]]\nname = "depth"\n'
+                                      'max_age_seconds = [1.0, 1.5, 2.0, 3.0]\n'))
+    clean = run_sweep(grid, tmp_path / "clean", workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            outcome: dict = {}
+            sweep = threading.Thread(target=lambda: outcome.update(result=run_sweep(grid, tmp_path / "dask", cluster=cluster.scheduler_address)))
+            sweep.start()
+            deadline = time.monotonic() + 60
+            while not any(client.processing().values()) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            busy = next(addr for addr, tasks in client.processing().items() if tasks)
+            pid = client.run(os.getpid, workers=[busy])[busy]
+            os.kill(pid, signal.SIGKILL)  # the worker dies with a job in hand
+            sweep.join(timeout=240)
+    assert not sweep.is_alive()
+    result = outcome["result"]
+    assert not result.failed
+    assert result.scores == clean.scores  # every job ran (the lost ones elsewhere), with the same outcome

@@ -51,3 +51,7 @@ def sweep(
     typer.echo(f"{len(g.variants)} settings on {where} in {time.perf_counter() - start:.1f} s; tables: {md}, {csv_path}")
     if record:
         typer.echo(f"recordings: {out / 'recordings'} (one per run)")
+    failed = sum(len(v) for v in result.failed.values())
+    if failed:
+        typer.echo(f"{failed} run(s) failed; they are listed in {md}", err=True)
+        raise typer.Exit(1)
