@@ -24,6 +24,7 @@ def view(
 ) -> None:
     """Open a recording in the Rerun viewer, on the frame timeline at its first frame (several files sharing
     a recording id, such as a run and its diff layer, open as one)."""
+    from ..recording.framing import readable
     from ..recording.readback import lane_facts
     from ..viewer import free_port, web_viewer_link
 
@@ -36,7 +37,11 @@ def view(
         except Exception as exc:  # the reader raises various errors for non-rrd files
             fail(f"{recording}: not a readable Rerun recording ({exc})")
     first = min((f.get("first_frame", 1) for f in facts.values()), default=1)
-    cmd = [sys.executable, "-m", "rerun", *map(str, recordings)]
+    shown = [readable(r) for r in recordings]
+    for r, s in zip(recordings, shown):
+        if s != r:
+            typer.echo(f"{r} was cut off mid-write (a killed run?); showing its whole messages", err=True)
+    cmd = [sys.executable, "-m", "rerun", *map(str, shown)]
     if web:
         web_port, grpc_port = port or free_port(), free_port()
         cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import struct
+import tempfile
 from pathlib import Path
 
 MAGIC = b"RRF2"
@@ -45,3 +46,31 @@ def cut_to_whole_messages(path: Path) -> bool:
         return False
     os.truncate(path, keep)
     return True
+
+
+_COPIES: tempfile.TemporaryDirectory | None = None  #: where cut-off recordings are copied, as whole messages
+
+
+def readable(path: Path) -> Path:
+    """``path`` itself, or, for a recording cut off mid-write, a copy of its whole messages (which Rerun's
+    reader and viewer open) in a folder removed when the process ends."""
+    global _COPIES
+    path = Path(path)
+    try:
+        keep = whole_length(path)
+    except OSError:
+        keep = None
+    if keep is None:
+        return path
+    if _COPIES is None:
+        _COPIES = tempfile.TemporaryDirectory(prefix="sort3d-viz-")
+    copy = Path(_COPIES.name) / f"{len(os.listdir(_COPIES.name))}-{path.name}"
+    with open(path, "rb") as src, open(copy, "wb") as dst:
+        left = keep
+        while left:
+            block = src.read(min(left, 1 << 20))
+            if not block:
+                break
+            dst.write(block)
+            left -= len(block)
+    return copy

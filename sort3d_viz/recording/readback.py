@@ -5,51 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import shutil
-import tempfile
 import warnings
+
 from rerun.chunk import RrdReader as _RrdReader
 
-from .framing import whole_length
-
-
-_COPIES: tempfile.TemporaryDirectory | None = None  #: where cut-off recordings are read from, as whole messages
+from .framing import readable
 
 
 def RrdReader(path: Path) -> _RrdReader:  # noqa: N802  (stands in for Rerun's class)
     """Rerun's reader, on the whole messages of a recording that was cut off mid-write (a run killed with
     SIGKILL, or out of disk space), which Rerun's reader would refuse whole; any other file as it is."""
-    path = Path(path)
-    try:
-        keep = whole_length(path)
-    except OSError:
-        keep = None
-    if keep is None:
-        with warnings.catch_warnings():  # a file without its footer (an interrupted or failed run) is read by a scan: fine
-            warnings.filterwarnings("ignore", message="RRD file has no footer")
-            return _RrdReader(path)
-    global _COPIES
-    if _COPIES is None:
-        _COPIES = tempfile.TemporaryDirectory(prefix="sort3d-viz-")  # removed when the process ends
-    copy = Path(_COPIES.name) / f"{len(list(Path(_COPIES.name).iterdir()))}-{path.name}"
-    with open(path, "rb") as src, open(copy, "wb") as dst:
-        shutil.copyfileobj(_Limited(src, keep), dst)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings():  # a file without its footer (an interrupted or failed run) is read by a scan: fine
         warnings.filterwarnings("ignore", message="RRD file has no footer")
-        return _RrdReader(copy)
-
-
-class _Limited:
-    """The first ``n`` bytes of a file, for copyfileobj."""
-
-    def __init__(self, fh, n: int) -> None:
-        self.fh, self.left = fh, n
-
-    def read(self, size: int = -1) -> bytes:
-        size = self.left if size < 0 else min(size, self.left)
-        data = self.fh.read(size)
-        self.left -= len(data)
-        return data
+        return _RrdReader(readable(Path(path)))
 
 
 def component_rows(path: Path, entity: str, component: str) -> list[tuple[int, Any]]:
