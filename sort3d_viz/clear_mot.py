@@ -23,17 +23,25 @@ from tracker.costs import iou_2d
 _EPS = np.finfo(float).eps
 
 
-def distractor_tracks(track_boxes: np.ndarray, annotated_boxes: np.ndarray, distractor: np.ndarray, threshold: float = 0.5) -> np.ndarray:
-    """Which tracked boxes TrackEval's MOT17 preprocessing removes: those its IoU matching (Hungarian,
-    IoU >= ``threshold``) pairs with an annotated distractor (a static person, a reflection, ...)."""
-    drop = np.zeros(len(track_boxes), bool)
-    if not len(track_boxes) or not len(annotated_boxes) or not np.any(distractor):
-        return drop
-    score = iou_2d(np.asarray(annotated_boxes, float).reshape(-1, 4), np.asarray(track_boxes, float).reshape(-1, 4))
+def iou_matches(a: np.ndarray, b: np.ndarray, threshold: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """One-to-one pairs of boxes ``a`` and ``b`` (``[x1, y1, x2, y2]``) by IoU, Hungarian, each at least
+    ``threshold`` — TrackEval's preprocessing matching. Returns row and column indices."""
+    if not len(a) or not len(b):
+        return np.empty(0, np.intp), np.empty(0, np.intp)
+    score = iou_2d(np.asarray(a, float).reshape(-1, 4), np.asarray(b, float).reshape(-1, 4))
     score[score < threshold - _EPS] = 0.0
     rows, cols = linear_sum_assignment(-score)
     ok = score[rows, cols] > _EPS
-    rows, cols = rows[ok], cols[ok]
+    return rows[ok], cols[ok]
+
+
+def distractor_tracks(track_boxes: np.ndarray, annotated_boxes: np.ndarray, distractor: np.ndarray, threshold: float = 0.5) -> np.ndarray:
+    """Which tracked boxes TrackEval's MOT17 preprocessing removes: those its IoU matching pairs with an
+    annotated distractor (a static person, a reflection, ...)."""
+    drop = np.zeros(len(track_boxes), bool)
+    if not np.any(distractor):
+        return drop
+    rows, cols = iou_matches(annotated_boxes, track_boxes, threshold)
     drop[cols[np.asarray(distractor, bool)[rows]]] = True
     return drop
 

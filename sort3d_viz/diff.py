@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from .events import Event
+
 #: the event kinds a diff compares (TrackEval's IDSW and Frag)
 DIFF_KINDS = ("id_switch", "fragmentation")
 #: what the other run did with the person: these kinds are shown as context
@@ -23,9 +25,7 @@ _CONTEXT_EVENTS = 2  #: at most this many of them, the nearest
 
 def event_line(row: dict[str, Any]) -> str:
     """The event's own line, as the recording's log and ``events`` print it."""
-    from .events import Event
-
-    return Event(**{k: row[k] for k in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause") if row.get(k) is not None}).line()
+    return Event.from_row(row).line()
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,11 @@ class Event:
     v: float = float("nan")
     depth: float = float("nan")  #: metres, when known
 
+    @classmethod
+    def from_row(cls, row: dict) -> Event:
+        """An event read back from a recording's ``events/list`` row (see ``recording.readback.event_rows``)."""
+        return cls(**{k: row[k] for k in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v") if row.get(k) is not None})
+
     def line(self) -> str:
         """One readable line: frame, kind, who, and why."""
         who = f"gt {self.gt_id}"
@@ -65,6 +70,11 @@ class _Person:
     miss_run: int = 0  #: consecutive frames without a matching detection, now
     longest_miss: int = 0  #: longest such run since the person was last tracked
     occluders: dict[int, int] = field(default_factory=dict)  # occluder gt -> last frame seen in front
+
+
+def _iou(person: np.ndarray, descriptor_box: np.ndarray) -> float:
+    """IoU of a person's ``[x1, y1, x2, y2]`` with a track's descriptor box ``[x1, y1, z1, x2, y2, z2]``."""
+    return float(iou_2d(person[None], descriptor_box[None, [0, 1, 3, 4]])[0, 0])
 
 
 def _overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -221,12 +231,10 @@ class EventDetector:
         parts = []
         out = record.output_ids.tolist()
         if old in out:
-            box = record.output_boxes[out.index(old)][[0, 1, 3, 4]]
-            iou = float(iou_2d(person_box[None], box[None])[0, 0])
+            iou = _iou(person_box, record.output_boxes[out.index(old)])
             parts.append(f"#{old}'s box drifted off the person (IoU {iou:.2f} with gt {g})")
         elif old in record.predicted_ids.tolist():  # a peer that shows its predictions
-            box = record.predicted_boxes[record.predicted_ids.tolist().index(old)][[0, 1, 3, 4]]
-            iou = float(iou_2d(person_box[None], box[None])[0, 0])
+            iou = _iou(person_box, record.predicted_boxes[record.predicted_ids.tolist().index(old)])
             parts.append(f"old track #{old} was predicted (IoU {iou:.2f} with gt {g}) but not reported")
         elif old in self.deaths:
             parts.append(f"old track #{old} ended at frame {self.last_seen.get(old, self.deaths[old][0] - 1)}")

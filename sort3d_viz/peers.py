@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from tracker import StepRecord
+from tracker.record import reported_record
 from tracker.view import View
 
 #: lane name -> roboflow class name
@@ -37,6 +38,12 @@ def available() -> bool:
     return True
 
 
+def peer_name(name: str) -> str | None:
+    """The lane name of a peer given by either of its names (``bytetrack`` or ``rf-bytetrack``); None: not a peer."""
+    name = PEER_ALIASES.get(name, name)
+    return name if name in PEERS else None
+
+
 def _empty(shape: tuple[int, ...] = (0,), dtype: Any = float) -> np.ndarray:
     return np.empty(shape, dtype)
 
@@ -45,9 +52,9 @@ class PeerTracker:
     """A roboflow tracker behind our ``step``: descriptors in, a ``StepRecord`` of its output back."""
 
     def __init__(self, name: str, frame_rate: float = 30.0, predictions: bool = True) -> None:
-        name = PEER_ALIASES.get(name, name)
-        if name not in PEERS:
+        if peer_name(name) is None:
             raise PeerError(f"unknown peer tracker {name!r}; choose from {', '.join(PEERS)}")
+        name = peer_name(name)
         if not available():
             raise PeerError(f"{name} needs roboflow trackers: pip install 'sort3d-viz[peers]'")
         import trackers
@@ -92,17 +99,10 @@ class PeerTracker:
         boxes = np.full((len(rows), 6), np.nan)
         boxes[:, [0, 1, 3, 4]] = found.xyxy[keep] if len(found) else _empty((0, 4))
         boxes[:, [2, 5]] = dets[rows][:, [2, 5]]
-        none = _empty(dtype=np.int64)
         pred_ids = np.array([i for i, _ in self._priors], np.int64)
         pred_boxes = np.full((len(pred_ids), 6), np.nan)
         if len(pred_ids):
             pred_boxes[:, [0, 1, 3, 4]] = np.stack([b for _, b in self._priors])
-        return StepRecord(
-            frame=frame, state_names=(), position_axes=(), predicted_ids=pred_ids, predicted_means=_empty((len(pred_ids), 0)),
-            predicted_covariances=_empty((len(pred_ids), 0, 0)), predicted_boxes=pred_boxes, stages=(),
-            matched_track_ids=out_ids, matched_det_indices=rows, matched_costs=np.zeros(len(rows)),
-            matched_stage=np.zeros(len(rows), np.int64), unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), rows),
-            unmatched_track_ids=none, births=none, birth_det_indices=none, confirmations=none, deaths=(),
-            output_ids=out_ids, output_boxes=boxes, output_scores=dets[rows, 6] if len(rows) else _empty(),
-            output_det_indices=rows, alive_ids=out_ids,  # a peer tells only what it reports
-        )
+        # A peer tells what it reports and predicts, not its births or deaths.
+        return reported_record(frame, len(dets), out_ids, boxes, dets[rows, 6] if len(rows) else _empty(), rows,
+                               predicted_ids=pred_ids, predicted_boxes=pred_boxes)

@@ -14,13 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
-
 from tracker import StepRecord
-from tracker.costs import iou_2d
-from tracker.record import Death
+from tracker.record import Death, reported_record
 from tracker.view import View
 
+from .clear_mot import iou_matches
 from .sources.frames import SequenceInfo
 from .sources.results import ResultsError, TrackResults, read_results
 
@@ -59,7 +57,11 @@ def lane_label(spec: str) -> str:
 
 
 class ResultsLane:
-    """A results file behind our ``step``: each frame's rows come back as the record's output."""
+    """A results file behind our ``step``: each frame's rows come back as the record's output.
+
+    Everything is read off the file, frame by frame in order: an id's first row is its birth, the
+    frame after its last row its end, and the ids whose rows span the frame are alive.
+    """
 
     #: boxes are the file's own numbers: events match them as they are (see ``EventDetector``)
     reports_file_boxes = True
@@ -67,11 +69,12 @@ class ResultsLane:
     def __init__(self, name: str, results: TrackResults, first_frame: int = 1) -> None:
         self.name = name
         self.results = results
-        self._span = results.spans()
-        self._born: set[int] = set()
-        self._dead: set[int] = set()
-        self._hits: dict[int, int] = {}
         self.first_frame = first_frame
+        spans = results.spans()
+        ids, rows = np.unique(results.ids, return_counts=True)
+        self._first = {i: f for i, (f, _) in spans.items()}
+        self._last = {i: last for i, (_, last) in spans.items()}
+        self._rows = dict(zip(ids.tolist(), rows.tolist()))
 
     @classmethod
     def open(cls, spec: str, info: SequenceInfo, fmt: str = "mot", seq_name: str | None = None) -> ResultsLane:
@@ -80,50 +83,22 @@ class ResultsLane:
         return cls(lane_label(spec), read_results(path, info.length, fmt, info.first_frame), info.first_frame)
 
     def reset(self) -> None:
-        self._born.clear()
-        self._dead.clear()
-        self._hits.clear()
+        """Nothing to forget: every frame is read off the file."""
 
     def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
         """The file's rows of ``frame``: reported boxes, the detections they sit on, births and ends."""
         if frame is None:
             raise ValueError("a results lane needs the frame number")
         dets = np.asarray(dets, float).reshape(-1, 7)
-        rows = self.results.rows_of(frame)
-        ids, xyxy, scores = self.results.ids[rows], self.results.boxes[rows], self.results.scores[rows]
-        det_of = _sits_on(xyxy, dets[:, [0, 1, 3, 4]])
+        ids, xyxy, scores = self.results.frame(frame)
+        det_of = np.full(len(ids), -1, np.int64)
+        on_box, on_det = iou_matches(xyxy, dets[:, [0, 1, 3, 4]], DETECTION_IOU)
+        det_of[on_box] = on_det
         boxes = np.full((len(ids), 6), np.nan)
         boxes[:, [0, 1, 3, 4]] = xyxy
         on = det_of >= 0
         boxes[np.ix_(on, [2, 5])] = dets[det_of[on]][:, [2, 5]]  # the detection's depth, where it has one
-        births = np.array([i for i in ids.tolist() if i not in self._born], np.int64)
-        self._born.update(births.tolist())
-        for i in ids.tolist():
-            self._hits[i] = self._hits.get(i, 0) + 1
-        ended = [i for i, (first, last) in self._span.items() if last < frame and i in self._born and i not in self._dead]
-        self._dead.update(ended)
-        deaths = tuple(Death(i, "last_row", self._span[i][1] - self._span[i][0] + 1, self._hits.get(i, 0)) for i in sorted(ended))
-        alive = np.array(sorted(i for i, (first, last) in self._span.items() if first <= frame <= last), np.int64)
-        used = det_of[on]
-        none = np.empty(0, np.int64)
-        return StepRecord(
-            frame=frame, state_names=(), position_axes=(), predicted_ids=none, predicted_means=np.empty((0, 0)),
-            predicted_covariances=np.empty((0, 0, 0)), predicted_boxes=np.empty((0, 6)), stages=(),
-            matched_track_ids=ids[on], matched_det_indices=used, matched_costs=np.zeros(len(used)),
-            matched_stage=np.zeros(len(used), np.int64), unmatched_det_indices=np.setdiff1d(np.arange(len(dets)), used),
-            unmatched_track_ids=none, births=births, birth_det_indices=np.array([det_of[ids.tolist().index(b)] for b in births.tolist()], np.int64),
-            confirmations=births, deaths=deaths, output_ids=ids, output_boxes=boxes, output_scores=scores,
-            output_det_indices=det_of, alive_ids=alive,
-        )
-
-
-def _sits_on(boxes: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """For each box, the detection it sits on (one to one, IoU >= DETECTION_IOU), else -1."""
-    out = np.full(len(boxes), -1, np.int64)
-    if not len(boxes) or not len(dets):
-        return out
-    iou = iou_2d(boxes, dets)
-    r, c = linear_sum_assignment(-iou)
-    ok = iou[r, c] >= DETECTION_IOU
-    out[r[ok]] = c[ok]
-    return out
+        births = np.array([i for i in ids.tolist() if self._first[i] == frame], np.int64)
+        deaths = tuple(Death(i, "last_row", last - self._first[i] + 1, self._rows[i]) for i, last in sorted(self._last.items()) if last == frame - 1)
+        alive = np.array(sorted(i for i, last in self._last.items() if self._first[i] <= frame <= last), np.int64)
+        return reported_record(frame, len(dets), ids, boxes, scores, det_of, births=births, deaths=deaths, alive_ids=alive)

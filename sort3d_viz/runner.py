@@ -19,7 +19,7 @@ from .depth import DepthSource, make_depth_source
 from .descriptors import DescriptorConfig
 from .detectors import Detector, make_detector
 from .sources.frames import Source
-from .peers import PEER_ALIASES, PEERS, PeerTracker
+from .peers import PEERS, PeerTracker, peer_name
 from .replay import ResultsLane, is_results_lane
 
 
@@ -91,7 +91,7 @@ def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> Tra
         if overrides:
             raise PlanError(f"{tracker}: a results file is replayed as written; --set applies to our trackers only")
         return ResultsLane.open(tracker, sp.source.info, sp.results_format, getattr(sp.source, "seq", None))
-    if tracker in PEERS or tracker in PEER_ALIASES:
+    if peer_name(tracker) is not None:
         if overrides:
             raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
         return PeerTracker(tracker, sp.source.info.fps)

@@ -44,7 +44,7 @@ def frames(draw) -> list[np.ndarray]:
             elif kind == "inf":
                 row[draw(st.sampled_from([0, 3, 4]))] = float("inf")
             elif kind == "huge":
-                scale = draw(st.sampled_from([1e6, 1e9, 1e15, 1e30, 1e150, 1e200, 1e300]))
+                scale = draw(st.sampled_from([1e6, 1e9, 1e15, 1e30, 1e150, 1e200, 1e300, 1e305]))  # 1e305 x 1e3: sums overflow
                 row[0], row[1], row[3], row[4] = row[0] * scale, row[1] * scale, row[3] * scale, row[4] * scale
             elif kind == "score":
                 row[6] = draw(st.sampled_from([-3.0, 0.0, 1.5, 100.0, float("nan")]))

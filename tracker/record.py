@@ -106,3 +106,34 @@ class StepRecord:
     @property
     def death_ids(self) -> np.ndarray:
         return np.array([d.track_id for d in self.deaths], dtype=np.int64)
+
+
+def reported_record(
+    frame: int, n_dets: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray, det_of: np.ndarray,
+    predicted_ids: np.ndarray | None = None, predicted_boxes: np.ndarray | None = None,
+    births: np.ndarray | None = None, deaths: tuple[Death, ...] = (), alive_ids: np.ndarray | None = None,
+) -> StepRecord:
+    """The record of a tracker whose internals are not known (a peer library, a results file): what it
+    reported — ``ids`` with their ``boxes`` (R, 6) and ``scores``, each on detection ``det_of`` (-1: none) of
+    the frame's ``n_dets`` — and whatever else it tells: predicted boxes, births, deaths, the tracks alive.
+    There are no stages or costs; alive defaults to the reported ids."""
+    ids = np.asarray(ids, np.int64)
+    det_of = np.asarray(det_of, np.int64)
+    on = det_of >= 0
+    used = det_of[on]
+    free = np.ones(n_dets, dtype=bool)
+    free[used] = False
+    none = np.empty(0, np.int64)
+    pred_ids = none if predicted_ids is None else np.asarray(predicted_ids, np.int64)
+    births = none if births is None else np.asarray(births, np.int64)
+    born_at = {int(i): int(d) for i, d in zip(ids.tolist(), det_of.tolist())}
+    return StepRecord(
+        frame=frame, state_names=(), position_axes=(), predicted_ids=pred_ids,
+        predicted_means=np.empty((len(pred_ids), 0)), predicted_covariances=np.empty((len(pred_ids), 0, 0)),
+        predicted_boxes=np.empty((0, 6)) if predicted_boxes is None else predicted_boxes, stages=(),
+        matched_track_ids=ids[on], matched_det_indices=used, matched_costs=np.zeros(len(used)),
+        matched_stage=np.zeros(len(used), np.int64), unmatched_det_indices=np.flatnonzero(free),
+        unmatched_track_ids=none, births=births, birth_det_indices=np.array([born_at.get(int(b), -1) for b in births], np.int64),
+        confirmations=births, deaths=deaths, output_ids=ids, output_boxes=boxes, output_scores=np.asarray(scores, float),
+        output_det_indices=det_of, alive_ids=ids if alive_ids is None else alive_ids,
+    )

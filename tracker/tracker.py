@@ -202,13 +202,14 @@ class Tracker:
             return np.empty((0, 7))
         if dets.ndim != 2 or dets.shape[1] != 7:
             raise ValueError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
-        cols = _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D
-        # One reduction each on the good path; the row is looked for only when something is wrong.
-        if not np.isfinite(dets[:, cols].sum()):
-            bad = ~np.isfinite(dets[:, cols]).all(axis=1)
+        size = np.abs(dets[:, _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D])
+        # One reduction on the good path (NaN and inf make the largest non-finite); the row is looked for only when something is wrong.
+        largest = size.max()
+        if not np.isfinite(largest):
+            bad = ~np.isfinite(size).all(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
-        if np.abs(dets[:, cols]).max() > MAX_COORDINATE:
-            far = (np.abs(dets[:, cols]) > MAX_COORDINATE).any(axis=1)
+        if largest > MAX_COORDINATE:
+            far = (size > MAX_COORDINATE).any(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(far)[0])} lies beyond {MAX_COORDINATE:g} (pixels or metres): not a box in an image")
         if (dets[:, 3:5] <= dets[:, 0:2]).any():
             degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])

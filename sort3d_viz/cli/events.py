@@ -62,7 +62,7 @@ def events(
         if as_json:
             typer.echo(json.dumps(r))
             continue
-        event = Event(**{k: r[k] for k in ("frame", "kind", "gt_id", "track", "old_track", "other_gt", "cause") if r.get(k) is not None})
+        event = Event.from_row(r)
         lane = f"[{r['tracker']}] " if r.get("tracker") else ""
         typer.echo(lane + event.line())  # the same line as the recording's WARN log
     if not as_json:

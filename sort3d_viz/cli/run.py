@@ -18,8 +18,9 @@ from ..errors import SequenceError
 from ..outputs import OutputError
 from ..pipeline import DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
-from ..peers import PEER_ALIASES, PEERS, PeerError
+from ..peers import PEERS, PeerError, peer_name
 from ..replay import is_results_lane, lane_label
+from ..viewer import spawn_viewer, viewer_problem
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
 from ..sources.synthetic import SCENARIOS
@@ -53,7 +54,7 @@ def run(
     Several trackers (``-t sort2d,depth``) run over the same detections into one recording, side by side.
     """
     started = time.perf_counter()
-    names = [PEER_ALIASES.get(t.strip(), t.strip()) for t in tracker.split(",") if t.strip()]
+    names = [peer_name(t.strip()) or t.strip() for t in tracker.split(",") if t.strip()]
     for t in names:
         if t not in lane_names() and not is_results_lane(t):
             fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}, or results:PATH (a results file or folder)")
@@ -68,9 +69,11 @@ def run(
     except SequenceError as exc:
         fail(str(exc))
     many = len(sources) > 1
+    if connect is not None and (problem := viewer_problem(connect)):
+        fail(f"--connect {connect!r}: {problem}")
     live_url = connect if connect is not None else (spawn_viewer() if live else None)
-    if connect is not None:
-        check_viewer(connect)
+    if live and connect is None:
+        typer.echo(f"streaming to the viewer at {live_url}", err=True)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url)
     opened = time.perf_counter()
     with sigterm_as_interrupt():
@@ -117,37 +120,10 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
 
 
-def spawn_viewer() -> str:
-    """Start a viewer on a free port (it stays open after the run) and return its URL."""
-    import rerun as rr
-
-    from ..viewer import free_port
-
-    port = free_port()
-    rr.spawn(port=port, connect=False, hide_welcome_screen=True)
-    url = f"rerun+http://127.0.0.1:{port}/proxy"
-    typer.echo(f"streaming to the viewer at {url}", err=True)
-    return url
-
-
-def check_viewer(url: str) -> None:
-    """Fail with one line when nothing listens at a viewer URL (rather than streaming into the void)."""
-    import socket
-    from urllib.parse import urlparse
-
-    parsed = urlparse(url)
-    if not parsed.scheme.startswith("rerun") or not parsed.hostname or not parsed.port:
-        fail(f"--connect {url!r}: expected a viewer URL such as rerun+http://127.0.0.1:9876/proxy")
-    try:
-        socket.create_connection((parsed.hostname, parsed.port), timeout=3).close()
-    except OSError as exc:
-        fail(f"--connect {url}: no viewer answers there ({exc.strerror or exc})")
-
-
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
              realtime: bool = False) -> str:
-    """Returns where the time went (``--timings``)."""
-    """One planned source through every lane into one recording (and results files); outputs land only when complete."""
+    """One planned source through every lane into one recording (and results files); outputs land only when
+    complete. Returns where the time went (``--timings``)."""
     src, names = sp.source, list(trackers)
     slug = source_slug(src)
     writers: list[ResultsWriter] = []

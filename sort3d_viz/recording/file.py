@@ -130,22 +130,21 @@ class RecordingFile:
         if self.write_error is None:
             try:
                 self.rec.flush()
-                if shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL:  # Rerun's writer only logs it
+                if self._disk_full():  # Rerun's writer only logs a failed write
                     self.write_error = "no space left on the disk"
             except RuntimeError as exc:
                 self.write_error = self._why(exc)
-            except OSError:
-                pass
         if self.write_error is not None:
             raise OutputError(f"{self.path}: cannot be written ({self.write_error})")
 
-    def _why(self, exc: BaseException) -> str:
+    def _disk_full(self) -> bool:
         try:
-            if shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL:
-                return "no space left on the disk"
+            return shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL
         except OSError:
-            pass
-        return str(exc)
+            return False
+
+    def _why(self, exc: BaseException) -> str:
+        return "no space left on the disk" if self._disk_full() else str(exc)
 
     def release(self, outcome: str = "done") -> None:
         """One holder is done with the file; the last one finalises it (any failure wins). It never raises:

@@ -80,3 +80,16 @@ class Source(Protocol):
     def offers(self) -> Offers: ...
 
     def frames(self) -> Iterator[Frame]: ...
+
+
+class FrameRows:
+    """Rows of a table whose column 0 is the frame, grouped by frame so each frame is a slice, not a scan."""
+
+    def __init__(self, rows: np.ndarray) -> None:
+        order = np.argsort(rows[:, 0], kind="stable")  # file order kept within a frame
+        self.sorted = rows[order]
+        self._frames = self.sorted[:, 0]
+
+    def rows(self, frame: int) -> np.ndarray:
+        lo, hi = np.searchsorted(self._frames, [frame, frame + 1])
+        return self.sorted[lo:hi]

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from ..camera import PinholeCamera
-from .frames import Frame, GroundTruth, Offers, SequenceInfo, Source
+from .frames import Frame, FrameRows, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
 from .text import read_text
 
@@ -45,23 +45,22 @@ def read_rows(path: Path, min_columns: int) -> np.ndarray:
 def _read_rows_line_by_line(path: Path, min_columns: int) -> np.ndarray:
     rows: list[list[float]] = []
     width = None
-    if True:
-        for lineno, line in enumerate(read_text(path).splitlines(), 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                values = [float(v) for v in line.replace(" ", "").split(",") if v != ""]
-            except ValueError:
-                raise SequenceError(f"{path}:{lineno}: not a row of numbers: {line[:60]!r}") from None
-            if len(values) < min_columns:
-                raise SequenceError(f"{path}:{lineno}: expected at least {min_columns} columns, found {len(values)}")
-            if not all(np.isfinite(values[:min_columns])):
-                raise SequenceError(f"{path}:{lineno}: NaN or infinite value: {line[:60]!r}")
-            if width is None:
-                width = len(values)
-            values = (values + [-1.0] * width)[:width]
-            rows.append(values)
+    for lineno, line in enumerate(read_text(path).splitlines(), 1):
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            values = [float(v) for v in line.replace(" ", "").split(",") if v != ""]
+        except ValueError:
+            raise SequenceError(f"{path}:{lineno}: not a row of numbers: {line[:60]!r}") from None
+        if len(values) < min_columns:
+            raise SequenceError(f"{path}:{lineno}: expected at least {min_columns} columns, found {len(values)}")
+        if not all(np.isfinite(values[:min_columns])):
+            raise SequenceError(f"{path}:{lineno}: NaN or infinite value: {line[:60]!r}")
+        if width is None:
+            width = len(values)
+        values = (values + [-1.0] * width)[:width]
+        rows.append(values)
     return np.array(rows, float).reshape(-1, width or min_columns)
 
 
@@ -278,22 +277,6 @@ def write_sequence(source: Source, folder: Path, progress: Iterable | None = Non
     return info
 
 
-class _FrameRows:
-    """Rows of a MOT file grouped by frame (column 0), so each frame is a slice rather than a scan."""
-
-    def __init__(self, rows: np.ndarray) -> None:
-        order = np.argsort(rows[:, 0], kind="stable")  # file order kept within a frame
-        self.sorted = rows[order]
-        self._frames = self.sorted[:, 0]
-
-    def rows(self, frame: int) -> np.ndarray:
-        lo, hi = np.searchsorted(self._frames, [frame, frame + 1])
-        return self.sorted[lo:hi]
-
-    def __len__(self) -> int:
-        return len(self.sorted)
-
-
 #: MOT16+ ground-truth classes TrackEval treats as distractors: person on vehicle, static person,
 #: distractor, reflection (MOT20 adds non-MOT vehicle)
 DISTRACTOR_CLASSES = (2, 7, 8, 12)
@@ -331,10 +314,10 @@ class MOTSequence:
                 h, w = first.shape[:2] if first is not None else (0, 0)
             info = SequenceInfo(self.folder.name, 30.0, w, h, max(last, n_img))
         self.info = info
-        self._dets = _FrameRows(dets[dets[:, 6] >= min_score])
+        self._dets = FrameRows(dets[dets[:, 6] >= min_score])
         gt_file = self.folder / "gt" / "gt.txt"
         self._gt = read_rows(gt_file, 6) if gt_file.exists() else None
-        self._gt_of = _FrameRows(self._gt) if self._gt is not None else None
+        self._gt_of = FrameRows(self._gt) if self._gt is not None else None
         gmc = self.folder / GMC_FILE
         self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
         poses = self.folder / POSES_FILE

@@ -7,12 +7,12 @@ problem is a ``ResultsError`` naming the file and line.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SequenceError
+from .frames import FrameRows
 
 #: how a bad row is described, per format
 _ROW = {
@@ -25,25 +25,23 @@ class ResultsError(SequenceError):
     """A results file that cannot be read as the format says (the message names file and line)."""
 
 
-@dataclass(frozen=True)
 class TrackResults:
-    """Every reported box of a results file: row arrays sorted by frame, boxes ``[x1, y1, x2, y2]`` as written."""
+    """Every reported box of a results file, by frame: ids, boxes ``[x1, y1, x2, y2]`` exactly as written, scores."""
 
-    path: Path
-    frames: np.ndarray  #: (R,) int
-    ids: np.ndarray  #: (R,) int
-    boxes: np.ndarray  #: (R, 4) float, exactly the file's numbers (x + w for MOTChallenge)
-    scores: np.ndarray  #: (R,) float (1 where the file gives none)
+    def __init__(self, path: Path, table: np.ndarray) -> None:
+        self.path = Path(path)
+        self._table = FrameRows(table.reshape(-1, 7))  #: ``[frame, id, x1, y1, x2, y2, score]`` rows
+        self.ids = self._table.sorted[:, 1].astype(np.int64)  #: (R,) every row's id, in frame order
 
-    def rows_of(self, frame: int) -> slice:
-        """The rows of one frame (the arrays are sorted by frame)."""
-        lo, hi = np.searchsorted(self.frames, [frame, frame + 1])
-        return slice(int(lo), int(hi))
+    def frame(self, frame: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One frame's ids, boxes and scores (1 where the file gives none)."""
+        rows = self._table.rows(frame)
+        return rows[:, 1].astype(np.int64), rows[:, 2:6], rows[:, 6]
 
     def spans(self) -> dict[int, tuple[int, int]]:
         """Each id's first and last frame."""
         out: dict[int, tuple[int, int]] = {}
-        for f, i in zip(self.frames.tolist(), self.ids.tolist()):
+        for f, i in zip(self._table.sorted[:, 0].astype(np.int64).tolist(), self.ids.tolist()):
             first, _ = out.get(i, (f, f))
             out[i] = (min(first, f), f)
         return out
@@ -99,8 +97,5 @@ def read_results(path: Path, length: int, fmt: str = "mot", first_frame: int | N
         ids.append(int(track))
         boxes.append(box)
         scores.append(score)
-    order = np.argsort(np.asarray(frames, np.int64), kind="stable")
-    return TrackResults(
-        path, np.asarray(frames, np.int64)[order], np.asarray(ids, np.int64)[order],
-        np.asarray(boxes, float).reshape(-1, 4)[order], np.asarray(scores, float)[order],
-    )
+    table = np.column_stack([frames, ids, np.asarray(boxes, float).reshape(-1, 4), scores]) if frames else np.empty((0, 7))
+    return TrackResults(path, table)
