@@ -6,7 +6,8 @@ peers' own input objects), one process pinned to one core with one BLAS thread, 
 ``--repeats`` runs, the trackers taking turns. Columns:
 
 - ``sort2d`` / ``depth``: ours, ``step()`` with its full ``StepRecord`` (what the debugger needs);
-  ``depth`` with the geometry depth a default run uses.
+  ``depth`` with the geometry depth a default run uses. ``sort2d`` is the fused step
+  (``tracker/sort_fused.py``); ``sort2d (loop)`` the shared loop on the same model, same records.
 - ``original SORT``: ``abewley/sort`` itself, ``update()`` — give a clone with ``--original-sort DIR``
   (GPL: fetched and run, never part of this project); it solves with ``lap`` when installed.
 - ``rf-sort``, ``rf-bytetrack``, ``rf-ocsort``: roboflow ``trackers`` (the ``[peers]`` extra), their defaults.
@@ -36,6 +37,8 @@ from benchmarks.tracker_speed import pin_to_one_core  # noqa: E402
 from sort3d_viz.descriptors import build_descriptors  # noqa: E402
 from sort3d_viz.runner import lane_tracker, plan_source  # noqa: E402
 from sort3d_viz.sources.motchallenge import MOTSequence  # noqa: E402
+from tracker.sort2d import Sort2DModel  # noqa: E402
+from tracker.tracker import Tracker  # noqa: E402
 from tracker.view import View  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -86,15 +89,16 @@ def runners(seqs: list[Prepared], sort_module: Any) -> dict[str, Callable[[], No
     """Each tracker's whole pass over the group, as a function to time."""
     out: dict[str, Callable[[], None]] = {}
 
-    def ours(name: str, with_depth: bool) -> Callable[[], None]:
+    def ours(name: str, with_depth: bool, make: Callable[[Any], Any] | None = None) -> Callable[[], None]:
         def run() -> None:
             for s in seqs:
-                t = lane_tracker(s.plan, name, {})
+                t = lane_tracker(s.plan, name, {}) if make is None else make(s)
                 for k, (d, v) in enumerate(zip(s.desc if with_depth else s.desc2d, s.views)):
                     t.step(d, frame=k + 1, view=v)
         return run
 
     out["sort2d"] = ours("sort2d", False)
+    out["sort2d (loop)"] = ours("sort2d", False, lambda s: Tracker(Sort2DModel(), name="sort2d"))
     out["depth"] = ours("depth", True)
     if sort_module is not None:
         def original() -> None:

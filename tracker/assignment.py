@@ -124,9 +124,12 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float, solver: str | None = 
     det_trk = iou.T  # SORT works detections x trackers
     above = det_trk > iou_threshold
     if above.sum(1).max() == 1 and above.sum(0).max() == 1:
-        det, trk = np.nonzero(above)
-    else:
-        det, trk = sort_solver_pairs(-det_trk, solver)
+        det, trk = np.nonzero(above)  # SORT's shortcut: every pair is above the threshold, none is rejected
+        free_det, free_trk = np.ones(n_det, dtype=bool), np.ones(n_trk, dtype=bool)
+        free_det[det] = False
+        free_trk[trk] = False
+        return Assignment(trk, det, free_trk.nonzero()[0], free_det.nonzero()[0])
+    det, trk = sort_solver_pairs(-det_trk, solver)
     low = det_trk[det, trk] < iou_threshold
     assigned_det = np.zeros(n_det, dtype=bool)
     assigned_trk = np.zeros(n_trk, dtype=bool)

@@ -20,6 +20,23 @@ def iou_2d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (area_a + area_b - inter)
 
 
+def iou_2d_rows(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """:func:`iou_2d_pairs` of every track with every detection, boxes given as coordinate rows ``(4, N)``
+    and ``(4, M)``: the same arithmetic in fewer, contiguous array calls (each box's area once) — at a
+    few boxes a frame the calls are the cost."""
+    t, d = tracks[:, :, None], dets[:, None, :]
+    w = np.minimum(t[2], d[2])
+    w -= np.maximum(t[0], d[0])
+    h = np.minimum(t[3], d[3])
+    h -= np.maximum(t[1], d[1])
+    np.maximum(w, 0.0, out=w)
+    np.maximum(h, 0.0, out=h)
+    w *= h
+    union = ((t[2] - t[0]) * (t[3] - t[1])) + ((d[2] - d[0]) * (d[3] - d[1]))
+    union -= w
+    return np.divide(w, union, out=union)
+
+
 def iou_2d_candidates(tracks: np.ndarray, dets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rows and columns of the track/detection pairs whose x-ranges overlap (sorted sweep).
 
@@ -46,7 +63,7 @@ def iou_2d(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """
     n, m = len(tracks), len(dets)
     if n * m <= SPARSE_PAIRS:
-        return iou_2d_pairs(tracks[:, None, :], dets[None, :, :])
+        return iou_2d_rows(tracks.T, dets.T)
     rows, cols = iou_2d_candidates(tracks, dets)
     out = np.zeros((n, m))
     out[rows, cols] = iou_2d_pairs(tracks[rows], dets[cols])

@@ -9,7 +9,9 @@ from typing import Any, NamedTuple
 from .depth import DepthConfig, DepthModel
 from .seed3d import Euclid3DConfig, Euclid3DModel, IoU3DConfig, IoU3DModel
 from .sort2d import Sort2DConfig, Sort2DModel
+from .sort_fused import FusedSortTracker
 from .tracker import KalmanFilter, Tracker
+
 
 class TrackerSpec(NamedTuple):
     """What a tracker name stands for: its config class, its track model and a one-line description."""
@@ -17,11 +19,13 @@ class TrackerSpec(NamedTuple):
     config: type
     model: Callable[[Any], Any]
     description: str
+    #: a faster tracker on the same model giving the same records, used unless the filter is swapped
+    fused: Callable[[Any, str], Tracker] | None = None
 
 
 TRACKERS: dict[str, TrackerSpec] = {
     "depth": TrackerSpec(DepthConfig, DepthModel, "depth-aware SORT: metric depth state, IoU x depth gate, Mahalanobis recovery (default)"),
-    "sort2d": TrackerSpec(Sort2DConfig, Sort2DModel, "the original SORT, output identical to it"),
+    "sort2d": TrackerSpec(Sort2DConfig, Sort2DModel, "the original SORT, output identical to it", FusedSortTracker),
     "iou3d": TrackerSpec(IoU3DConfig, IoU3DModel, "the seed's 3D-IoU variant"),
     "euclid3d": TrackerSpec(Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant"),
 }
@@ -41,6 +45,10 @@ def make_config(name: str, **overrides: Any) -> Any:
 
 
 def make_tracker(name: str, kalman_filter: KalmanFilter | None = None, **overrides: Any) -> Tracker:
-    """A fresh tracker by name (ids start at 1); ``kalman_filter`` swaps the filter arithmetic."""
+    """A fresh tracker by name (ids start at 1); ``kalman_filter`` swaps the filter arithmetic (and so
+    runs the shared loop even where a fused step exists)."""
     config = make_config(name, **overrides)
-    return Tracker(TRACKERS[name].model(config), name=name, kalman_filter=kalman_filter)
+    spec = TRACKERS[name]
+    if spec.fused is not None and kalman_filter is None:
+        return spec.fused(spec.model(config), name)
+    return Tracker(spec.model(config), name=name, kalman_filter=kalman_filter)

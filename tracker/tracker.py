@@ -34,7 +34,7 @@ def _complement(n: int, taken: np.ndarray) -> np.ndarray:
     """``0..n-1`` without ``taken``, ascending."""
     free = np.ones(n, dtype=bool)
     free[taken] = False
-    return np.flatnonzero(free)
+    return free.nonzero()[0]
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,275 @@
+"""``sort2d``'s step fused into a few array operations: the decisions and the record of the shared loop, faster.
+
+SORT's model is four filters per track that never touch: ``(u, du)``, ``(v, dv)``, ``(s, ds)`` (a
+position and its velocity) and ``r`` alone. Its F, Q, R and P0 couple nothing else, so every covariance
+stays block-diagonal and the Kalman arithmetic is elementwise on ``(N, 4)`` arrays: no matrix
+products, no inverses. At MOT15's six boxes a frame the time goes to Python calls, not arithmetic, so
+the step is written in as few numpy calls as it takes. The shared loop (``Tracker`` with
+``Sort2DModel``) stays the reference: tests compare the two record for record.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import costs
+from .assignment import sort_assignment
+from .lifecycle import Counters
+from .record import Death, StepRecord, stage_record
+from .sort2d import Sort2DModel, iou_box_stage
+from .tracker import Predicted, Tracker, _complement
+from .view import View
+
+_NAN = float("nan")
+# One column of floats per track (contiguous rows are the cheap ones to work on): state
+# [u, v, s, r, du, dv, ds, 0] (r has no velocity: a zero row), then the covariance blocks per
+# measured component: position variance, position-velocity, velocity variance.
+_X, _V, _PP, _PV, _VV, _HEIGHT = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), slice(16, 20), 20
+#: a flattened 7x7 covariance gathered from a column: its entries (positions, both cross terms, velocities) and their rows
+_COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
+_COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])
+# One column of integers per track: id, age, hits, hit streak, frames since the last update.
+_ID, _AGE, _HITS, _STREAK, _SINCE = range(5)
+_BOX_COLUMNS = [0, 1, 3, 4]  #: the image box in a descriptor row
+
+
+def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SORT's noise as columns of the track layout: Q, R (per measured component) and a new track's
+    column (P0), after checking that its matrices really are four uncoupled blocks with dt = 1."""
+    mo = model.motion
+    coupled = np.eye(7)
+    coupled[[0, 1, 2], [4, 5, 6]] = 1.0
+    if (mo.dim_x, mo.dim_z) != (7, 4) or not np.array_equal(mo.H, np.eye(4, 7)) or not np.array_equal(mo.F, coupled):
+        raise ValueError("the fused SORT step needs SORT's 7-state constant-velocity model (dt = 1) measuring [u, v, s, r]")
+    for name, a in (("Q", mo.Q), ("R", mo.R), ("P0", mo.P0)):
+        if np.any(a - np.diag(np.diag(a))):
+            raise ValueError(f"the fused SORT step needs a diagonal {name}")
+    columns = []
+    for d in (np.diag(mo.Q), np.diag(mo.P0)):
+        col = np.zeros((_HEIGHT, 1))
+        col[_PP, 0], col[_VV, 0] = d[:4], np.append(d[4:7], 0.0)
+        columns.append(col)
+    return columns[0], np.diag(mo.R)[:, None].copy(), columns[1]
+
+
+def _boxes(x: np.ndarray) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` rows (4, N) of state columns ``[u, v, s, r]`` (NaN where ``s r < 0``), in SORT's arithmetic."""
+    s = x[2]
+    sr = s * x[3]
+    half = np.empty((2, len(s)))
+    np.sqrt(np.where(sr >= 0, sr, _NAN), out=half[0])
+    np.divide(s, half[0], out=half[1])
+    half /= 2.0
+    out = np.empty((4, len(s)))
+    np.subtract(x[:2], half, out=out[:2])
+    np.add(x[:2], half, out=out[2:])
+    return out
+
+
+def _descriptor_boxes(b4: np.ndarray) -> np.ndarray:
+    """(N, 6) descriptor boxes of (4, N) image box rows, depth unknown (NaN)."""
+    out = np.full((b4.shape[1], 6), _NAN)
+    out[:, _BOX_COLUMNS] = b4.T
+    return out
+
+
+def _covariances(cols: np.ndarray) -> np.ndarray:
+    """Full ``(N, 7, 7)`` covariances of track columns, from their blocks."""
+    flat = np.zeros((cols.shape[1], 49))
+    flat[:, _COV_AT] = cols[_COV_FROM].T
+    return flat.reshape(-1, 7, 7)
+
+
+class FusedSortTracker(Tracker):
+    """``sort2d`` with its step fused (see the module docstring); the same ``StepRecord`` as ``Tracker(Sort2DModel())``.
+
+    The filter is not swappable here: a tracker given another ``kalman_filter`` runs the shared loop.
+    Only SORT's counters are kept (ids, age, hits, hit streak, frames since the last update,
+    confirmation); ``x``, ``P`` and ``counters`` are built from them when asked.
+    """
+
+    def __init__(self, model: Sort2DModel, name: str = "") -> None:
+        self._q, self._r, self._born = _block_structure(model)
+        super().__init__(model, name=name)
+
+    def _clear(self) -> None:
+        super()._clear()
+        self._cols = np.empty((_HEIGHT, 0))  #: floats per track (the layout above)
+        self._ints = np.empty((5, 0), np.int64)  #: id, age, hits, hit streak, frames since the last update
+        self._flags = np.empty((2, 0), bool)  #: confirmed, reported at least once
+        self._dets = np.empty((0, 7))  #: each track's last matched detection
+
+    # The shared loop's attributes, read from the fused columns (its ``_clear`` assigns empty ones).
+    @property
+    def x(self) -> np.ndarray:  # type: ignore[override]
+        """Track states ``(N, 7)`` ``[u, v, s, r, du, dv, ds]``."""
+        return self._cols[:7].T.copy()
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        if len(value):
+            raise AttributeError("the fused SORT tracker's state is set by step() only")
+
+    @property
+    def P(self) -> np.ndarray:  # type: ignore[override]
+        """Track covariances ``(N, 7, 7)``, from the blocks."""
+        return _covariances(self._cols)
+
+    @P.setter
+    def P(self, value: np.ndarray) -> None:
+        if len(value):
+            raise AttributeError("the fused SORT tracker's covariances are set by step() only")
+
+    @property
+    def counters(self) -> Counters:  # type: ignore[override]
+        """The lifecycle counters as the shared loop keeps them (a copy)."""
+        c = Counters()
+        if hasattr(self, "_ints"):
+            c.add(self._ints[_ID].copy())
+            c.age, c.hits, c.hit_streak, c.time_since_update = (self._ints[i].copy() for i in (_AGE, _HITS, _STREAK, _SINCE))
+            c.confirmed, c.reported_once = self._flags[0].copy(), self._flags[1].copy()
+        return c
+
+    @counters.setter
+    def counters(self, value: Counters) -> None:
+        if len(value):
+            raise AttributeError("the fused SORT tracker's counters are set by step() only")
+
+    @property
+    def ids(self) -> np.ndarray:
+        return self._ints[_ID].copy()
+
+    def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
+        """Advance one frame with ``dets`` (M, 7) descriptors; SORT needs no ``view``."""
+        frame = self.frame_count + 1 if frame is None else frame
+        dets = self._validate(dets, frame)  # before anything changes: a refused frame leaves the tracker as it was
+        self.frame_count += 1
+        model, life = self.model, self.model.lifecycle
+        T, I, B, D = self._cols, self._ints, self._flags, self._dets
+        deaths: list[Death] = []
+
+        if T.shape[1]:  # predict: x' = F x, P' = F P F^T + Q block by block, in filterpy's order of sums
+            T[6, T[6] + T[2] <= 0] = 0.0  # SORT: a shrinking box's area never goes negative
+            T[_X] += T[_V]
+            pv_next = T[_PV] + T[_VV]
+            T[_PP] += T[_PV]
+            T[_PP] += pv_next
+            T[_PV] = pv_next
+            T += self._q
+            I[_AGE] += 1
+            I[_STREAK, I[_SINCE] > 0] = 0
+            I[_SINCE] += 1
+        b4 = _boxes(T)
+        if not np.isfinite(b4).all():
+            valid = np.isfinite(b4).all(axis=0)
+            deaths += [Death(int(I[_ID, i]), "invalid_prediction", int(I[_AGE, i]), int(I[_HITS, i])) for i in np.nonzero(~valid)[0]]
+            T, I, B, D, b4 = T[:, valid], I[:, valid], B[:, valid], D[valid], b4[:, valid]
+        pred_ids = I[_ID].copy()
+        pred_boxes = _descriptor_boxes(b4)
+        pred_means = T[:7].T.copy()
+        pred_covs = _covariances(T)
+
+        # Associate: SORT's IoU stage, dense at these sizes (the shared stage, sparse, for crowds).
+        n, m = len(pred_ids), len(dets)
+        threshold = model.config.iou_threshold
+        if n * m <= costs.SPARSE_PAIRS or threshold <= 0:
+            iou = costs.iou_2d_rows(b4, dets[:, _BOX_COLUMNS].T)
+            a = sort_assignment(iou, threshold)
+            rows, cols, born = a.track_rows, a.det_cols, a.unmatched_dets
+            stage = stage_record("iou", "1 - IoU", f"IoU >= {threshold:g}", pred_ids, np.arange(m), 1.0 - iou, iou >= threshold, rows, cols)
+            matched_costs = stage.matched_costs
+        else:
+            pred = Predicted(pred_ids, pred_means, pred_covs, pred_boxes, I[_SINCE].copy(), B[0].copy(), D[:, :6].copy())
+            assoc = iou_box_stage(pred, dets, threshold, volume=False)
+            rows, cols, born, stage, matched_costs = assoc.track_rows, assoc.det_cols, assoc.unmatched_dets, assoc.stages[0], assoc.costs
+
+        # Update the matched tracks: each block's Kalman update, elementwise.
+        k = len(born)
+        if len(rows) or k:
+            e = dets.T
+            z = np.empty((4, m))  # SORT's convert_bbox_to_z
+            w, h = z[2], z[3]
+            np.subtract(e[3], e[0], out=w)
+            np.subtract(e[4], e[1], out=h)
+            np.add(e[:2], z[2:] / 2.0, out=z[:2])
+            np.divide(w, h, out=h)
+            w *= e[4] - e[1]
+        if len(rows):
+            G = T[:, rows]
+            s = G[_PP] + self._r
+            k_pos, k_vel = G[_PP] / s, G[_PV] / s
+            y = z[:, cols] - G[_X]
+            G[_X] += k_pos * y
+            G[_V] += k_vel * y
+            G[_VV] -= k_vel * G[_PV]
+            G[_PV] = k_vel * self._r
+            G[_PP] = k_pos * self._r
+            T[:, rows] = G
+            I[_SINCE, rows] = 0
+            I[_HITS:_SINCE, rows] += 1  # hits and hit streak
+            D[rows] = dets[cols]
+        is_missed = np.ones(n, bool)
+        is_missed[rows] = False
+
+        # Births, in SORT's order of unmatched detections.
+        new_ids = np.arange(self._next_id, self._next_id + k, dtype=np.int64)
+        self._next_id += k
+        if k:
+            new = np.repeat(self._born, k, axis=1)
+            new[_X] = z[:, born]
+            T = np.concatenate([T, new], axis=1)
+            new_ints = np.zeros((5, k), np.int64)
+            new_ints[_ID] = new_ids
+            I = np.concatenate([I, new_ints], axis=1)
+            B = np.concatenate([B, np.zeros((2, k), bool)], axis=1)
+            D = np.concatenate([D, dets[born]])
+
+        # Report (SORT's rule), then delete what has expired.
+        streak, since = I[_STREAK], I[_SINCE]
+        B[0] |= streak >= life.min_hits
+        reported = since < 1
+        if self.frame_count > life.min_hits:
+            reported &= streak >= life.min_hits
+        confirmations = I[_ID, reported & ~B[1]]
+        B[1] |= reported
+        order = reported.nonzero()[0][::-1]  # newest first, as SORT returns them
+        out_ids = I[_ID, order]
+        out_boxes = _descriptor_boxes(_boxes(T[:, order]))
+        out_scores = D[order, 6]
+        det_of_row = np.full(len(since), -1, np.int64)
+        det_of_row[rows] = cols
+        det_of_row[len(since) - k:] = born
+        gone = since > life.max_age
+        if gone.any():
+            for mask, reason in ((gone & B[0], "max_age"), (gone & ~B[0], "tentative_miss")):
+                deaths += [Death(int(I[_ID, i]), reason, int(I[_AGE, i]), int(I[_HITS, i])) for i in mask.nonzero()[0]]
+            keep = ~gone
+            T, I, B, D = T[:, keep], I[:, keep], B[:, keep], D[keep]
+        self._cols, self._ints, self._flags, self._dets = T, I, B, D
+
+        return StepRecord(
+            frame=frame,
+            state_names=model.motion.state_names,
+            position_axes=self._position_axes,
+            predicted_ids=pred_ids,
+            predicted_means=pred_means,
+            predicted_covariances=pred_covs,
+            predicted_boxes=pred_boxes,
+            stages=(stage,),
+            matched_track_ids=pred_ids[rows],
+            matched_det_indices=cols,
+            matched_costs=matched_costs,
+            matched_stage=np.zeros(len(rows), np.int64),
+            unmatched_det_indices=_complement(m, cols),
+            unmatched_track_ids=pred_ids[is_missed],
+            births=new_ids,
+            birth_det_indices=born,
+            confirmations=confirmations,
+            deaths=tuple(deaths),
+            output_ids=out_ids,
+            output_boxes=out_boxes,
+            output_scores=out_scores,
+            output_det_indices=det_of_row[order],
+            reupdated_ids=np.empty(0, np.int64),
+            alive_ids=I[_ID].copy(),
+        )
