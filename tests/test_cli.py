@@ -93,8 +93,8 @@ def test_trackers_explains_every_setting():
     text = " ".join(r.output.split())
     assert "frames per second of the sequence" in text and "metres per second squared" in text
     lines = r.output.splitlines()
-    for name, (cls, _, _) in TRACKERS.items():
-        for f in dataclasses.fields(cls):
+    for name, spec in TRACKERS.items():
+        for f in dataclasses.fields(spec.config):
             at = next(i for i, line in enumerate(lines) if line.strip().startswith(f"{f.name} = "))
             assert lines[at + 1].startswith(" " * 8), f"{name}.{f.name} has no explanation"
 

@@ -123,8 +123,11 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float, solver: str | None = 
         return Assignment(_empty(), _empty(), np.arange(n_trk), _empty())
     det_trk = iou.T  # SORT works detections x trackers
     above = det_trk > iou_threshold
-    if above.sum(1).max() == 1 and above.sum(0).max() == 1:
-        det, trk = np.nonzero(above)  # SORT's shortcut: every pair is above the threshold, none is rejected
+    det, trk = np.nonzero(above)
+    k = len(det)
+    # SORT's shortcut (a.sum(1).max() == 1 and a.sum(0).max() == 1): some pairs above the threshold, at most
+    # one per detection and per track; they are taken as they are and none is rejected
+    if k and len(set(det.tolist())) == k and len(set(trk.tolist())) == k:
         free_det, free_trk = np.ones(n_det, dtype=bool), np.ones(n_trk, dtype=bool)
         free_det[det] = False
         free_trk[trk] = False

@@ -69,7 +69,8 @@ def _boxes(x: np.ndarray) -> np.ndarray:
 def _descriptor_boxes(b4: np.ndarray) -> np.ndarray:
     """(N, 6) descriptor boxes of (4, N) image box rows, depth unknown (NaN)."""
     out = np.full((b4.shape[1], 6), _NAN)
-    out[:, _BOX_COLUMNS] = b4.T
+    out[:, 0:2] = b4[:2].T
+    out[:, 3:5] = b4[2:].T
     return out
 
 

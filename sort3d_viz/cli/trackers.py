@@ -20,7 +20,8 @@ def list_trackers() -> None:
 
     from ..config_docs import field_docs
 
-    for name, (config_cls, _, desc) in TRACKERS.items():
+    for name, spec in TRACKERS.items():
+        config_cls, desc = spec.config, spec.description
         typer.echo(f"{name}: {desc}")
         docs = field_docs(config_cls)
         for f in dataclasses.fields(config_cls):
