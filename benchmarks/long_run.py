@@ -58,15 +58,22 @@ def rss_mb() -> float:
 
 
 class MemoryCurve:
-    """A sink that samples resident memory every ``every`` frames."""
+    """A sink that samples resident memory every ``every`` frames, and every ``often`` frames in between
+    for the lowest and highest of each stretch (a single sample may land on a batch being sent)."""
 
-    def __init__(self, every: int = 1000) -> None:
-        self.every, self.samples, self.began = every, [], time.perf_counter()
+    def __init__(self, every: int = 1000, often: int = 50) -> None:
+        self.every, self.often, self.samples, self.began = every, often, [], time.perf_counter()
+        self._low, self._high = float("inf"), 0.0
 
     def on_frame(self, frame: Frame, desc, record) -> None:
+        if frame.index % self.often == self.often // 2:  # between two batches of 50 or 200 frames
+            m = rss_mb()
+            self._low, self._high = min(self._low, m), max(self._high, m)
         if frame.index % self.every == 0:
-            self.samples.append((frame.index, rss_mb(), time.perf_counter() - self.began))
-            print(f"  frame {frame.index:>6}: {self.samples[-1][1]:7.1f} MB resident, {self.samples[-1][2]:6.0f} s", flush=True)
+            self.samples.append((frame.index, rss_mb(), time.perf_counter() - self.began, self._low, self._high))
+            print(f"  frame {frame.index:>6}: {self.samples[-1][1]:7.1f} MB resident (last {self.every} frames: {self._low:.1f} .. {self._high:.1f}), "
+                  f"{self.samples[-1][2]:6.0f} s", flush=True)
+            self._low, self._high = float("inf"), 0.0
 
     def close(self, outcome: str = "done") -> None:
         pass
@@ -88,11 +95,14 @@ def main() -> None:
         print(f"{args.frames} frames of the chained crowd scene, depth tracker, recording {'without' if args.no_images else 'with'} frames and depth maps")
         summary = run_tracker(source, pl.tracker, [RecordingSink(rrd, source.info, "depth", options), curve], pl.depth, pl.detector)
         size = rrd.stat().st_size
-    mem = [m for _, m, _ in curve.samples]
+    mem = [m for _, m, *_ in curve.samples]
     later = mem[1:] or mem
     spread = (max(later) - min(later)) / min(later) * 100 if later else 0.0
+    lows = [low for *_, low, _ in curve.samples[1:]] or [float("nan")]
+    low_spread = (max(lows) - min(lows)) / min(lows) * 100
     print(f"tracks: {summary.tracks}, frames: {summary.frames}, {summary.frames / curve.samples[-1][2]:.0f} frames/s" if curve.samples else "")
     print(f"resident memory from frame {curve.samples[1][0] if len(curve.samples) > 1 else '-'}: {min(later):.1f} .. {max(later):.1f} MB, spread {spread:.1f} % (flat: within 10 %)")
+    print(f"lowest resident memory of each 1,000 frames from there: {min(lows):.1f} .. {max(lows):.1f} MB, spread {low_spread:.1f} %")
     print(f"recording: {size / 1e6:.1f} MB, {size / 1e6 / max(summary.frames, 1):.3f} MB per frame (budget 0.3)")
 
 

@@ -1,3 +1,11 @@
 """sort3d-viz: a depth-aware SORT tracker and a Rerun debugger for its association decisions."""
 
+import os
+
 __version__ = "0.1.0"
+
+# Rerun's native allocator (mimalloc) holds freed pages back for a while before returning them, and
+# under a recording's logging pattern that retention grows with the length of the run (issue 14.6,
+# benchmarks/long_run.py). Returned at once, resident memory stays flat. Set before Rerun loads;
+# a value the user set wins.
+os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")

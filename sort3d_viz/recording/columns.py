@@ -4,11 +4,16 @@ A Rerun log call costs far more than the data it carries; sending ``series_batch
 entity at once (``send_columns`` with one partition per frame) cuts the calls ~50-fold. Styling
 that never changes (radii, label visibility) is logged once as static data. The pipeline always
 closes its sinks, so an interrupted run still flushes what it buffered.
+
+Every chunk sent stays in memory as an entry of the file's footer index (Rerun's RRD manifest) until
+the file is closed, so fewer, longer chunks also keep a long run's memory flat: an entity is sent
+when it holds ``series_batch`` frames, or sooner once its encoded images pass ``batch_bytes``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -59,13 +64,17 @@ class _Entity:
     frames: list[int] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
     components: dict[str, list[Any]] = field(default_factory=dict)
+    blob_bytes: int = 0  #: bytes of encoded images buffered
 
 
 class ColumnBuffer:
     """Rows of ``archetype`` components per entity and frame, flushed with ``send_columns``."""
 
-    def __init__(self, rec: rr.RecordingStream, first_frame: int, fps: float) -> None:
+    def __init__(self, rec: rr.RecordingStream, first_frame: int, fps: float, before_send: Callable[[int], None] | None = None) -> None:
+        """``before_send(nbytes)`` is called with (about) the bytes of each entity's columns before they go
+        out, and may raise to stop them (the recording's disk is full)."""
         self.rec, self.first_frame, self.fps = rec, first_frame, fps
+        self.before_send = before_send
         self._entities: dict[str, _Entity] = {}
 
     def add(self, frame: int, path: str, archetype: Any, n: int, **components: Any) -> None:
@@ -78,11 +87,26 @@ class ColumnBuffer:
         comps = e.components
         for name, values in components.items():
             comps[name].append(values)
+            if name == "blob":
+                e.blob_bytes += sum(map(len, values))
+
+    def flush_due(self, frames: int, blob_bytes: int) -> bool:
+        """Send the entities holding ``frames`` frames or ``blob_bytes`` of encoded images; True if any went."""
+        due = [path for path, e in self._entities.items() if len(e.frames) >= frames or e.blob_bytes >= blob_bytes]
+        for path in due:
+            self._send(path, self._entities.pop(path))
+        return bool(due)
 
     def flush(self) -> None:
+        """Send everything buffered."""
         for path, e in self._entities.items():
-            if not e.frames:
-                continue
+            self._send(path, e)
+        self._entities = {}
+
+    def _send(self, path: str, e: _Entity) -> None:
+        if e.frames and self.before_send is not None:
+            self.before_send(_size(e))
+        if e.frames:
             cols = {}
             for name, chunks in e.components.items():
                 if chunks and isinstance(chunks[0], Strips):
@@ -99,7 +123,20 @@ class ColumnBuffer:
                 indexes=[rr.TimeColumn("frame", sequence=frames), rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps)],
                 columns=e.archetype.columns(**cols).partition(e.lengths),
             )
-        self._entities = {}
+
+
+def _size(e: _Entity) -> int:
+    """About how many bytes an entity's buffered columns take (what sending them may write)."""
+    total = e.blob_bytes
+    for chunks in e.components.values():
+        for c in chunks:
+            if isinstance(c, np.ndarray):
+                total += c.nbytes
+            elif isinstance(c, Strips):
+                total += c.points.nbytes + c.lengths.nbytes
+            elif not isinstance(c, (bytes, bytearray)) and hasattr(c, "__len__"):
+                total += sum(len(v) if isinstance(v, str) else 8 for v in c if not isinstance(v, bytes))
+    return total + 64 * len(e.frames)
 
 
 def colours_array(colours: list[tuple[int, int, int]]) -> np.ndarray:

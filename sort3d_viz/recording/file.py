@@ -40,7 +40,10 @@ class RecordingOptions:
     #: skipped and the view keeps the last one (what the tracker uses is never affected)
     depth_bytes_per_frame: int = 150_000
     marker_frames: int = 15  #: frames an event marker stays visible while it fades
-    series_batch: int = 50  #: per-frame data is sent as columns every this many frames (and at the end)
+    #: per-frame data is sent as columns every this many frames (and at the end): what a killed run can lose
+    series_batch: int = 200
+    #: ... or sooner, once an entity's buffered encoded images (video frames) pass this many bytes
+    batch_bytes: int = 8_000_000
     #: also stream to the viewer at this gRPC URL while writing the file (``run --live`` / ``--connect``);
     #: per-frame data then goes out every frame
     live_url: str | None = None
@@ -48,6 +51,7 @@ class RecordingOptions:
 
 #: fewer free bytes than this on the recording's disk count as a full disk
 _DISK_FULL = 256 * 1024
+_FLUSH_STEP_S = 2.0  #: a flush is waited for in steps this long, the disk looked at between them
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -128,14 +132,43 @@ class RecordingFile:
         """Raise OutputError when the file can no longer be written (a full disk): Rerun's writer runs in
         its own thread and only reports a failed write when the stream is flushed."""
         if self.write_error is None:
-            try:
-                self.rec.flush()
-                if self._disk_full():  # Rerun's writer only logs a failed write
-                    self.write_error = "no space left on the disk"
-            except RuntimeError as exc:
-                self.write_error = self._why(exc)
+            self._flush()
         if self.write_error is not None:
             raise OutputError(f"{self.path}: cannot be written ({self.write_error})")
+
+    def reserve(self, nbytes: int) -> None:
+        """Raise OutputError, before they are sent, when ``nbytes`` more would not fit on the recording's disk:
+        Rerun's writer fails on a full disk in a way its stream never recovers from (closing it waits forever)."""
+        if self.write_error is None:
+            try:
+                free = shutil.disk_usage(self.staged.temp.parent).free
+            except OSError:
+                return
+            if free - nbytes < _DISK_FULL:
+                self.write_error = "no space left on the disk"
+        if self.write_error is not None:
+            raise OutputError(f"{self.path}: cannot be written ({self.write_error})")
+
+    def _flush(self) -> None:
+        """Wait for Rerun to write what it was sent; a failed write (a full disk) sets ``write_error`` instead.
+
+        Rerun's writer thread only logs a failed write, and a flush behind one can wait forever, so the
+        wait goes in short steps with the disk looked at between them.
+        """
+        while True:
+            try:
+                self.rec.flush(timeout_sec=_FLUSH_STEP_S)
+            except RuntimeError as exc:
+                if self._disk_full():
+                    self.write_error = "no space left on the disk"
+                elif "time" not in str(exc).lower():  # anything but a flush still under way
+                    self.write_error = str(exc)
+                else:
+                    continue
+                return
+            if self._disk_full():
+                self.write_error = "no space left on the disk"
+            return
 
     def _disk_full(self) -> bool:
         try:
@@ -153,12 +186,11 @@ class RecordingFile:
         if outcome != "done":
             self._outcome = outcome
         if self._open <= 0 and self.staged.final is None:
-            try:
-                self.rec.flush()
-            except RuntimeError as exc:
-                self.write_error = self.write_error or self._why(exc)
-            with contextlib.suppress(RuntimeError):
-                self.rec.disconnect()
+            if self.write_error is None:
+                self._flush()
+            if self.write_error is None:  # (Rerun waits forever to close a file whose write failed)
+                with contextlib.suppress(RuntimeError):
+                    self.rec.disconnect()
             if self.write_error is not None:
                 self._outcome = "failed"
             kept = self.staged.finish(self._outcome)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ import rerun as rr
 from tracker import StepRecord
 
 from ..events import Event, EventDetector
+from ..outputs import OutputError
 from ..sources.frames import Frame, SequenceInfo
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
@@ -26,6 +28,7 @@ from .trails import rows_of, trails
 
 
 _GREY, _WHITE = (200, 200, 200), (255, 255, 255)  # detections, ground truth
+_CHECK_EVERY = 50  #: frames between checks that the recording is still being written (a full disk)
 
 #: the fields of an event row in ``events/list`` (plus the tracker's name)
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v")
@@ -59,13 +62,13 @@ class RecordingSink:
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
-        self._batched = 0
         self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
         self._depth_last = 0
         self._frames_seen = 0
+        self._unchecked = 0  # frames since the file was last checked for a full disk
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
-        self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps)
+        self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps, before_send=target.reserve)
         self._log_static()
 
     def start(self, analysis: EventDetector) -> None:
@@ -150,11 +153,15 @@ class RecordingSink:
         stats.update(record.diagnostics)  # the tracker's own figures, e.g. its adaptive motion noise
         for name, value in stats.items():
             self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(value)]))
-        self._batched += 1
-        if self._batched >= (1 if self.options.live_url else self.options.series_batch):  # live: every frame
+        opt = self.options
+        if opt.live_url:  # live: every frame
             self.cols.flush()
-            self._batched = 0
-            self.file.check_written()  # a full disk stops the run here, not after the last frame
+        else:
+            self.cols.flush_due(opt.series_batch, opt.batch_bytes)
+        self._unchecked += 1
+        if self._unchecked >= _CHECK_EVERY or opt.live_url:
+            self._unchecked = 0
+            self.file.check_written()  # a full disk stops the run here (before Rerun's queue fills), not after the last frame
 
     def _log_frame_media(self, frame: Frame) -> None:
         """The video frame and the depth map, once per recording whatever the number of lanes."""
@@ -174,6 +181,7 @@ class RecordingSink:
         # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
         ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
         if ok:
+            self.file.reserve(png.nbytes)
             self._depth_bytes += png.nbytes
             self._depth_last = png.nbytes
             self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
@@ -359,8 +367,10 @@ class RecordingSink:
             self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def close(self, outcome: str = "done") -> None:
-        self.cols.flush()
-        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth, first_frame=self.info.first_frame), static=True)
-        if len(self._camera_path) > 1 and self.shares:
-            self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
+        with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so
+            self.cols.flush()
+        if self.file.write_error is None:  # ... and it is sent nothing more
+            self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth, first_frame=self.info.first_frame), static=True)
+            if len(self._camera_path) > 1 and self.shares:
+                self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)
