@@ -39,7 +39,8 @@ class Sink(Protocol):
     def close(self, outcome: str = "done") -> None:
         """The run ended: ``done``, ``failed`` or ``interrupted`` (see ``outputs.OUTCOMES``).
 
-        A sink that draws the lane's analysis also has ``start(analysis)``, called before the first frame.
+        A sink that draws the lane's analysis also has ``start(analysis)``, called before the first frame,
+        and one that buffers has ``finish()``, called after the last frame of a complete run (it may raise).
         """
 
 
@@ -243,6 +244,11 @@ def run_lanes(
                 timings[k]["sinks"] += clock() - t7
                 ids[k].update(int(i) for i in record.output_ids)
             frames += 1
+        for lane in lanes:  # what sinks still hold goes out now, while a failure can still fail the run
+            for sink in lane.sinks:
+                finish = getattr(sink, "finish", None)
+                if finish is not None:
+                    finish()
         completed = True
         outcome = "done"
     except KeyboardInterrupt:

@@ -94,6 +94,7 @@ class RecordingSink:
             if not self.info.camera_moves:  # a moving camera's pose is logged every frame instead
                 self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
             self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
+            self.log(L.DEPTH, rr.EncodedDepthImage.from_fields(meter=1000.0, colormap="turbo"), static=True)
         for root, names in ((L.STATS, L.STAT_NAMES), (L.EVENT_STATS, L.EVENT_COUNTERS)):
             for name in names:
                 label = f"{self.tracker} {name.replace('_', ' ')}" if self.lane else name.replace("_", " ")
@@ -181,10 +182,9 @@ class RecordingSink:
         # Full resolution so it lines up with the boxes; 16-bit millimetre PNG keeps it compact.
         ok, png = cv2.imencode(".png", depth_millimetres(frame.depth))
         if ok:
-            self.file.reserve(png.nbytes)
             self._depth_bytes += png.nbytes
             self._depth_last = png.nbytes
-            self._log_at(frame.index, L.DEPTH, rr.EncodedDepthImage(png.tobytes(), media_type="image/png", meter=1000.0, colormap="turbo"))
+            self._add(L.DEPTH, rr.EncodedDepthImage, 1, blob=[png.tobytes()], media_type=["image/png"])  # millimetres, turbo: static
 
     def _add(self, path: str, archetype: Any, n: int, **components: Any) -> None:
         self.cols.add(self._frame, self._p(path), archetype, n, **components)
@@ -365,6 +365,11 @@ class RecordingSink:
             text = f"frame {e.frame}: ID switch of gt {e.gt_id} (#{e.old_track} -> #{e.track}) that {', '.join(others)} avoided"
             self._log_at(e.frame, L.EVENTS, rr.TextLog(text, level="WARN"))
             self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
+
+    def finish(self) -> None:
+        """The run is complete: send what is buffered and check it was written (raises OutputError on a full disk)."""
+        self.cols.flush()
+        self.file.check_written()
 
     def close(self, outcome: str = "done") -> None:
         with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so
