@@ -48,3 +48,17 @@ def test_iou3d_reduces_to_iou2d_with_a_shared_depth_slab():
 def test_depth_consistency_is_normalised_squared_difference():
     q = depth_consistency(np.array([10.0]), np.array([0.25]), np.array([11.0, 10.0]), np.array([0.75, 0.75]))
     np.testing.assert_allclose(q, [[1.0, 0.0]])
+
+
+def test_dense_image_iou_is_bit_for_bit_the_pairwise_formula():
+    """SORT's thresholds decide on exact values: the row-wise dense IoU must equal ``iou_2d_pairs`` exactly."""
+    from tracker.costs import iou_2d_pairs, iou_2d_rows
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n, m = rng.integers(0, 12, 2)
+        a, b = _random_boxes(rng, n)[:, [0, 1, 3, 4]], _random_boxes(rng, m)[:, [0, 1, 3, 4]]
+        k = min(n, m) // 2
+        b[:k] = a[:k] + rng.normal(0, 3, (k, 4))  # some pairs overlap closely
+        got, want = iou_2d_rows(a.T, b.T), iou_2d_pairs(a[:, None, :], b[None, :, :])
+        assert got.shape == want.shape and np.array_equal(got, want)
