@@ -21,7 +21,7 @@ from benchmarks.common import machine_line
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.runner import plan
-from sort3d_viz.sources.frames import Frame, Offers, SequenceInfo
+from sort3d_viz.sources.frames import Frame, Offers
 from sort3d_viz.sources.synthetic import SyntheticSource
 
 _IDS_PER_SCENE = 1000

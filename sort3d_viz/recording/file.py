@@ -161,7 +161,7 @@ class RecordingFile:
             except RuntimeError as exc:
                 if self._disk_full():
                     self.write_error = "no space left on the disk"
-                elif "time" not in str(exc).lower():  # anything but a flush still under way
+                elif "timed out" not in str(exc):  # any error but "Flush timed out" (still under way: wait on)
                     self.write_error = str(exc)
                 else:
                     continue
@@ -175,9 +175,6 @@ class RecordingFile:
             return shutil.disk_usage(self.staged.temp.parent).free < _DISK_FULL
         except OSError:
             return False
-
-    def _why(self, exc: BaseException) -> str:
-        return "no space left on the disk" if self._disk_full() else str(exc)
 
     def release(self, outcome: str = "done") -> None:
         """One holder is done with the file; the last one finalises it (any failure wins). It never raises:
