@@ -17,7 +17,7 @@ from .assignment import sort_assignment
 from .lifecycle import Counters
 from .record import Death, StepRecord, stage_record
 from .sort2d import Sort2DModel, iou_box_stage
-from .tracker import Predicted, Tracker, _complement
+from .tracker import Predicted, Tracker, loop_record
 from .view import View
 
 _NAN = float("nan")
@@ -237,9 +237,7 @@ class FusedSortTracker(Tracker):
         out_ids = I[_ID, order]
         out_boxes = _descriptor_boxes(_boxes(T[:, order]))
         out_scores = D[order, 6]
-        det_of_row = np.full(len(since), -1, np.int64)
-        det_of_row[rows] = cols
-        det_of_row[len(since) - k:] = born
+        n_tracks = len(since)  # rows before deletions, births last
         gone = since > life.max_age
         if gone.any():
             for mask, reason in ((gone & B[0], "max_age"), (gone & ~B[0], "tentative_miss")):
@@ -248,29 +246,10 @@ class FusedSortTracker(Tracker):
             T, I, B, D = T[:, keep], I[:, keep], B[:, keep], D[keep]
         self._cols, self._ints, self._flags, self._dets = T, I, B, D
 
-        return StepRecord(
-            frame=frame,
-            state_names=model.motion.state_names,
-            position_axes=self._position_axes,
-            predicted_ids=pred_ids,
-            predicted_means=pred_means,
-            predicted_covariances=pred_covs,
-            predicted_boxes=pred_boxes,
-            stages=(stage,),
-            matched_track_ids=pred_ids[rows],
-            matched_det_indices=cols,
-            matched_costs=matched_costs,
-            matched_stage=np.zeros(len(rows), np.int64),
-            unmatched_det_indices=_complement(m, cols),
-            unmatched_track_ids=pred_ids[is_missed],
-            births=new_ids,
-            birth_det_indices=born,
-            confirmations=confirmations,
-            deaths=tuple(deaths),
-            output_ids=out_ids,
-            output_boxes=out_boxes,
-            output_scores=out_scores,
-            output_det_indices=det_of_row[order],
-            reupdated_ids=np.empty(0, np.int64),
-            alive_ids=I[_ID].copy(),
+        return loop_record(
+            frame=frame, state_names=model.motion.state_names, position_axes=self._position_axes,
+            pred_ids=pred_ids, pred_means=pred_means, pred_covs=pred_covs, pred_boxes=pred_boxes,
+            stages=(stage,), rows=rows, cols=cols, matched_costs=matched_costs, matched_stage=np.zeros(len(rows), np.int64),
+            n_dets=m, is_missed=is_missed, new_ids=new_ids, born=born, confirmations=confirmations, deaths=deaths,
+            n_tracks=n_tracks, order=order, out_ids=out_ids, out_boxes=out_boxes, out_scores=out_scores, alive_ids=I[_ID].copy(),
         )

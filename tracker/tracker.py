@@ -37,6 +37,36 @@ def _complement(n: int, taken: np.ndarray) -> np.ndarray:
     return free.nonzero()[0]
 
 
+def loop_record(
+    *, frame: int, state_names: tuple[str, ...], position_axes: tuple[int, ...], pred_ids: np.ndarray, pred_means: np.ndarray,
+    pred_covs: np.ndarray, pred_boxes: np.ndarray, stages: tuple[StageRecord, ...], rows: np.ndarray, cols: np.ndarray,
+    matched_costs: np.ndarray, matched_stage: np.ndarray, n_dets: int, is_missed: np.ndarray, new_ids: np.ndarray, born: np.ndarray,
+    confirmations: np.ndarray, deaths: list[Death], n_tracks: int, order: np.ndarray, out_ids: np.ndarray, out_boxes: np.ndarray,
+    out_scores: np.ndarray, alive_ids: np.ndarray, reupdated_ids: np.ndarray | None = None,
+    located: tuple[np.ndarray, np.ndarray] | None = None, out_located: tuple[np.ndarray, np.ndarray] | None = None,
+    diagnostics: dict[str, float] | None = None,
+) -> StepRecord:
+    """The one way a step's decisions become its record (the shared loop's and a fused step's): matched
+    ``rows`` of the prediction and detection ``cols``, the ``born`` detections (the last of the ``n_tracks``
+    rows before deletions), the reported rows ``order``; what follows from them is worked out here."""
+    det_of_row = np.full(n_tracks, -1, np.int64)  # the detection each row took (-1: a hidden track shown at its prediction)
+    det_of_row[rows] = cols
+    det_of_row[n_tracks - len(born):] = born
+    return StepRecord(
+        frame=frame, state_names=state_names, position_axes=position_axes,
+        predicted_ids=pred_ids, predicted_means=pred_means, predicted_covariances=pred_covs, predicted_boxes=pred_boxes,
+        stages=stages, matched_track_ids=pred_ids[rows], matched_det_indices=cols, matched_costs=matched_costs, matched_stage=matched_stage,
+        unmatched_det_indices=_complement(n_dets, cols), unmatched_track_ids=pred_ids[is_missed],
+        births=new_ids, birth_det_indices=born, confirmations=confirmations, deaths=tuple(deaths),
+        output_ids=out_ids, output_boxes=out_boxes, output_scores=out_scores, output_det_indices=det_of_row[order],
+        reupdated_ids=np.empty(0, np.int64) if reupdated_ids is None else reupdated_ids,
+        predicted_points=None if located is None else located[0],
+        predicted_point_covariances=None if located is None else located[1],
+        output_points=None if out_located is None else out_located[0],
+        diagnostics=diagnostics or {}, alive_ids=alive_ids,
+    )
+
+
 @dataclass(frozen=True)
 class Predicted:
     """What association may look at: the prior of every live track."""
@@ -292,47 +322,20 @@ class Tracker:
         out_located = model.camera_points(self.x[order], self.P[order], view)
         out_scores = self.last_dets[order, 6]
         out_ids = c.ids[order]
-        # Which detection each reported track took this frame (-1: a hidden track shown at its prediction).
-        det_of_row = np.full(len(c), -1, np.int64)
-        det_of_row[rows] = cols
-        det_of_row[len(c) - len(born):] = born
-        out_dets = det_of_row[order]
+        n_tracks = len(c)  # rows before deletions, births last
         too_old, tentative = c.expired(model.lifecycle)
         for mask, reason in ((too_old, "max_age"), (tentative, "tentative_miss")):
             deaths += [Death(int(c.ids[i]), reason, int(c.age[i]), int(c.hits[i])) for i in np.flatnonzero(mask)]
         if (too_old | tentative).any():
             self._keep(~(too_old | tentative))
 
-        matched_ids = pred.ids[rows]
-        return StepRecord(
-            frame=frame,
-            state_names=model.motion.state_names,
-            position_axes=self._position_axes,
-            predicted_ids=pred.ids,
-            predicted_means=pred.x,
-            predicted_covariances=pred.P,
-            predicted_boxes=pred.boxes,
-            stages=assoc.stages,
-            matched_track_ids=matched_ids,
-            matched_det_indices=cols,
-            matched_costs=assoc.costs,
-            matched_stage=assoc.stage_of_match,
-            unmatched_det_indices=_complement(len(dets), cols),
-            unmatched_track_ids=pred.ids[is_missed[: len(pred.ids)]],
-            births=new_ids,
-            birth_det_indices=born,
-            confirmations=confirmations,
-            deaths=tuple(deaths),
-            output_ids=out_ids,
-            output_boxes=out_boxes,
-            output_scores=out_scores,
-            output_det_indices=out_dets,
-            reupdated_ids=pred.ids[reupdated],
-            predicted_points=None if located is None else located[0],
-            predicted_point_covariances=None if located is None else located[1],
-            output_points=None if out_located is None else out_located[0],
-            diagnostics=assoc.diagnostics or {},
-            alive_ids=c.ids.copy(),
+        return loop_record(
+            frame=frame, state_names=model.motion.state_names, position_axes=self._position_axes,
+            pred_ids=pred.ids, pred_means=pred.x, pred_covs=pred.P, pred_boxes=pred.boxes,
+            stages=assoc.stages, rows=rows, cols=cols, matched_costs=assoc.costs, matched_stage=assoc.stage_of_match,
+            n_dets=len(dets), is_missed=is_missed, new_ids=new_ids, born=born, confirmations=confirmations, deaths=deaths,
+            n_tracks=n_tracks, order=order, out_ids=out_ids, out_boxes=out_boxes, out_scores=out_scores, alive_ids=c.ids.copy(),
+            reupdated_ids=pred.ids[reupdated], located=located, out_located=out_located, diagnostics=assoc.diagnostics,
         )
 
     @property
