@@ -9,6 +9,7 @@ grids and ``.rrd`` recordings (through ``sort3d-viz events``, which must answer 
 
 from __future__ import annotations
 
+import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -182,3 +183,26 @@ def test_mutated_recordings_give_one_line_from_events(tmp_path):
     finally:
         rec.write_bytes(original)
     assert 2 in codes
+
+
+def _crash(path: Path) -> None:
+    """What Rerun's reader does on some damaged files: a panic in its own thread aborts the process."""
+    os.abort()
+
+
+def _refuse(path: Path) -> None:
+    raise RuntimeError("bad chunk header")
+
+
+def test_a_reader_that_crashes_on_a_recording_is_one_error_naming_it_not_a_dead_process(tmp_path):
+    """Reading happens in a child process: an abort there (SIGABRT) or an error is a DamagedRecording naming the file."""
+    from sort3d_viz.recording.readback import DamagedRecording, event_rows, read_isolated
+
+    rec = tmp_path / "r.rrd"
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "-o", str(rec), "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    with pytest.raises(DamagedRecording, match=r"r\.rrd: .*crashed on it: killed by SIGABRT"):
+        read_isolated(_crash, rec)
+    with pytest.raises(DamagedRecording, match=r"r\.rrd: not a readable Rerun recording \(RuntimeError: bad chunk header\)"):
+        read_isolated(_refuse, rec)
+    assert read_isolated(event_rows, rec) == event_rows(rec) != []  # the child's answer is the reader's own

@@ -24,7 +24,7 @@ def diff(
 
     from ..diff import diff_events
     from ..outputs import OutputError
-    from ..recording.readback import event_rows, lane_facts, recording_id
+    from ..recording.readback import DamagedRecording, events_and_lanes, read_isolated, recording_id
 
     b = b if b is not None else a
     read = {}
@@ -32,9 +32,9 @@ def diff(
         if not path.is_file():
             fail(f"{path}: no such recording")
         try:
-            read[path] = (event_rows(path), lane_facts(path))
-        except Exception as exc:  # the reader raises various errors for non-rrd files
-            fail(f"{path}: not a readable Rerun recording ({exc})")
+            read[path] = read_isolated(events_and_lanes, path)
+        except DamagedRecording as exc:
+            fail(str(exc))
         if not read[path][1]:
             fail(f"{path}: holds no tracker lanes (not written by sort3d-viz run?)")
     facts_a, facts_b = read[a][1], read[b][1]

@@ -25,7 +25,7 @@ def events(
     import json
 
     from ..events import EVENT_KINDS, Event
-    from ..recording.readback import event_rows, lane_facts
+    from ..recording.readback import DamagedRecording, events_and_lanes, read_isolated
 
     if not recording.is_file():
         fail(f"{recording}: no such recording")
@@ -41,10 +41,9 @@ def events(
         except ValueError:
             fail(f"--frames {frames!r}: expected A:B with whole numbers")
     try:
-        rows = event_rows(recording)
-        facts = lane_facts(recording)
-    except Exception as exc:  # the reader raises various errors for non-rrd files
-        fail(f"{recording}: not a readable Rerun recording ({exc})")
+        rows, facts = read_isolated(events_and_lanes, recording)
+    except DamagedRecording as exc:
+        fail(str(exc))
     if not facts:
         fail(f"{recording}: holds no tracker lanes (not written by sort3d-viz run?)")
     if tracker is not None and tracker not in facts:

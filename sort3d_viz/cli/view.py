@@ -25,7 +25,7 @@ def view(
     """Open a recording in the Rerun viewer, on the frame timeline at its first frame (several files sharing
     a recording id, such as a run and its diff layer, open as one)."""
     from ..recording.framing import readable
-    from ..recording.readback import lane_facts
+    from ..recording.readback import DamagedRecording, lane_facts, read_isolated
     from ..viewer import free_port, web_viewer_link
 
     facts: dict = {}
@@ -33,9 +33,9 @@ def view(
         if not recording.is_file():
             fail(f"{recording}: no such recording")
         try:
-            facts.update(lane_facts(recording))
-        except Exception as exc:  # the reader raises various errors for non-rrd files
-            fail(f"{recording}: not a readable Rerun recording ({exc})")
+            facts.update(read_isolated(lane_facts, recording))
+        except DamagedRecording as exc:
+            fail(str(exc))
     first = min((f.get("first_frame", 1) for f in facts.values()), default=1)
     shown = [readable(r) for r in recordings]
     for r, s in zip(recordings, shown):

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from rerun.chunk import RrdReader as _RrdReader
 
@@ -91,3 +95,55 @@ def lane_facts(path: Path) -> dict[str, dict[str, int]]:
         for k in range(batch.num_rows):
             facts[first(cols["tracker"][k])] = {n: int(first(v[k])) for n, v in cols.items() if n != "tracker" and v[k] is not None}
     return facts
+
+
+def events_and_lanes(path: Path) -> tuple[list[dict[str, Any]], dict[str, dict[str, int]]]:
+    """``event_rows`` and ``lane_facts`` of one recording (what ``events``, ``diff`` and ``view`` read)."""
+    return event_rows(path), lane_facts(path)
+
+
+class DamagedRecording(ValueError):
+    """A file that Rerun's reader cannot read: it raised, or it crashed the process reading it (the message names the file)."""
+
+
+T = TypeVar("T")
+
+
+def _child(read: Callable[[Path], Any], path: str, conn: Any) -> None:
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 2)  # a crash's panic message and backtrace are not the user's to read
+    try:
+        conn.send((True, read(Path(path))))
+    except Exception as exc:  # the reader raises various errors for damaged files
+        conn.send((False, f"{type(exc).__name__}: {exc}"))
+    conn.close()
+
+
+def read_isolated(read: Callable[[Path], T], path: Path) -> T:
+    """``read(path)`` (a module-level function) in a child process, its result sent back.
+
+    On some damaged files (a flipped byte in an Arrow buffer's length) Rerun's reader panics in a thread of
+    its own, and that aborts the whole process, whatever Python catches; in a child, that is one clear error
+    (``DamagedRecording``) instead. The child comes from a fork server that has imported the reader already.
+    """
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([__name__])
+    receive, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_child, args=(read, str(path), send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        answer = receive.recv()
+    except EOFError:
+        answer = None
+    finally:
+        receive.close()
+        child.join()
+    if answer is None:
+        code = child.exitcode or 0
+        how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
+        raise DamagedRecording(f"{path}: not a readable Rerun recording (Rerun's reader crashed on it: {how})")
+    ok, value = answer
+    if not ok:
+        raise DamagedRecording(f"{path}: not a readable Rerun recording ({value})")
+    return value
