@@ -12,13 +12,20 @@ import cv2
 import numpy as np
 
 IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: With the automatic downscale, images are shrunk by the smallest factor of at least 2 (BoT-SORT's)
+#: that brings them to this width or less: 1080p is followed at 640x360, 768- to 1280-wide video at half size.
+WORK_WIDTH = 640
 
 
 class ImageMotionEstimator:
-    """Frame-to-frame image motion by sparse optical flow and RANSAC, one frame at a time."""
+    """Frame-to-frame image motion by sparse optical flow and RANSAC, one frame at a time.
 
-    def __init__(self, downscale: int = 2, max_corners: int = 1000, min_matches: int = 12) -> None:
-        self.downscale = max(1, int(downscale))
+    ``downscale`` fixes the factor the frames are shrunk by; None picks it from the image width (``WORK_WIDTH``).
+    """
+
+    def __init__(self, downscale: int | None = None, max_corners: int = 1000, min_matches: int = 12) -> None:
+        self.fixed_downscale = None if downscale is None else max(1, int(downscale))
+        self.downscale = self.fixed_downscale or 2  #: the factor in use (set from the first image when automatic)
         self.max_corners = max_corners
         self.min_matches = min_matches
         self._prev: np.ndarray | None = None
@@ -26,8 +33,10 @@ class ImageMotionEstimator:
 
     def _gray(self, image: np.ndarray) -> np.ndarray:
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        h, w = gray.shape
+        if self.fixed_downscale is None:  # the cost of finding corners grows with the pixels; the motion is global
+            self.downscale = max(2, -(-w // WORK_WIDTH))
         if self.downscale > 1:
-            h, w = gray.shape
             gray = cv2.resize(gray, (w // self.downscale, h // self.downscale), interpolation=cv2.INTER_AREA)
         return gray
 

@@ -31,6 +31,7 @@ def _session(path: Path) -> ort.InferenceSession:
     try:
         opts = ort.SessionOptions()
         opts.log_severity_level = 3
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own exception types for corrupt files
         raise DetectorError(f"{path}: not a loadable ONNX model ({str(exc).splitlines()[0][:120]})") from None

@@ -105,6 +105,34 @@ def test_image_motion_from_the_frames_follows_the_panning_camera_exactly():
     assert np.median(errors) < 1.5 and max(errors) < 3.0
 
 
+def test_image_motion_at_1080p_is_followed_at_a_third_of_the_size_as_closely():
+    """At 1920x1080 the estimator works at 640x360, not half size (a third of the corner-finding), and errs no
+    more than at half size; within the 768-wide scene's bounds scaled by the focal length (x2.5)."""
+    import dataclasses
+
+    from sort3d_viz.camera import PinholeCamera
+    from sort3d_viz.sources.synthetic.render import Renderer
+
+    base = SyntheticSource("panning").scenario
+    hd = dataclasses.replace(base, camera=PinholeCamera.looking_at_ground(1920, 1080, focal=1750.0, height_m=2.0, pitch_deg=6.0))
+    renderer, auto, half = Renderer(hd), ImageMotionEstimator(), ImageMotionEstimator(downscale=2)
+    pts = np.array([[250, 250, 1], [1670, 250, 1], [960, 540, 1], [250, 830, 1], [1670, 830, 1]], float)
+    errors, half_errors, speeds = [], [], []
+    for k in range(1, 15):
+        rendered = renderer.render(k)
+        A, B = auto.estimate(rendered.image, rendered.boxes), half.estimate(rendered.image, rendered.boxes)
+        if k == 1:
+            continue
+        exact = pts @ hd.image_motion(k).T
+        exact = exact[:, :2] / exact[:, 2:]
+        errors.append(np.abs(pts @ A.T - exact).max())
+        half_errors.append(np.abs(pts @ B.T - exact).max())
+        speeds.append(np.abs(exact - pts[:, :2]).max())
+    assert auto.downscale == 3 and half.downscale == 2
+    assert max(speeds) > 15  # ~2.5x the 768-wide scene's turn in pixels
+    assert np.median(errors) <= np.median(half_errors) + 0.25 and max(errors) < 3.0 * 2.5
+
+
 def test_an_exported_moving_camera_keeps_its_poses_and_its_exact_image_motion(panning):
     src = SyntheticSource("panning")
     seq = MOTSequence(panning)
