@@ -11,6 +11,7 @@ import dataclasses
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -21,7 +22,7 @@ from tracker import StepRecord, Tracker
 from tracker.view import View
 
 from .camera_motion import ImageMotionEstimator
-from .depth import DepthSource, MapDepth, NoDepth
+from .depth import DepthEstimate, DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
 from .events import EventDetector
 from .detectors import Detector
@@ -124,7 +125,9 @@ class RunSummary:
     completed: bool
     #: the lane's analysis against ground truth: its events, switches and fragmentations
     analysis: EventDetector
-    timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES)
+    timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES), and ``waited``
+    #: the shared stages ran a frame ahead in their own thread; ``waited`` is how long the lanes waited for them
+    overlapped: bool = False
 
     @property
     def id_switches(self) -> int | None:
@@ -160,9 +163,115 @@ def run_tracker(
     detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
     estimate_motion: bool = True,
+    overlap: bool | None = None,
 ) -> RunSummary:
     """Track every frame of ``source`` with one tracker; always closes the sinks."""
-    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress, estimate_motion)[0]
+    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress, estimate_motion, overlap)[0]
+
+
+@dataclass
+class Sensed:
+    """One frame read, with its detections (the detector's, when one runs), their depth and their descriptors."""
+
+    frame: Frame
+    detections: np.ndarray
+    depth: DepthEstimate
+    descriptors: np.ndarray
+
+
+@dataclass
+class Perceived:
+    """One frame as every lane is given it: detections and depth map in place, descriptors, what the camera did."""
+
+    frame: Frame
+    descriptors: np.ndarray
+    view: View
+
+
+class FrontEnd:
+    """The part of a run that every lane shares: read, detect, depth, descriptors, image motion (each timed).
+
+    It depends on the frames alone, never on a tracker's decisions, so it can run a frame ahead in a
+    thread of its own (``run_lanes(overlap=True)``).
+    """
+
+    def __init__(self, source: Source, depth: DepthSource | None, detector: Detector | None, estimate_motion: bool) -> None:
+        self.frames = iter(source.frames())
+        self.depth, self.detector = depth, detector
+        self.motion = ImageMotionEstimator() if estimate_motion else None
+        self.map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
+        self.image_size = (source.info.width, source.info.height) if source.info.width and source.info.height else None
+        self.timings = dict.fromkeys(STAGES[:5], 0.0)  #: seconds per shared stage
+
+    def wrap(self, progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None) -> None:
+        if progress is not None:
+            self.frames = iter(progress(self.frames))
+
+    def sense(self) -> Sensed | None:
+        """Read, detect, depth and descriptors of the next frame (None after the last): the part that can run ahead."""
+        clock, timings = time.perf_counter, self.timings
+        t0 = clock()
+        frame = next(self.frames, None)
+        t1 = clock()
+        timings["read"] += t1 - t0
+        if frame is None:
+            return None
+        dets = frame.detections
+        if self.detector is not None:
+            if frame.image is not None:
+                dets = self.detector.detect(frame.image)
+            elif frame.warning is not None:
+                dets = np.empty((0, 5))  # a gap in the footage: the tracks coast through it
+            else:
+                raise DetectionError(f"frame {frame.index}: no image to run the detector on")
+        t2 = clock()
+        source_depth = self.depth if self.depth is not None else (self.map_depth if frame.depth is not None else _NO_DEPTH)
+        estimate = source_depth.estimate(dataclasses.replace(frame, detections=dets), dets)
+        t3 = clock()
+        desc = build_descriptors(dets, estimate.z_range)
+        timings["detect"] += t2 - t1
+        timings["depth"] += t3 - t2
+        timings["descriptors"] += clock() - t3
+        return Sensed(frame, dets, estimate, desc)
+
+    def complete(self, sensed: Sensed | None) -> Perceived | None:
+        """The image motion into a sensed frame (from its image when the source has none), and the view the lanes get.
+
+        It runs in frame order in the lanes' thread: its work (optical flow) leaves Python's lock, so it overlaps detection."""
+        if sensed is None:
+            return None
+        t4 = time.perf_counter()
+        frame, dets, estimate, desc = sensed.frame, sensed.detections, sensed.depth, sensed.descriptors
+        shown = dataclasses.replace(frame, detections=dets, depth=estimate.depth_map if estimate.depth_map is not None else frame.depth)
+        image_motion = frame.image_motion
+        if image_motion is None and self.motion is not None and frame.image is not None:
+            image_motion = self.motion.estimate(frame.image, dets)
+        self.timings["motion"] += time.perf_counter() - t4
+        view = View(ground=estimate.ground, camera=estimate.camera, image_motion=image_motion, image_size=self.image_size)
+        return Perceived(shown, desc, view)
+
+
+class _Ahead:
+    """The front end's sensing (read, detect, depth) run one frame ahead in a second thread, so detection,
+    which leaves Python's lock, overlaps the tracking and the sinks; frames still come out in order, and
+    its errors are raised here."""
+
+    def __init__(self, front: FrontEnd) -> None:
+        self.front = front
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sort3d-front-end")
+        self.pending: Future | None = self.pool.submit(front.sense)
+
+    def next(self) -> Sensed | None:
+        """The next frame sensed (waiting for it if need be), and the one after asked for."""
+        if self.pending is None:
+            return None
+        sensed = self.pending.result()
+        self.pending = self.pool.submit(self.front.sense) if sensed is not None else None
+        return sensed
+
+    def close(self) -> None:
+        """Stop asking for frames; a frame in hand is left to finish in its thread (it is not waited for)."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def run_lanes(
@@ -172,15 +281,21 @@ def run_lanes(
     detector: Detector | None = None,
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
     estimate_motion: bool = True,
+    overlap: bool | None = None,
 ) -> list[RunSummary]:
     """Track every frame of ``source`` with each lane's tracker on the same detections and depth.
 
     ``depth`` defaults to the frame's own depth map when it has one (else none); ``detector``
     replaces the source's detections by running on its frames. Frames that come without their
-    image motion get it estimated from the images (``estimate_motion``). Sinks are always closed.
+    image motion get it estimated from the images (``estimate_motion``). ``overlap`` reads, detects
+    and measures depth a frame ahead in a second thread; the results are the same either way. By
+    default it does when there are images: decoding and detecting them leave Python's lock, so the
+    threads really run side by side (without images the two threads only take turns, and lose).
+    Sinks are always closed.
     """
-    motion = ImageMotionEstimator() if estimate_motion else None
-    map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
+    front = FrontEnd(source, depth, detector, estimate_motion)
+    front.wrap(progress)
+    overlap = (detector is not None or source.offers.images) if overlap is None else overlap
     # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
     # numbers (a results lane says so with ``reports_file_boxes``) is matched as written.
     analyses = [EventDetector(exact_boxes=getattr(lane.tracker, "reports_file_boxes", False)) for lane in lanes]
@@ -193,47 +308,23 @@ def run_lanes(
     completed = False
     outcome = "failed"
     timings = [dict.fromkeys(STAGES, 0.0) for _ in lanes]
-    shared = dict.fromkeys(STAGES[:5], 0.0)
-    iterator: Iterable[Frame] = source.frames()
-    if progress is not None:
-        iterator = progress(iterator)
+    waited = 0.0
     clock = time.perf_counter
-    image_size = (source.info.width, source.info.height) if source.info.width and source.info.height else None
+    ahead = None
     try:
-        it = iter(iterator)
+        ahead = _Ahead(front) if overlap else None
+        sense = ahead.next if ahead is not None else front.sense
         while True:
             t0 = clock()
-            frame = next(it, None)
-            t1 = clock()
-            shared["read"] += t1 - t0
-            if frame is None:
+            sensed = sense()
+            waited += clock() - t0
+            item = front.complete(sensed)
+            if item is None:
                 break
-            dets = frame.detections
-            if detector is not None:
-                if frame.image is not None:
-                    dets = detector.detect(frame.image)
-                elif frame.warning is not None:
-                    dets = np.empty((0, 5))  # a gap in the footage: the tracks coast through it
-                else:
-                    raise DetectionError(f"frame {frame.index}: no image to run the detector on")
-            t2 = clock()
-            source_depth = depth if depth is not None else (map_depth if frame.depth is not None else _NO_DEPTH)
-            estimate = source_depth.estimate(dataclasses.replace(frame, detections=dets), dets)
-            t3 = clock()
-            desc = build_descriptors(dets, estimate.z_range)
-            t4 = clock()
-            shared["detect"] += t2 - t1
-            shared["depth"] += t3 - t2
-            shared["descriptors"] += t4 - t3
-            shown = dataclasses.replace(frame, detections=dets, depth=estimate.depth_map if estimate.depth_map is not None else frame.depth)
-            image_motion = frame.image_motion
-            if image_motion is None and motion is not None and frame.image is not None:
-                image_motion = motion.estimate(frame.image, dets)
-            shared["motion"] += clock() - t4
-            view = View(ground=estimate.ground, camera=estimate.camera, image_motion=image_motion, image_size=image_size)
+            shown, desc, view = item.frame, item.descriptors, item.view
             for k, lane in enumerate(lanes):
                 t5 = clock()
-                record = lane.tracker.step(desc, frame=frame.index, view=view)
+                record = lane.tracker.step(desc, frame=shown.index, view=view)
                 t6 = clock()
                 analyses[k].update(shown, desc, record)
                 t7 = clock()
@@ -255,9 +346,12 @@ def run_lanes(
         outcome = "interrupted"
         raise
     finally:
+        if ahead is not None:
+            ahead.close()
         for lane in lanes:
             for sink in lane.sinks:
                 sink.close(outcome)
+    shared = dict(front.timings, waited=waited if overlap else 0.0)
     return [
         RunSummary(
             sequence=source.info,
@@ -267,6 +361,7 @@ def run_lanes(
             completed=completed,
             timings={**timings[k], **shared},
             analysis=analyses[k],
+            overlapped=overlap,
         )
         for k, lane in enumerate(lanes)
     ]

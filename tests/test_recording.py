@@ -119,6 +119,10 @@ class Interrupted:
         self.info = self.inner.info
         self.stop = stop
 
+    @property
+    def offers(self):
+        return self.inner.offers
+
     def frames(self):
         for f in self.inner.frames():
             if f.index > self.stop:

@@ -181,15 +181,28 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
 
 
 def _timings(summaries: list, pipeline_s: float, finish_s: float) -> str:
-    """One line of the split: ms per frame by stage (shared stages once, lane stages summed over lanes)."""
+    """One line of the split: ms per frame by stage (shared stages once, lane stages summed over lanes).
+
+    When the shared stages ran a frame ahead in their own thread, they are given apart, with how long
+    the lanes waited for them: the wall time is then the lanes' stages, that wait and the rest."""
     frames = max(summaries[0].frames, 1)
     shared = ("read", "detect", "depth", "descriptors", "motion")
     per = {k: summaries[0].timings.get(k, 0.0) for k in shared}
-    for k in ("track", "scoring", "sinks"):
-        per[k] = sum(s.timings.get(k, 0.0) for s in summaries)
-    parts = " | ".join(f"{k} {1000 * v / frames:.2f}" for k, v in per.items())
-    rest = pipeline_s - sum(per.values())
-    return (f"timings, ms per frame over {frames} frames: {parts} | other {1000 * rest / frames:.2f}; "
+    lane = {k: sum(s.timings.get(k, 0.0) for s in summaries) for k in ("track", "scoring", "sinks")}
+
+    def ms(parts: dict[str, float]) -> str:
+        return " | ".join(f"{k} {1000 * v / frames:.2f}" for k, v in parts.items())
+
+    if summaries[0].overlapped:  # motion runs in the lanes' thread, the rest of the shared stages ahead
+        waited = summaries[0].timings.get("waited", 0.0)
+        lane = {"motion": per.pop("motion"), **lane}
+        rest = pipeline_s - sum(lane.values()) - waited
+        split = (f"{ms(per)} (a frame ahead, in a second thread); {ms(lane)} | waiting for the next frame "
+                 f"{1000 * waited / frames:.2f} | other {1000 * rest / frames:.2f}")
+    else:
+        rest = pipeline_s - sum(per.values()) - sum(lane.values())
+        split = f"{ms({**per, **lane})} | other {1000 * rest / frames:.2f}"
+    return (f"timings, ms per frame over {frames} frames: {split}; "
             f"{frames / pipeline_s:.0f} frames/s; finishing the files {finish_s:.1f} s")
 
 
