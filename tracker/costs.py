@@ -3,7 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.distance import cdist
+from scipy.special import gammaincinv
+
+
+def chi2_quantile(p: float, dof: int) -> float:
+    """The chi-square quantile (``scipy.stats.chi2.ppf``, by its own formula, bit for bit), without importing
+    ``scipy.stats``: that import took 0.6 s of every run's start-up."""
+    return float(2.0 * gammaincinv(dof / 2.0, p))
 
 
 #: above this many pairs, only boxes whose x-ranges overlap are compared (the rest are exactly 0)
@@ -98,6 +104,8 @@ def euclidean(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """Euclidean distance between points ``(N, k)`` and ``(M, k)``."""
     if len(tracks) == 0 or len(dets) == 0:
         return np.zeros((len(tracks), len(dets)))
+    from scipy.spatial.distance import cdist  # here: importing scipy.spatial costs 0.3 s at start-up, for one tracker
+
     return cdist(tracks, dets)
 
 

@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.stats import chi2
 
 from . import costs
 from .assignment import gated_assignment
@@ -177,7 +176,7 @@ class DepthModel:
         self.noise_scale = 1.0  #: current multiplier of the acceleration variance (adaptive)
         self._m = slice(4, 4 + self.metric_dim)  #: metric block of the measurement
         self._vm = slice(self.dim_z + 4, self.dim_z + 4 + self.metric_dim)  #: its velocities
-        self._median_nis = float(chi2.ppf(0.5, max(self.metric_dim, 1)))  #: what a consistent model's median NIS is
+        self._median_nis = costs.chi2_quantile(0.5, max(self.metric_dim, 1))  #: what a consistent model's median NIS is
 
     # -- noise -----------------------------------------------------------------------------
     def _image_std(self, w: np.ndarray, h: np.ndarray, factor: float) -> list[np.ndarray]:

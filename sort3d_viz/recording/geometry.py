@@ -5,7 +5,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.stats import chi2
+
+from tracker.costs import chi2_quantile
 
 from ..camera import PinholeCamera
 
@@ -13,7 +14,7 @@ from ..camera import PinholeCamera
 @lru_cache(maxsize=32)
 def chi_scale(confidence: float, dof: int) -> float:
     """Radius, in standard deviations, that holds ``confidence`` of a ``dof``-dimensional Gaussian."""
-    return float(np.sqrt(chi2.ppf(confidence, dof)))
+    return float(np.sqrt(chi2_quantile(confidence, dof)))
 
 
 def boxes_in_camera(camera: PinholeCamera, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
