@@ -25,14 +25,20 @@ class Detector(Protocol):
     def detect(self, image: np.ndarray) -> np.ndarray: ...
 
 
+def session_options() -> ort.SessionOptions:
+    """Quiet, and with threads that sleep once a run is done: spinning, they took the CPU from the stages
+    after detection (image motion 13.6 ms a frame at 1080p with it, 9.3 without)."""
+    opts = ort.SessionOptions()
+    opts.log_severity_level = 3
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    return opts
+
+
 def _session(path: Path) -> ort.InferenceSession:
     if not Path(path).is_file():
         raise DetectorError(f"{path}: no such model file")
     try:
-        opts = ort.SessionOptions()
-        opts.log_severity_level = 3
-        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
-        return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        return ort.InferenceSession(str(path), session_options(), providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own exception types for corrupt files
         raise DetectorError(f"{path}: not a loadable ONNX model ({str(exc).splitlines()[0][:120]})") from None
 

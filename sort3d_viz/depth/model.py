@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 import onnxruntime as ort
 
+from ..detectors import session_options
 from ..descriptors import DescriptorConfig, depth_range
 from ..sources.frames import Frame
 from .estimate import DepthError, DepthEstimate, camera_pose
@@ -89,9 +90,7 @@ class ModelDepth:
         if not self.path.is_file():
             raise DepthError(f"{self.path}: no such depth model")
         try:
-            opts = ort.SessionOptions()
-            opts.log_severity_level = 3
-            self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
+            self.session = ort.InferenceSession(str(self.path), session_options(), providers=["CPUExecutionProvider"])
         except Exception as exc:
             raise DepthError(f"{self.path}: not a loadable ONNX model ({str(exc).splitlines()[0][:120]})") from None
         inp, out = self.session.get_inputs(), self.session.get_outputs()
