@@ -119,6 +119,13 @@ def _child(read: Callable[[Path], Any], path: str, conn: Any) -> None:
     conn.close()
 
 
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
 def read_isolated(read: Callable[[Path], T], path: Path) -> T:
     """``read(path)`` (a module-level function) in a child process, its result sent back.
 
@@ -141,7 +148,7 @@ def read_isolated(read: Callable[[Path], T], path: Path) -> T:
         child.join()
     if answer is None:
         code = child.exitcode or 0
-        how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
+        how = f"killed by {_signal_name(-code)}" if code < 0 else f"exit {code}"
         raise DamagedRecording(f"{path}: not a readable Rerun recording (Rerun's reader crashed on it: {how})")
     ok, value = answer
     if not ok:
