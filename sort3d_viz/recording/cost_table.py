@@ -2,7 +2,28 @@
 
 from __future__ import annotations
 
-from tracker import StepRecord
+import numpy as np
+
+from tracker import StageRecord, StepRecord
+
+
+def _matrix(stage: StageRecord) -> str:
+    """One stage's table, every cost to two decimals. Costs are formatted in one pass and only the
+    marked cells touched after (a 40 x 30 matrix each frame made this the recording's costliest part)."""
+    n = len(stage.det_indices)
+    values = [f"{c:.2f}" for c in stage.cost.ravel().tolist()]
+    cells = list(values)
+    for i in np.flatnonzero(~np.asarray(stage.allowed, bool).ravel()).tolist():
+        cells[i] = f"~~{values[i]}~~"
+    row_of = {tid: r for r, tid in enumerate(stage.track_ids.tolist())}
+    col_of = {det: c for c, det in enumerate(stage.det_indices.tolist())}
+    for tid, det in zip(stage.matched_track_ids.tolist(), stage.matched_det_indices.tolist()):
+        if tid in row_of and det in col_of:
+            i = row_of[tid] * n + col_of[det]
+            cells[i] = f"**{values[i]} ✓**"
+    rows = ["| track \\ det | " + " | ".join(f"d{int(d)}" for d in stage.det_indices) + " |", "|---|" + "---|" * n]
+    rows += [f"| #{tid} | " + " | ".join(cells[r * n:(r + 1) * n]) + " |" for r, tid in enumerate(stage.track_ids.tolist())]
+    return "\n".join(rows) + "\n"
 
 
 def cost_markdown(record: StepRecord) -> str:
@@ -13,23 +34,7 @@ def cost_markdown(record: StepRecord) -> str:
         if len(stage.track_ids) == 0 or len(stage.det_indices) == 0:
             parts.append(f"_{len(stage.track_ids)} tracks x {len(stage.det_indices)} detections: nothing to assign_\n")
             continue
-        chosen = set(zip(stage.matched_track_ids.tolist(), stage.matched_det_indices.tolist()))
-        header = "| track \\ det | " + " | ".join(f"d{int(d)}" for d in stage.det_indices) + " |"
-        rule = "|---|" + "---|" * len(stage.det_indices)
-        rows = [header, rule]
-        dets = stage.det_indices.tolist()
-        for tid, costs, allowed in zip(stage.track_ids.tolist(), stage.cost.tolist(), stage.allowed.tolist()):
-            cells = []
-            for det, cost, ok in zip(dets, costs, allowed):
-                value = f"{cost:.2f}"
-                if (tid, det) in chosen:
-                    cells.append(f"**{value} ✓**")
-                elif not ok:
-                    cells.append(f"~~{value}~~")
-                else:
-                    cells.append(value)
-            rows.append(f"| #{tid} | " + " | ".join(cells) + " |")
-        parts.append("\n".join(rows) + "\n")
+        parts.append(_matrix(stage))
     if len(record.births):
         parts.append("Births: " + ", ".join(f"#{i} from d{d}" if d >= 0 else f"#{i}" for i, d in zip(record.births, record.birth_det_indices)))
     if record.deaths:
