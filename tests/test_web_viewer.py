@@ -50,7 +50,10 @@ def test_the_printed_link_opens_the_recording_on_the_frame_timeline_at_its_first
         assert second.poll() is None
         browser.open(link + "&renderer=webgl")
         text = ""
-        for k in range(20):  # the wasm viewer takes a while to load under software GL
+        deadline = time.monotonic() + 150  # the wasm viewer takes a while under software GL: over 60 s on a loaded machine
+        for k in range(100):
+            if time.monotonic() > deadline:
+                break
             time.sleep(3)
             text = _text(browser.screenshot(tmp_path / f"web{k}.png"))
             if "Cost matrix" in text and "Frame" in text:
