@@ -24,7 +24,7 @@ import cv2
 from benchmarks.common import machine_line
 from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.sources.video import VideoSource
-from sort3d_viz.pipeline import STAGES, run_tracker
+from sort3d_viz.pipeline import AHEAD_STAGES, STAGES, run_tracker
 from sort3d_viz.recording import RecordingSink
 from sort3d_viz.runner import plan
 
@@ -91,7 +91,7 @@ def report(runs: list, walls: list[float], sizes: list[float], memory: list, tit
     print(f"\n{title}; median of {len(runs)}" + ("; read, detect, depth and descriptors ran a frame ahead in a second thread" if ahead else ""))
     for st in STAGES:
         label = {"sinks": "recording", "scoring": "truth scoring"}.get(st, st)
-        where = " (ahead)" if ahead and st in ("read", "detect", "depth", "descriptors") else ""
+        where = " (ahead)" if ahead and st in AHEAD_STAGES else ""
         print(f"  {label + where:<22} {med[st]:8.2f} ms/frame  {100 * med[st] / wall:5.1f} % of the wall time")
     if ahead:
         print(f"  {'waiting for a frame':<22} {waited:8.2f} ms/frame")

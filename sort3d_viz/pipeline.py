@@ -114,6 +114,8 @@ class ResultsWriter:
 #: Pipeline stages timed per run (seconds in total).
 #: ``scoring`` is the lane's analysis against ground truth (``events.EventDetector``); ``sinks`` the caller's (recording, results)
 STAGES = ("read", "detect", "depth", "descriptors", "motion", "track", "scoring", "sinks")
+SHARED_STAGES = STAGES[:5]  #: timed once per run, whatever the number of lanes
+AHEAD_STAGES = STAGES[:4]  #: the shared stages that run a frame ahead in the second thread (``FrontEnd.sense``)
 
 
 @dataclass
@@ -195,17 +197,14 @@ class FrontEnd:
     thread of its own (``run_lanes(overlap=True)``).
     """
 
-    def __init__(self, source: Source, depth: DepthSource | None, detector: Detector | None, estimate_motion: bool) -> None:
-        self.frames = iter(source.frames())
+    def __init__(self, source: Source, depth: DepthSource | None, detector: Detector | None, estimate_motion: bool,
+                 progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None) -> None:
+        self.frames = iter(source.frames() if progress is None else progress(source.frames()))
         self.depth, self.detector = depth, detector
         self.motion = ImageMotionEstimator() if estimate_motion else None
         self.map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
         self.image_size = (source.info.width, source.info.height) if source.info.width and source.info.height else None
-        self.timings = dict.fromkeys(STAGES[:5], 0.0)  #: seconds per shared stage
-
-    def wrap(self, progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None) -> None:
-        if progress is not None:
-            self.frames = iter(progress(self.frames))
+        self.timings = dict.fromkeys(SHARED_STAGES, 0.0)  #: seconds per shared stage
 
     def sense(self) -> Sensed | None:
         """Read, detect, depth and descriptors of the next frame (None after the last): the part that can run ahead."""
@@ -293,8 +292,7 @@ def run_lanes(
     threads really run side by side (without images the two threads only take turns, and lose).
     Sinks are always closed.
     """
-    front = FrontEnd(source, depth, detector, estimate_motion)
-    front.wrap(progress)
+    front = FrontEnd(source, depth, detector, estimate_motion, progress)
     overlap = (detector is not None or source.offers.images) if overlap is None else overlap
     # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
     # numbers (a results lane says so with ``reports_file_boxes``) is matched as written.

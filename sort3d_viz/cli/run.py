@@ -16,7 +16,7 @@ from ..descriptors import DescriptorConfig
 from ..detectors import DetectorError
 from ..errors import SequenceError
 from ..outputs import OutputError
-from ..pipeline import DetectionError, Lane, ResultsWriter, run_lanes
+from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
 from ..peers import PEERS, PeerError, peer_name
 from ..replay import is_results_lane, lane_label
@@ -186,16 +186,15 @@ def _timings(summaries: list, pipeline_s: float, finish_s: float) -> str:
     When the shared stages ran a frame ahead in their own thread, they are given apart, with how long
     the lanes waited for them: the wall time is then the lanes' stages, that wait and the rest."""
     frames = max(summaries[0].frames, 1)
-    shared = ("read", "detect", "depth", "descriptors", "motion")
-    per = {k: summaries[0].timings.get(k, 0.0) for k in shared}
+    per = {k: summaries[0].timings.get(k, 0.0) for k in SHARED_STAGES}
     lane = {k: sum(s.timings.get(k, 0.0) for s in summaries) for k in ("track", "scoring", "sinks")}
 
     def ms(parts: dict[str, float]) -> str:
         return " | ".join(f"{k} {1000 * v / frames:.2f}" for k, v in parts.items())
 
-    if summaries[0].overlapped:  # motion runs in the lanes' thread, the rest of the shared stages ahead
+    if summaries[0].overlapped:  # the shared stages not run ahead (image motion) go with the lanes' thread
         waited = summaries[0].timings.get("waited", 0.0)
-        lane = {"motion": per.pop("motion"), **lane}
+        lane = {**{k: per.pop(k) for k in SHARED_STAGES if k not in AHEAD_STAGES}, **lane}
         rest = pipeline_s - sum(lane.values()) - waited
         split = (f"{ms(per)} (a frame ahead, in a second thread); {ms(lane)} | waiting for the next frame "
                  f"{1000 * waited / frames:.2f} | other {1000 * rest / frames:.2f}")

@@ -104,25 +104,26 @@ class ColumnBuffer:
         self._entities = {}
 
     def _send(self, path: str, e: _Entity) -> None:
-        if e.frames and self.before_send is not None:
+        if not e.frames:
+            return
+        if self.before_send is not None:
             self.before_send(_size(e))
-        if e.frames:
-            cols = {}
-            for name, chunks in e.components.items():
-                if chunks and isinstance(chunks[0], Strips):
-                    cols[name] = _strips_array(chunks)
-                elif chunks and isinstance(chunks[0], np.ndarray):
-                    cols[name] = np.concatenate(chunks)
-                else:
-                    flat = [v for chunk in chunks for v in chunk]
-                    # Byte strings (encoded images) become one binary list array.
-                    cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
-            frames = np.array(e.frames)
-            self.rec.send_columns(
-                path,
-                indexes=[rr.TimeColumn("frame", sequence=frames), rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps)],
-                columns=e.archetype.columns(**cols).partition(e.lengths),
-            )
+        cols = {}
+        for name, chunks in e.components.items():
+            if chunks and isinstance(chunks[0], Strips):
+                cols[name] = _strips_array(chunks)
+            elif chunks and isinstance(chunks[0], np.ndarray):
+                cols[name] = np.concatenate(chunks)
+            else:
+                flat = [v for chunk in chunks for v in chunk]
+                # Byte strings (encoded images) become one binary list array.
+                cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
+        frames = np.array(e.frames)
+        self.rec.send_columns(
+            path,
+            indexes=[rr.TimeColumn("frame", sequence=frames), rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps)],
+            columns=e.archetype.columns(**cols).partition(e.lengths),
+        )
 
 
 def _size(e: _Entity) -> int:
