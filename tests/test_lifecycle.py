@@ -94,6 +94,26 @@ def test_step_record_describes_the_decision():
     np.testing.assert_allclose(rec.predicted_points[:, 2], [8.0, 12.0], atol=0.3)
 
 
+@pytest.mark.parametrize("name", ["sort2d", "depth"])
+def test_a_step_record_is_a_whole_frozen_record(name):
+    """Records are made without the dataclass __init__ (record.step_record): they must still hold
+    every field, work with dataclasses' functions and refuse changes."""
+    import dataclasses
+
+    from tracker.record import StepRecord, step_record
+
+    t = make_tracker(name)
+    for k in range(4):
+        rec = t.step(np.array([_det(100 + 3 * k), _det(400 - 3 * k, z=12.0)]))
+    names = [f.name for f in dataclasses.fields(StepRecord)]
+    assert sorted(vars(rec)) == sorted(names)
+    assert dataclasses.replace(rec, frame=99).frame == 99 and rec.frame == 4
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rec.frame = 0  # type: ignore[misc]
+    with pytest.raises(TypeError, match="all 28 fields"):
+        step_record(frame=1)
+
+
 def test_bad_descriptors_raise_a_clear_error():
     t = make_tracker("depth")
     try:
@@ -104,6 +124,28 @@ def test_bad_descriptors_raise_a_clear_error():
         raise AssertionError("NaN depth must be rejected by a depth tracker")
     # A 2D tracker does not need depth.
     make_tracker("sort2d").step(np.array([[0, 0, np.nan, 10, 10, np.nan, 1.0]]))
+
+
+@pytest.mark.parametrize("name", ["sort2d", "depth"])
+def test_each_bad_detection_is_named_by_row_and_what_is_wrong(name):
+    good = [10.0, 20.0, 5.0, 50.0, 120.0, 6.0, 0.9]
+    cases = [
+        (1, 0, np.inf, "non-finite box"), (2, 4, np.nan, "non-finite box"), (1, 3, 3e8, "beyond"),
+        (2, 0, -3e8, "beyond"), (1, 3, 10.0, "zero width or height"), (2, 4, 19.0, "zero width or height"),
+    ]
+    for row, col, value, words in cases:
+        dets = np.array([good, good, good])
+        dets[row, col] = value
+        with pytest.raises(ValueError, match=rf"frame 5: detection row {row} .*{words}"):
+            make_tracker(name).step(dets, frame=5)
+    depth_only = np.array([good, good])
+    depth_only[1, 5] = np.nan
+    if name == "depth":
+        with pytest.raises(ValueError, match="row 1 has a non-finite box or depth"):
+            make_tracker(name).step(depth_only, frame=5)
+    else:  # a 2D tracker never looks at depth, however odd
+        depth_only[0, 2] = 5e9
+        assert make_tracker(name).step(depth_only, frame=5).frame == 5
 
 
 def test_low_score_detections_continue_tracks_but_never_start_one():

@@ -5,7 +5,7 @@ Nothing here refers back to tracker internals: arrays are copies and ids are the
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -106,6 +106,19 @@ class StepRecord:
     @property
     def death_ids(self) -> np.ndarray:
         return np.array([d.track_id for d in self.deaths], dtype=np.int64)
+
+
+_STEP_FIELDS = len(fields(StepRecord))
+
+
+def step_record(**values: object) -> StepRecord:
+    """A ``StepRecord`` of every one of its fields, made without the frozen ``__init__``'s per-field
+    ``object.__setattr__`` (5 of a fused SORT step's 250 microseconds went there). Still frozen after."""
+    if len(values) != _STEP_FIELDS:
+        raise TypeError(f"step_record needs all {_STEP_FIELDS} fields of StepRecord, got {len(values)}")
+    record = object.__new__(StepRecord)
+    record.__dict__.update(values)
+    return record
 
 
 def reported_record(

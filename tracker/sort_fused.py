@@ -30,7 +30,7 @@ _COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
 _COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])
 # One column of integers per track: id, age, hits, hit streak, frames since the last update.
 _ID, _AGE, _HITS, _STREAK, _SINCE = range(5)
-_BOX_COLUMNS = [0, 1, 3, 4]  #: the image box in a descriptor row
+_BOX_COLUMNS = [0, 1, 3, 4]  #: the image box in a descriptor row (or rows of descriptor boxes)
 
 
 def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,25 +52,19 @@ def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.nda
     return columns[0], np.diag(mo.R)[:, None].copy(), columns[1]
 
 
-def _boxes(x: np.ndarray) -> np.ndarray:
-    """``[x1, y1, x2, y2]`` rows (4, N) of state columns ``[u, v, s, r]`` (NaN where ``s r < 0``), in SORT's arithmetic."""
+def _box_rows(x: np.ndarray) -> np.ndarray:
+    """Descriptor box rows ``[x1, y1, z1, x2, y2, z2]`` (6, N) of state columns ``[u, v, s, r]``, in SORT's
+    arithmetic; depth unknown (NaN), and every coordinate NaN where ``s r < 0``."""
     s = x[2]
     sr = s * x[3]
-    half = np.empty((2, len(s)))
+    out = np.empty((6, len(s)))
+    half = out[2::3]  # the depth rows hold the half width and height until the corners are made
     np.sqrt(np.where(sr >= 0, sr, _NAN), out=half[0])
     np.divide(s, half[0], out=half[1])
     half /= 2.0
-    out = np.empty((4, len(s)))
     np.subtract(x[:2], half, out=out[:2])
-    np.add(x[:2], half, out=out[2:])
-    return out
-
-
-def _descriptor_boxes(b4: np.ndarray) -> np.ndarray:
-    """(N, 6) descriptor boxes of (4, N) image box rows, depth unknown (NaN)."""
-    out = np.full((b4.shape[1], 6), _NAN)
-    out[:, 0:2] = b4[:2].T
-    out[:, 3:5] = b4[2:].T
+    np.add(x[:2], half, out=out[3:5])
+    half.fill(_NAN)
     return out
 
 
@@ -160,13 +154,14 @@ class FusedSortTracker(Tracker):
             I[_AGE] += 1
             I[_STREAK, I[_SINCE] > 0] = 0
             I[_SINCE] += 1
-        b4 = _boxes(T)
+        b6 = _box_rows(T)
+        b4 = b6[_BOX_COLUMNS]
         if not np.isfinite(b4).all():
             valid = np.isfinite(b4).all(axis=0)
             deaths += [Death(int(I[_ID, i]), "invalid_prediction", int(I[_AGE, i]), int(I[_HITS, i])) for i in np.nonzero(~valid)[0]]
-            T, I, B, D, b4 = T[:, valid], I[:, valid], B[:, valid], D[valid], b4[:, valid]
+            T, I, B, D, b4, b6 = T[:, valid], I[:, valid], B[:, valid], D[valid], b4[:, valid], b6[:, valid]
         pred_ids = I[_ID].copy()
-        pred_boxes = _descriptor_boxes(b4)
+        pred_boxes = b6.T.copy()
         pred_means = T[:7].T.copy()
         pred_covs = _covariances(T)
 
@@ -235,7 +230,7 @@ class FusedSortTracker(Tracker):
         B[1] |= reported
         order = reported.nonzero()[0][::-1]  # newest first, as SORT returns them
         out_ids = I[_ID, order]
-        out_boxes = _descriptor_boxes(_boxes(T[:, order]))
+        out_boxes = _box_rows(T[:, order]).T.copy()
         out_scores = D[order, 6]
         n_tracks = len(since)  # rows before deletions, births last
         gone = since > life.max_age

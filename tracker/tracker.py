@@ -16,7 +16,7 @@ from . import kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
 from .assignment import Assignment
-from .record import Death, StageRecord, StepRecord
+from .record import Death, StageRecord, StepRecord, step_record
 from .view import NO_VIEW, View
 
 #: Columns of a detection descriptor row, as in the seed report.
@@ -52,7 +52,7 @@ def loop_record(
     det_of_row = np.full(n_tracks, -1, np.int64)  # the detection each row took (-1: a hidden track shown at its prediction)
     det_of_row[rows] = cols
     det_of_row[n_tracks - len(born):] = born
-    return StepRecord(
+    return step_record(
         frame=frame, state_names=state_names, position_axes=position_axes,
         predicted_ids=pred_ids, predicted_means=pred_means, predicted_covariances=pred_covs, predicted_boxes=pred_boxes,
         stages=stages, matched_track_ids=pred_ids[rows], matched_det_indices=cols, matched_costs=matched_costs, matched_stage=matched_stage,
@@ -232,9 +232,15 @@ class Tracker:
             return np.empty((0, 7))
         if dets.ndim != 2 or dets.shape[1] != 7:
             raise ValueError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
+        lo, hi = dets[:, 0:2], dets[:, 3:5]
+        # The good path in a few reductions: NaN fails every comparison, and a box with hi > lo lies within
+        # the bound when its largest hi and smallest lo do; the checks below find the row only when not.
+        if (hi > lo).all() and hi.max() <= MAX_COORDINATE and lo.min() >= -MAX_COORDINATE and (
+            not self.model.uses_depth or np.abs(dets[:, 2:6:3]).max() <= MAX_COORDINATE
+        ):
+            return dets
         size = np.abs(dets[:, _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D])
-        # One reduction on the good path (NaN and inf make the largest non-finite); the row is looked for only when something is wrong.
-        largest = size.max()
+        largest = size.max()  # NaN and inf make the largest non-finite
         if not np.isfinite(largest):
             bad = ~np.isfinite(size).all(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
