@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +27,7 @@ from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_sourc
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
 from ..sources.synthetic import SCENARIOS
 from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, stop_on_signal, app, fail
+from .side_by_side import run_side_by_side, side_by_side
 
 
 @app.command()
@@ -48,6 +51,7 @@ def run(
     connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
     timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
+    jobs: int = typer.Option(0, "--jobs", "-j", help="Sequences tracked side by side, one process each: 0 one per core (at most one per sequence), 1 one after another. Outputs are the same either way."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
 
@@ -62,6 +66,8 @@ def run(
     labels = lane_labels(names)
     if depth_statistic not in ("robust", "minmax"):
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
+    if jobs < 0:
+        fail(f"--jobs {jobs}: give 0 (one process per core) or a number of processes")
     if not 0.0 < confidence < 1.0:
         fail("--confidence must lie strictly between 0 and 1")
     try:
@@ -75,21 +81,55 @@ def run(
     if live and connect is None:
         typer.echo(f"streaming to the viewer at {live_url}", err=True)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url)
+    request = RunRequest(names, labels, per_tracker, detector, depth, min_score, depth_statistic, settings, seed, out, results,
+                         many, options, realtime, timings)
     opened = time.perf_counter()
-    with sigterm_as_interrupt():
-        for src in sources:
-            try:  # detector and depth once per source, a tracker per lane
-                sp = plan_source(src, detector, depth, min_score, DescriptorConfig(statistic=depth_statistic))  # type: ignore[arg-type]
-                trackers = {labels[t]: lane_tracker(sp, t, per_tracker[t]) for t in names}
-            except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
-                fail(str(exc))
-            stem = run_name(src, list(trackers), detector, depth, settings, seed)
-            rec_path = (out / f"{stem}.rrd" if many else out) if out is not None else RECORDINGS_DIR / f"{stem}.rrd"
-            spent = _run_one(sp, trackers, rec_path, results, many, options, realtime)
-            if timings:
-                typer.echo(spent)
+    workers = side_by_side(jobs, sources, streaming=live_url is not None or realtime)
+    if workers > 1:
+        run_side_by_side(sources, request, workers)
+    else:
+        with sigterm_as_interrupt():
+            for src in sources:
+                track_source(src, request)
     if timings and many:
-        typer.echo(f"all {len(sources)} sources: {time.perf_counter() - started:.1f} s, of which opening them {opened - started:.1f} s")
+        how = f" on {workers} processes" if workers > 1 else ""
+        typer.echo(f"all {len(sources)} sources{how}: {time.perf_counter() - started:.1f} s, of which opening them {opened - started:.1f} s")
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What ``run`` was asked to do to each source: plain data, so a worker process can do it too."""
+
+    names: list[str]
+    labels: dict[str, str]
+    per_tracker: dict[str, dict[str, Any]]
+    detector: str
+    depth: str
+    min_score: float | None
+    depth_statistic: str
+    settings: list[str]
+    seed: int
+    out: Path | None
+    results: Path | None
+    many: bool
+    options: RecordingOptions
+    realtime: bool
+    timings: bool
+
+
+def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> None:
+    """One source through every lane into its recording and results, with its table (and timings) printed;
+    a user mistake or a failed run ends in ``typer.Exit`` as everywhere in the CLI."""
+    try:  # detector and depth once per source, a tracker per lane
+        sp = plan_source(src, rq.detector, rq.depth, rq.min_score, DescriptorConfig(statistic=rq.depth_statistic))  # type: ignore[arg-type]
+        trackers = {rq.labels[t]: lane_tracker(sp, t, rq.per_tracker[t]) for t in rq.names}
+    except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+        fail(str(exc))
+    stem = run_name(src, list(trackers), rq.detector, rq.depth, rq.settings, rq.seed)
+    rec_path = (rq.out / f"{stem}.rrd" if rq.many else rq.out) if rq.out is not None else RECORDINGS_DIR / f"{stem}.rrd"
+    spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress)
+    if rq.timings:
+        typer.echo(spent)
 
 
 def lane_labels(specs: list[str]) -> dict[str, str]:
@@ -121,9 +161,9 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
 
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
-             realtime: bool = False) -> str:
+             realtime: bool = False, progress: Callable | None = None) -> str:
     """One planned source through every lane into one recording (and results files); outputs land only when
-    complete. Returns where the time went (``--timings``)."""
+    complete. ``progress`` wraps the frames (default: a progress bar). Returns where the time went (``--timings``)."""
     src, names = sp.source, list(trackers)
     slug = source_slug(src)
     writers: list[ResultsWriter] = []
@@ -150,7 +190,7 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     stopping = stop_on_signal() if src.offers.live else contextlib.nullcontext(None)
     try:
         with stopping as stop:  # a camera or stream ends when the user stops it: Ctrl-C completes the outputs
-            feed = progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
+            feed = progress or progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
             t_run = time.perf_counter()
             summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
             t_done = time.perf_counter()

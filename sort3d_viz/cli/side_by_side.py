@@ -1,0 +1,165 @@
+"""Several sequences tracked side by side, one worker process each, for ``run`` on a folder of them.
+
+Each worker does what ``run`` does to one source (``run.track_source``) with its printed lines kept,
+and this process prints them in the sources' order, under one progress bar over all their frames.
+Tracking is the same code on the same inputs, so results files and tables are the same as one after
+another. Ctrl-C reaches every worker (one process group): each keeps its frames so far under the
+interrupted names, as a single run does, and no further sequence is started.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import multiprocessing
+import os
+import pickle
+import signal
+import sys
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+import typer
+
+_done_frames: Any = None  #: in a worker: the shared count of frames tracked, for the progress bar
+_stopping: Any = None  #: in a worker: set once the run is interrupted (a sequence not begun is skipped)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one sequence's run printed, and how it ended (the exit code ``run`` would have given)."""
+
+    stdout: str
+    stderr: str
+    code: int
+
+
+def side_by_side(jobs: int, sources: list, streaming: bool) -> int:
+    """How many worker processes to use: 1 (here, in turn) for one source, a live viewer or ``--realtime``,
+    or sources that cannot travel to another process; else ``jobs``, or one per core for 0."""
+    if len(sources) < 2 or streaming or jobs == 1:
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    workers = min(jobs or cores, len(sources))
+    if workers > 1 and any(src.offers.live for src in sources):
+        return 1
+    try:
+        pickle.dumps(sources[0])
+    except Exception:  # noqa: BLE001  (a source holding an open device or stream stays here)
+        return 1
+    return workers
+
+
+def _start_worker(done_frames: Any, stopping: Any) -> None:
+    """A worker ignores Ctrl-C while idle (it would die with a traceback); each run takes it again."""
+    global _done_frames, _stopping
+    _done_frames, _stopping = done_frames, stopping
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _counted(frames: Iterable) -> Iterator:
+    """The frames of a worker's run, each one counted for the progress bar in the main process."""
+    for frame in frames:
+        yield frame
+        with _done_frames.get_lock():
+            _done_frames.value += 1
+
+
+def _track(src: Any, request: Any) -> Outcome:
+    """One source's run in a worker (``run.track_source``), its lines captured and its exit code kept."""
+    from .common import sigterm_as_interrupt
+    from .run import track_source
+
+    out, err = io.StringIO(), io.StringIO()
+    if _stopping.value:
+        return Outcome("", "", 130)
+    code = 0
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), sigterm_as_interrupt():
+            track_source(src, request, progress=_counted)
+    except typer.Exit as exc:
+        code = exc.exit_code
+    except KeyboardInterrupt:  # before the run began or after it ended: nothing of it is half written
+        code = 130
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return Outcome(out.getvalue(), err.getvalue(), code)
+
+
+def _show(outcome: Outcome, bar: Any) -> None:
+    """A finished sequence's lines, on a line of their own under the progress bar, which is then drawn again."""
+    if sys.stderr.isatty():
+        sys.stderr.write("\r\x1b[K")
+    for stream, text in ((sys.stdout, outcome.stdout), (sys.stderr, outcome.stderr)):
+        if text:
+            stream.write(text)
+            stream.flush()
+    with contextlib.suppress(Exception):  # only looks: a bar that cannot redraw is drawn at the next update
+        bar.render_progress()
+
+
+def _outcome(future: Future, name: str) -> Outcome:
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        return Outcome("", f"error: {name}: the process tracking it died (killed, or out of memory); nothing of it was kept\n", 1)
+
+
+def run_side_by_side(sources: list, request: Any, workers: int) -> None:
+    """Track ``sources`` on ``workers`` processes; print each one's lines in order as it is done. The first
+    sequence that fails (in the sources' order) gives the exit code, after the running ones have finished."""
+    ctx = multiprocessing.get_context("forkserver")  # a clean interpreter: no threads of this one inherited
+    done_frames, stopping = ctx.Value("q", 0), ctx.Value("b", 0)
+    total = sum(max(src.info.length, 0) for src in sources)
+    failure = 0
+    previous_term = signal.getsignal(signal.SIGTERM)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(done_frames, stopping))
+
+    def stop_starting(code: int) -> None:
+        nonlocal failure
+        failure = failure or code
+        stopping.value = 1
+        for f in futures:
+            f.cancel()  # those not begun; one running or done is not touched
+
+    def on_term(signum: int, frame: Any) -> None:  # SIGTERM reaches this process only: pass it on
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(proc.pid, signal.SIGTERM)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    futures: list[Future] = []
+    shown = 0
+    try:
+        # the longest first, so that no worker is left with a long one at the end; shown in the sources' order
+        by_length = sorted(range(len(sources)), key=lambda k: -max(sources[k].info.length, 0))
+        submitted = {k: pool.submit(_track, sources[k], request) for k in by_length}
+        futures = [submitted[k] for k in range(len(sources))]
+        label = f"{len(sources)} sequences on {workers} processes"
+        with typer.progressbar(length=total or None, label=label, file=sys.stderr) as bar:
+            counted = 0
+            while shown < len(futures):
+                try:
+                    wait(futures[shown:shown + 1], timeout=0.25)  # the next to show, or a redraw of the bar
+                    bar.update(done_frames.value - counted)
+                    counted = done_frames.value
+                    while shown < len(futures) and futures[shown].done():
+                        f, name = futures[shown], sources[shown].info.name
+                        shown += 1
+                        if not f.cancelled():
+                            outcome = _outcome(f, name)
+                            _show(outcome, bar)
+                            if outcome.code:
+                                stop_starting(outcome.code)  # no further sequence starts; those running finish
+                except KeyboardInterrupt:  # each running worker got it too, and ends its run as interrupted
+                    stop_starting(130)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        signal.signal(signal.SIGTERM, previous_term)
+    if failure:
+        raise typer.Exit(failure)

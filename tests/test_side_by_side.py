@@ -1,0 +1,117 @@
+"""``run`` on a folder of sequences with ``--jobs``: the same outputs one after another and side by side,
+failures and interrupts handled as in a single run."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.recording import layout as L
+from sort3d_viz.recording.readback import component_by_frame
+from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence
+from sort3d_viz.sources.synthetic import SyntheticSource
+
+runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _sequences(folder: Path, scenes: list[tuple[str, int]], repeat: int = 1) -> Path:
+    """MOTChallenge folders of synthetic scenes without their frames; ``repeat`` chains a scene that many
+    times (frames and identities shifted), for a run long enough to interrupt."""
+    for scene, seed in scenes:
+        seq = folder / f"{scene}-{seed}"
+        write_sequence(SyntheticSource(scene, seed=seed), seq)
+        shutil.rmtree(seq / "img1")
+        shutil.rmtree(seq / "depth")
+        if repeat > 1:
+            length = MOTSequence(seq).info.length
+            for sub in ("det/det.txt", "gt/gt.txt"):
+                rows = np.loadtxt(seq / sub, delimiter=",", ndmin=2)
+                parts = []
+                for k in range(repeat):
+                    r = rows.copy()
+                    r[:, 0] += k * length
+                    if sub.startswith("gt"):
+                        r[:, 1] += k * 10_000
+                    parts.append(r)
+                np.savetxt(seq / sub, np.concatenate(parts), delimiter=",", fmt="%.6g")
+            ini = (seq / "seqinfo.ini").read_text().replace(f"seqLength={length}", f"seqLength={length * repeat}")
+            (seq / "seqinfo.ini").write_text(ini)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def three(tmp_path_factory) -> Path:
+    return _sequences(tmp_path_factory.mktemp("seqs"), [("crossing", 1), ("crowd", 2), ("long-occlusion", 3)])
+
+
+def test_side_by_side_gives_the_same_results_tables_and_recordings(three, tmp_path):
+    outputs = {}
+    for jobs in ("1", "2"):
+        rec, res = tmp_path / f"rec{jobs}", tmp_path / f"res{jobs}"
+        r = runner.invoke(app, ["run", str(three), "-t", "sort2d,depth", "--jobs", jobs, "-o", str(rec), "--results", str(res)])
+        assert r.exit_code == 0, r.output
+        outputs[jobs] = (r.stdout.replace(str(rec), "REC").replace(str(res), "RES"), rec, res)
+    (out1, rec1, res1), (out2, rec2, res2) = outputs["1"], outputs["2"]
+    assert out1 == out2 and out1.count("ID switches") == 3  # the same tables, in the sources' order
+    names = sorted(p.name for p in res1.iterdir())
+    assert len(names) == 6 and names == sorted(p.name for p in res2.iterdir())
+    for name in names:
+        assert (res1 / name).read_bytes() == (res2 / name).read_bytes(), name
+    for rrd in sorted(rec1.glob("*.rrd")):
+        for lane in ("sort2d", "depth"):
+            tracks = L.lane_path(lane, L.TRACKS_2D)
+            frames = component_by_frame(rec2 / rrd.name, tracks, "Boxes2D:class_ids")
+            assert frames and frames == component_by_frame(rrd, tracks, "Boxes2D:class_ids")
+
+
+def test_a_sequence_that_fails_gives_its_one_line_error_and_the_others_complete(three, tmp_path):
+    res = tmp_path / "res"
+    (res / "crowd-2.txt").mkdir(parents=True)  # the crowd's results file cannot be written
+    r = runner.invoke(app, ["run", str(three), "-t", "sort2d", "--jobs", "2", "-o", str(tmp_path / "rec"), "--results", str(res)])
+    assert r.exit_code == 2
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "crowd-2.txt" in errors[0] and "Traceback" not in r.output
+    # the others ran (or were never begun), and what they wrote is whole
+    for name in ("crossing-1.txt", "long-occlusion-3.txt"):
+        if (res / name).exists():
+            assert (res / name).read_text().count("\n") > 50
+
+
+def test_jobs_must_not_be_negative(three):
+    r = runner.invoke(app, ["run", str(three), "--jobs", "-1"])
+    assert r.exit_code == 2 and "--jobs -1" in r.stderr
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="process groups and SIGINT")
+def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(tmp_path):
+    seqs = _sequences(tmp_path / "long", [("crowd", 1), ("crowd", 2), ("crowd", 3)], repeat=20)
+    rec = tmp_path / "rec"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sort3d_viz.cli", "run", str(seqs), "--jobs", "2", "--no-depth", "-o", str(rec)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    deadline = time.monotonic() + 120
+    while len(list(rec.glob("*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)  # both workers have begun their recordings
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    kept = sorted(rec.glob("*.interrupted.rrd"))
+    assert len(kept) == 2, (err, sorted(p.name for p in rec.iterdir()))
+    for path in kept:
+        frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")
+        assert 0 < max(frames) < 3000
+    assert len(list(rec.glob("crowd-3*"))) == 0  # the third never began
