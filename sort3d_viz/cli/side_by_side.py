@@ -24,6 +24,10 @@ from typing import Any
 
 import typer
 
+#: Workers are forked: this process has only opened the sources (no recording exists here, and Rerun
+#: forgets its globals in a forked child), and a fork server would import everything again in each
+#: worker, 1.2 s before the first frame.
+_START = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 _done_frames: Any = None  #: in a worker: the shared count of frames tracked, for the progress bar
 _stopping: Any = None  #: in a worker: set once the run is interrupted (a sequence not begun is skipped)
 
@@ -112,7 +116,7 @@ def _outcome(future: Future, name: str) -> Outcome:
 def run_side_by_side(sources: list, request: Any, workers: int) -> None:
     """Track ``sources`` on ``workers`` processes; print each one's lines in order as it is done. The first
     sequence that fails (in the sources' order) gives the exit code, after the running ones have finished."""
-    ctx = multiprocessing.get_context("forkserver")  # a clean interpreter: no threads of this one inherited
+    ctx = multiprocessing.get_context(_START)
     done_frames, stopping = ctx.Value("q", 0), ctx.Value("b", 0)
     total = sum(max(src.info.length, 0) for src in sources)
     failure = 0
