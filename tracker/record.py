@@ -113,7 +113,7 @@ _STEP_FIELDS = len(fields(StepRecord))
 
 def step_record(**values: object) -> StepRecord:
     """A ``StepRecord`` of every one of its fields, made without the frozen ``__init__``'s per-field
-    ``object.__setattr__`` (5 of a fused SORT step's 250 microseconds went there). Still frozen after."""
+    ``object.__setattr__`` (5 microseconds of a fused SORT step's 270 went there). Still frozen after."""
     if len(values) != _STEP_FIELDS:
         raise TypeError(f"step_record needs all {_STEP_FIELDS} fields of StepRecord, got {len(values)}")
     record = object.__new__(StepRecord)

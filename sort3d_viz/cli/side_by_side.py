@@ -1,4 +1,4 @@
-"""Several sequences tracked side by side, one worker process each, for ``run`` on a folder of them.
+"""Several sequences tracked side by side, one worker process per core, for ``run`` on a folder of them.
 
 Each worker does what ``run`` does to one source (``run.track_source``) with its printed lines kept,
 and this process prints them in the sources' order, under one progress bar over all their frames.
