@@ -51,7 +51,7 @@ def run(
     connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
     timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
-    jobs: int = typer.Option(0, "--jobs", "-j", help="Sequences tracked side by side, one process each: 0 one per core (at most one per sequence), 1 one after another. Outputs are the same either way."),
+    jobs: int = typer.Option(0, "--jobs", "-j", help="Processes that track a folder's sequences side by side: 0 one per core (at most one per sequence), 1 one after another in this process. The outputs are the same either way."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
 
