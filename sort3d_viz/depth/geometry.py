@@ -89,12 +89,13 @@ class GroundPlaneFit:
         return None if cam is None else cam.ground_plane()
 
     def depth_map(self, width: int, height: int) -> np.ndarray | None:
-        """Planar depth of the ground below the horizon (0 above it), for display."""
+        """Planar depth of the ground below the horizon (0 above it), for display: one column seen
+        ``width`` times (a read-only view; the recording encodes it column-wise)."""
         if not self.ready:
             return None
         rows = np.arange(height, dtype=np.float32) + 0.5
         col = np.where(rows > self.horizon + 1, self.focal * self.camera_height / np.maximum(rows - self.horizon, 1e-3), 0.0)
-        return np.repeat(col[:, None], width, axis=1).astype(np.float32)
+        return np.broadcast_to(col.astype(np.float32)[:, None], (height, width))
 
 
 def _median(a: np.ndarray) -> float:
