@@ -176,6 +176,7 @@ class DepthModel:
         self.noise_scale = 1.0  #: current multiplier of the acceleration variance (adaptive)
         self._m = slice(4, 4 + self.metric_dim)  #: metric block of the measurement
         self._vm = slice(self.dim_z + 4, self.dim_z + 4 + self.metric_dim)  #: its velocities
+        self._warped = np.r_[self._m, self._vm]  #: the state rows the ground warp moves: positions, then velocities
         self._median_nis = costs.chi2_quantile(0.5, max(self.metric_dim, 1))  #: what a consistent model's median NIS is
 
     # -- noise -----------------------------------------------------------------------------
@@ -311,22 +312,28 @@ class DepthModel:
         if len(known) == 0:
             return x, P
         xy = x[known][:, self._m]
-        uv, depth = g.project(xy)
+        uv, depth, J_old = g.project_with_jacobian(xy)
         uv2 = uv @ A.T + t
-        new, _, ok = g.locate(uv2[:, 0], uv2[:, 1], np.zeros((len(uv2), 2, 2)))
+        new, ok = g.locate_points(uv2[:, 0], uv2[:, 1])
         ok &= np.isfinite(uv).all(axis=1) & (depth > 0)
         rows = known[ok]
         if len(rows) == 0:
             return x, P
-        J = np.linalg.inv(g.project_jacobian(new[ok])) @ A[None] @ g.project_jacobian(xy[ok])  # d(new)/d(old)
-        T = np.repeat(np.eye(self.motion.dim_x)[None], len(rows), axis=0)
-        T[:, self._m, self._m] = J
-        T[:, self._vm, self._vm] = J
+        J = np.linalg.inv(g.project_jacobian(new[ok])) @ A[None] @ J_old[ok]  # d(new)/d(old)
         x = x.copy()
         x[rows, self._vm] = np.einsum("nij,nj->ni", J, x[rows, self._vm])
         x[rows, self._m] = new[ok]
+        # P' = T P T^T with T the identity but J on the positions and on their velocities: only those rows
+        # and columns change, so the product is taken on them alone (the same sums, without the zeros)
+        k = J.shape[-1]
+        B = np.zeros((len(rows), 2 * k, 2 * k))
+        B[:, :k, :k] = J
+        B[:, k:, k:] = J
+        moved = P[rows]
+        moved[:, self._warped, :] = B @ moved[:, self._warped, :]
+        moved[:, :, self._warped] = moved[:, :, self._warped] @ np.swapaxes(B, 1, 2)
         P = P.copy()
-        P[rows] = T @ P[rows] @ np.swapaxes(T, 1, 2)
+        P[rows] = moved
         return x, P
 
     # -- geometry --------------------------------------------------------------------------

@@ -54,17 +54,26 @@ class GroundPlane:
         homography (UCMCTrack's mapping). Pixels at or above the horizon get NaN.
         """
         Ai = self._from_image
+        xy, ok, b, gamma = self._located(u, v)
+        J = gamma[:, None, None] * Ai[None, :2, :2] - (gamma**2)[:, None, None] * b[:, :2, None] * Ai[None, 2:3, :2]
+        cov = J @ cov_uv @ np.swapaxes(J, 1, 2)
+        cov[~ok] = np.nan
+        return xy, cov, ok
+
+    def locate_points(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`locate` without the covariances: ground points ``(M, 2)`` (NaN at or above the horizon) and which are valid."""
+        xy, ok, _, _ = self._located(u, v)
+        return xy, ok
+
+    def _located(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         uv1 = np.stack([u, v, np.ones_like(u)], axis=1)
-        b = uv1 @ Ai.T
+        b = uv1 @ self._from_image.T
         with np.errstate(divide="ignore", invalid="ignore"):
             gamma = 1.0 / b[:, 2]
         xy = b[:, :2] * gamma[:, None]
-        J = gamma[:, None, None] * Ai[None, :2, :2] - (gamma**2)[:, None, None] * b[:, :2, None] * Ai[None, 2:3, :2]
-        cov = J @ cov_uv @ np.swapaxes(J, 1, 2)
         ok = np.isfinite(gamma) & (self.depth(xy) > 0)
         xy[~ok] = np.nan
-        cov[~ok] = np.nan
-        return xy, cov, ok
+        return xy, ok, b, gamma
 
     def project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels ``(N, 2)`` of ground points ``(N, 2)`` and their camera depths ``(N,)``."""
@@ -90,8 +99,16 @@ class GroundPlane:
 
     def project_jacobian(self, xy: np.ndarray) -> np.ndarray:
         """d(u, v)/d(x, y) at ground points, ``(N, 2, 2)``."""
+        return self._jacobian(np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T)
+
+    def project_with_jacobian(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`project` and :meth:`project_jacobian` of the same points from one product: pixels, depths, Jacobians."""
+        p = np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return p[:, :2] / p[:, 2:3], p[:, 2], self._jacobian(p)
+
+    def _jacobian(self, p: np.ndarray) -> np.ndarray:
         A = self.to_image
-        p = np.column_stack([xy, np.ones(len(xy))]) @ A.T
         w = p[:, 2]
         return (A[None, :2, :2] * w[:, None, None] - p[:, :2, None] * A[None, 2:3, :2]) / (w**2)[:, None, None]
 
