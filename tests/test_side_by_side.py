@@ -93,18 +93,29 @@ def test_jobs_must_not_be_negative(three):
     assert r.exit_code == 2 and "--jobs -1" in r.stderr
 
 
-@pytest.mark.skipif(sys.platform == "win32", reason="process groups and SIGINT")
-def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(tmp_path):
-    seqs = _sequences(tmp_path / "long", [("crowd", 1), ("crowd", 2), ("crowd", 3)], repeat=20)
-    rec = tmp_path / "rec"
+@pytest.fixture(scope="module")
+def long_three(tmp_path_factory) -> Path:
+    """Three sequences of the crowd chained 20 times: long enough to be stopped part-way."""
+    return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], repeat=20)
+
+
+def _started(seqs: Path, rec: Path) -> subprocess.Popen:
+    """``run`` on two workers in its own process group, returned once both have begun their recordings."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "sort3d_viz.cli", "run", str(seqs), "--jobs", "2", "--no-depth", "-o", str(rec)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     deadline = time.monotonic() + 120
     while len(list(rec.glob("*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.2)  # both workers have begun their recordings
+        time.sleep(0.2)
     time.sleep(1.0)
+    return proc
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="process groups and SIGINT")
+def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(long_three, tmp_path):
+    rec = tmp_path / "rec"
+    proc = _started(long_three, rec)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -115,3 +126,18 @@ def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(tm
         frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")
         assert 0 < max(frames) < 3000
     assert len(list(rec.glob("crowd-3*"))) == 0  # the third never began
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL")
+def test_a_worker_killed_outright_gives_one_line_naming_what_did_not_finish(long_three, tmp_path):
+    psutil = pytest.importorskip("psutil")
+    rec = tmp_path / "rec"
+    proc = _started(long_three, rec)
+    workers = psutil.Process(proc.pid).children()
+    assert len(workers) == 2
+    workers[0].kill()  # SIGKILL, as the out-of-memory killer does
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    lines = [line for line in err.replace("\r", "\n").splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and "a worker process died" in lines[0] and "crowd-3" in lines[0]
+    assert "Traceback" not in err

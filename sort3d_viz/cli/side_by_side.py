@@ -106,11 +106,10 @@ def _show(outcome: Outcome, bar: Any) -> None:
         bar.render_progress()
 
 
-def _outcome(future: Future, name: str) -> Outcome:
-    try:
-        return future.result()
-    except BrokenProcessPool:
-        return Outcome("", f"error: {name}: the process tracking it died (killed, or out of memory); nothing of it was kept\n", 1)
+def _broken(names: list[str]) -> Outcome:
+    """One line for a pool that lost a worker: the executor then ends the other workers too."""
+    return Outcome("", f"error: a worker process died (killed, or out of memory); not finished: {', '.join(names)}. "
+                       "Recordings cut off are kept as .partial.rrd or .interrupted.rrd beside where they were going\n", 1)
 
 
 def run_side_by_side(sources: list, request: Any, workers: int) -> None:
@@ -153,13 +152,26 @@ def run_side_by_side(sources: list, request: Any, workers: int) -> None:
                     bar.update(done_frames.value - counted)
                     counted = done_frames.value
                     while shown < len(futures) and futures[shown].done():
-                        f, name = futures[shown], sources[shown].info.name
+                        f = futures[shown]
                         shown += 1
-                        if not f.cancelled():
-                            outcome = _outcome(f, name)
-                            _show(outcome, bar)
-                            if outcome.code:
-                                stop_starting(outcome.code)  # no further sequence starts; those running finish
+                        if f.cancelled():
+                            continue
+                        try:
+                            outcome = f.result()
+                        except BrokenProcessPool:
+                            stop_starting(1)
+                            unfinished = []
+                            for later, src in zip(futures[shown - 1:], sources[shown - 1:]):
+                                if later.done() and not later.cancelled() and later.exception() is None:
+                                    _show(later.result(), bar)  # finished before the pool broke: shown as usual
+                                else:
+                                    unfinished.append(src.info.name)
+                            _show(_broken(unfinished), bar)
+                            shown = len(futures)
+                            break
+                        _show(outcome, bar)
+                        if outcome.code:
+                            stop_starting(outcome.code)  # no further sequence starts; those running finish
                 except KeyboardInterrupt:  # each running worker got it too, and ends its run as interrupted
                     stop_starting(130)
     finally:
