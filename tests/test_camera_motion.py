@@ -201,3 +201,49 @@ def test_kitti_poses_put_tracks_in_a_world_that_stays_put(shared):
     q = plan(seq_still, "depth", {})
     without = run_tracker(seq_still, q.tracker, [], q.depth)
     assert with_poses.id_switches < without.id_switches
+
+
+def test_the_ground_warp_moves_feet_with_the_image_and_turns_their_covariance_by_its_jacobian():
+    """The depth tracker carries ground positions along the image motion (UCMCTrack's warp): each foot point
+    lands where the moved pixel meets the ground, and P becomes T P T^T, T the identity but the warp's
+    Jacobian on positions and velocities (the tracker works the product on those rows alone)."""
+    from sort3d_viz.camera import PinholeCamera
+    from tracker import make_tracker
+    from tracker.view import View
+
+    model = make_tracker("depth", position="ground").model  # as a run with a ground plane makes it
+    g = PinholeCamera.looking_at_ground(1920, 1080, focal=1300.0, height_m=6.0, pitch_deg=12.0).ground_plane()
+    c, s_ = np.cos(0.02), np.sin(0.02)
+    motion = np.array([[c, -s_, 14.0], [s_, c, -6.0]])
+    rng = np.random.default_rng(3)
+    n, d = 4, model.motion.dim_x
+    x = rng.normal(size=(n, d))
+    x[:, 0:2] = [[700, 800], [1200, 760], [300, 900], [1000, 1000]]
+    x[:, 2:4] = [[40, 100], [30, 80], [50, 120], [45, 110]]
+    feet, _, ok = g.locate(x[:, 0], x[:, 1] + x[:, 3] / 2, np.zeros((n, 2, 2)))
+    assert ok.all()
+    x[:, model._m] = feet
+    root = rng.normal(size=(n, d, d))
+    P = root @ np.swapaxes(root, 1, 2) + np.eye(d)  # located: a small position variance
+    x2, P2 = model.compensate(x, P, View(ground=g, image_motion=motion))
+    uv, _ = g.project(feet)
+    moved = uv @ motion[:, :2].T + motion[:, 2]
+    np.testing.assert_allclose(g.project(x2[:, model._m])[0], moved, atol=1e-6)
+    for i in range(n):
+        J = np.linalg.inv(g.project_jacobian(x2[i:i + 1, model._m])[0]) @ motion[:, :2] @ g.project_jacobian(feet[i:i + 1])[0]
+        T = np.eye(d)
+        T[model._m, model._m] = J
+        T[model._vm, model._vm] = J
+        Pi = T @ _image_turned(model, P[i], motion) @ T.T
+        np.testing.assert_allclose(P2[i], Pi, rtol=1e-12, atol=1e-12)
+
+
+def _image_turned(model, P: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """The image part of the compensation, before the ground warp: centre and its velocity turn, sizes scale."""
+    A = motion[:, :2]
+    scale = np.sqrt(abs(np.linalg.det(A)))
+    T = np.eye(model.motion.dim_x)
+    for base in (0, model.dim_z):
+        T[base:base + 2, base:base + 2] = A
+        T[base + 2, base + 2] = T[base + 3, base + 3] = scale
+    return T @ P @ T.T

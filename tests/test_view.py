@@ -58,6 +58,20 @@ def test_feet_above_the_horizon_are_not_on_the_ground(camera):
     assert not ok[0] and np.isnan(xy).all() and np.isnan(cov).all()
 
 
+def test_the_shortcuts_give_what_the_full_calls_give_bit_for_bit(camera):
+    """locate_points and project_with_jacobian (the ground warp's) against locate, project and project_jacobian."""
+    g = camera.ground_plane()
+    u, v = np.array([700.0, 1500.0, 960.0, 100.0]), np.array([900.0, 620.0, 10.0, 1070.0])  # one above the horizon
+    xy, _, ok = g.locate(u, v, np.zeros((4, 2, 2)))
+    xy2, ok2 = g.locate_points(u, v)
+    assert np.array_equal(xy, xy2, equal_nan=True) and np.array_equal(ok, ok2) and ok.tolist() == [True, True, False, True]
+    feet = xy[ok]
+    uv, depth, J = g.project_with_jacobian(feet)
+    uv_ref, depth_ref = g.project(feet)
+    assert np.array_equal(uv, uv_ref) and np.array_equal(depth, depth_ref)
+    assert np.array_equal(J, g.project_jacobian(feet))
+
+
 def test_camera_pose_locates_in_the_world_and_projects_back():
     K = np.array([[700.0, 0, 384], [0, 700.0, 288], [0, 0, 1]])
     T = np.eye(4)
