@@ -24,10 +24,10 @@ from typing import Any
 
 import typer
 
-#: Workers are forked: this process has only opened the sources (no recording exists here, and Rerun
-#: forgets its globals in a forked child), and a fork server would import everything again in each
-#: worker, 1.2 s before the first frame.
-_START = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+#: On Linux workers are forked: this process has only opened the sources (no recording exists here, and
+#: Rerun forgets its globals in a forked child), and a fork server would import everything again in each
+#: worker, 1.2 s before the first frame. Elsewhere (macOS frameworks are not fork-safe) they are spawned.
+_START = "fork" if sys.platform.startswith("linux") else "spawn"
 _done_frames: Any = None  #: in a worker: the shared count of frames tracked, for the progress bar
 _stopping: Any = None  #: in a worker: set once the run is interrupted (a sequence not begun is skipped)
 
