@@ -112,11 +112,15 @@ def _started(seqs: Path, rec: Path) -> subprocess.Popen:
     return proc
 
 
-@pytest.mark.skipif(sys.platform == "win32", reason="process groups and SIGINT")
-def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(long_three, tmp_path):
+@pytest.mark.skipif(sys.platform == "win32", reason="process groups and POSIX signals")
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm to the main process alone"])
+def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(long_three, tmp_path, how):
     rec = tmp_path / "rec"
     proc = _started(long_three, rec)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    if how == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    else:
+        proc.send_signal(signal.SIGTERM)  # kill, timeout, a scheduler: the workers hear it from the main process
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err

@@ -3,8 +3,8 @@
 Each worker does what ``run`` does to one source (``run.track_source``) with its printed lines kept,
 and this process prints them in the sources' order, under one progress bar over all their frames.
 Tracking is the same code on the same inputs, so results files and tables are the same as one after
-another. Ctrl-C reaches every worker (one process group): each keeps its frames so far under the
-interrupted names, as a single run does, and no further sequence is started.
+another. Ctrl-C (or SIGTERM to this process) ends every running sequence as a single run ends: its
+frames so far are kept under the interrupted names; no further sequence is started.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ import typer
 #: worker, 1.2 s before the first frame. Elsewhere (macOS frameworks are not fork-safe) they are spawned.
 _START = "fork" if sys.platform.startswith("linux") else "spawn"
 _done_frames: Any = None  #: in a worker: the shared count of frames tracked, for the progress bar
-_stopping: Any = None  #: in a worker: set once the run is interrupted (a sequence not begun is skipped)
+_stopping: Any = None  #: in a worker: set once no further sequence is to start
+_interrupting: Any = None  #: in a worker: set once the running sequences are to end as interrupted
 
 
 @dataclass(frozen=True)
@@ -57,33 +58,36 @@ def side_by_side(jobs: int, sources: list, streaming: bool) -> int:
     return workers
 
 
-def _start_worker(done_frames: Any, stopping: Any) -> None:
+def _start_worker(done_frames: Any, stopping: Any, interrupting: Any) -> None:
     """A worker ignores Ctrl-C while idle (it would die with a traceback); each run takes it again."""
-    global _done_frames, _stopping
-    _done_frames, _stopping = done_frames, stopping
+    global _done_frames, _stopping, _interrupting
+    _done_frames, _stopping, _interrupting = done_frames, stopping, interrupting
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _counted(frames: Iterable) -> Iterator:
-    """The frames of a worker's run, each one counted for the progress bar in the main process."""
+    """The frames of a worker's run, each one counted for the progress bar in the main process; once the
+    main process is interrupted (Ctrl-C, or a signal sent to it alone), the run ends as interrupted."""
     for frame in frames:
         yield frame
         with _done_frames.get_lock():
             _done_frames.value += 1
+        if _interrupting.value:
+            raise KeyboardInterrupt
 
 
 def _track(src: Any, request: Any) -> Outcome:
     """One source's run in a worker (``run.track_source``), its lines captured and its exit code kept."""
-    from .common import sigterm_as_interrupt
     from .run import track_source
 
     out, err = io.StringIO(), io.StringIO()
     if _stopping.value:
         return Outcome("", "", 130)
     code = 0
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt_once)
     try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), sigterm_as_interrupt():
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             track_source(src, request, progress=_counted)
     except typer.Exit as exc:
         code = exc.exit_code
@@ -91,7 +95,16 @@ def _track(src: Any, request: Any) -> Outcome:
         code = 130
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return Outcome(out.getvalue(), err.getvalue(), code)
+
+
+def _interrupt_once(signum: int, frame: Any) -> None:
+    """Ctrl-C or SIGTERM ends a worker's run as interrupted; a second one is ignored, so that the run's
+    outputs are completed under their interrupted names."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    raise KeyboardInterrupt
 
 
 def _show(outcome: Outcome, bar: Any) -> None:
@@ -116,11 +129,11 @@ def run_side_by_side(sources: list, request: Any, workers: int) -> None:
     """Track ``sources`` on ``workers`` processes; print each one's lines in order as it is done. The first
     sequence that fails (in the sources' order) gives the exit code, after the running ones have finished."""
     ctx = multiprocessing.get_context(_START)
-    done_frames, stopping = ctx.Value("q", 0), ctx.Value("b", 0)
+    done_frames, stopping, interrupting = ctx.Value("q", 0), ctx.Value("b", 0), ctx.Value("b", 0)
     total = sum(max(src.info.length, 0) for src in sources)
     failure = 0
     previous_term = signal.getsignal(signal.SIGTERM)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(done_frames, stopping))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(done_frames, stopping, interrupting))
 
     def stop_starting(code: int) -> None:
         nonlocal failure
@@ -129,10 +142,7 @@ def run_side_by_side(sources: list, request: Any, workers: int) -> None:
         for f in futures:
             f.cancel()  # those not begun; one running or done is not touched
 
-    def on_term(signum: int, frame: Any) -> None:  # SIGTERM reaches this process only: pass it on
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(proc.pid, signal.SIGTERM)
+    def on_term(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
@@ -172,7 +182,8 @@ def run_side_by_side(sources: list, request: Any, workers: int) -> None:
                         _show(outcome, bar)
                         if outcome.code:
                             stop_starting(outcome.code)  # no further sequence starts; those running finish
-                except KeyboardInterrupt:  # each running worker got it too, and ends its run as interrupted
+                except KeyboardInterrupt:  # each running worker ends its run as interrupted, at its next frame
+                    interrupting.value = 1  # (or at once: a Ctrl-C in a terminal reaches them as well)
                     stop_starting(130)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
