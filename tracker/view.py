@@ -77,9 +77,7 @@ class GroundPlane:
 
     def project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels ``(N, 2)`` of ground points ``(N, 2)`` and their camera depths ``(N,)``."""
-        p = np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return p[:, :2] / p[:, 2:3], p[:, 2]
+        return _pixels(self._homogeneous(xy))
 
     def depth(self, xy: np.ndarray) -> np.ndarray:
         """Camera depth (metres along the optical axis) of ground points ``(N, 2)``."""
@@ -99,18 +97,28 @@ class GroundPlane:
 
     def project_jacobian(self, xy: np.ndarray) -> np.ndarray:
         """d(u, v)/d(x, y) at ground points, ``(N, 2, 2)``."""
-        return self._jacobian(np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T)
+        return self._jacobian(self._homogeneous(xy))
 
     def project_with_jacobian(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`project` and :meth:`project_jacobian` of the same points from one product: pixels, depths, Jacobians."""
-        p = np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return p[:, :2] / p[:, 2:3], p[:, 2], self._jacobian(p)
+        p = self._homogeneous(xy)
+        with np.errstate(divide="ignore", invalid="ignore"):  # points behind the camera: their rows are not used
+            return (*_pixels(p), self._jacobian(p))
+
+    def _homogeneous(self, xy: np.ndarray) -> np.ndarray:
+        """``(u w, v w, w)`` of ground points ``(N, 2)``: the homography applied, not yet divided."""
+        return np.column_stack([xy, np.ones(len(xy))]) @ self.to_image.T
 
     def _jacobian(self, p: np.ndarray) -> np.ndarray:
         A = self.to_image
         w = p[:, 2]
         return (A[None, :2, :2] * w[:, None, None] - p[:, :2, None] * A[None, 2:3, :2]) / (w**2)[:, None, None]
+
+
+def _pixels(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels and camera depths of homogeneous image points ``(N, 3)`` (non-finite at or behind the camera)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return p[:, :2] / p[:, 2:3], p[:, 2]
 
 
 @dataclass(frozen=True)
