@@ -102,6 +102,34 @@ def test_cost_table_marks_the_chosen_pairs(crossing_run):
     assert marked >= 1
 
 
+def _table_cell_by_cell(stage) -> str:
+    """The cost table written the plain way, one cell at a time: the reference for the one-format version."""
+    marks = {(int(t), int(d)) for t, d in zip(stage.matched_track_ids, stage.matched_det_indices)}
+    lines = ["| track \\ det | " + " | ".join(f"d{int(d)}" for d in stage.det_indices) + " |", "|---|" + "---|" * len(stage.det_indices)]
+    for r, tid in enumerate(stage.track_ids):
+        cells = []
+        for c, det in enumerate(stage.det_indices):
+            v = f"{stage.cost[r, c]:.2f}"
+            cells.append(f"**{v} ✓**" if (int(tid), int(det)) in marks else v if stage.allowed[r, c] else f"~~{v}~~")
+        lines.append(f"| #{int(tid)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_cost_table_equals_the_cell_by_cell_table(seed):
+    from sort3d_viz.recording.cost_table import _matrix
+    from tracker.record import stage_record
+
+    rng = np.random.default_rng(seed)
+    n, m = rng.integers(1, 12, size=2)
+    cost = rng.choice([0.0, -0.0, 0.004999, 0.005, 1.0, 12.345, np.inf, np.nan, 1e9], size=(n, m)) * rng.choice([1, -1, 0.5], size=(n, m))
+    allowed = rng.random((n, m)) < 0.4
+    k = int(rng.integers(0, min(n, m) + 1))
+    rows, cols = rng.permutation(n)[:k], rng.permutation(m)[:k]  # chosen pairs, some outside the gate
+    stage = stage_record("s", "1 - IoU", "IoU >= 0.3", rng.permutation(100)[:n] + 1, rng.permutation(50)[:m], cost, allowed, rows, cols)
+    assert _matrix(stage) == _table_cell_by_cell(stage)
+
+
 def test_lifecycle_log_has_every_birth_and_death(crossing_run):
     path, records, _ = crossing_run
     lines = [text for _, value in component_rows(path, L.LIFECYCLE, "TextLog:text") for text in value]

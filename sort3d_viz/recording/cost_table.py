@@ -7,23 +7,24 @@ import numpy as np
 from tracker import StageRecord, StepRecord
 
 
+_CELL = np.array(["~~%.2f~~", "%.2f"], dtype=object)  # a pair outside the gate is struck through
+_CHOSEN = "**%.2f ✓**"
+
+
 def _matrix(stage: StageRecord) -> str:
-    """One stage's table, every cost to two decimals. Costs are formatted in one pass and only the
-    marked cells touched after (a 40 x 30 matrix each frame made this the recording's costliest part)."""
+    """One stage's table, every cost to two decimals. The table is one format string, a cell spec
+    each, filled by one ``%`` (a 40 x 30 matrix each frame made this the recording's costliest part)."""
     n = len(stage.det_indices)
-    values = [f"{c:.2f}" for c in stage.cost.ravel().tolist()]
-    cells = list(values)
-    for i in np.flatnonzero(~np.asarray(stage.allowed, bool).ravel()).tolist():
-        cells[i] = f"~~{values[i]}~~"
-    row_of = {tid: r for r, tid in enumerate(stage.track_ids.tolist())}
+    specs = _CELL[np.asarray(stage.allowed, bool).ravel().view(np.uint8)].tolist()
+    track_ids = stage.track_ids.tolist()
+    row_of = {tid: r for r, tid in enumerate(track_ids)}
     col_of = {det: c for c, det in enumerate(stage.det_indices.tolist())}
     for tid, det in zip(stage.matched_track_ids.tolist(), stage.matched_det_indices.tolist()):
         if tid in row_of and det in col_of:
-            i = row_of[tid] * n + col_of[det]
-            cells[i] = f"**{values[i]} ✓**"
-    rows = ["| track \\ det | " + " | ".join(f"d{int(d)}" for d in stage.det_indices) + " |", "|---|" + "---|" * n]
-    rows += [f"| #{tid} | " + " | ".join(cells[r * n:(r + 1) * n]) + " |" for r, tid in enumerate(stage.track_ids.tolist())]
-    return "\n".join(rows) + "\n"
+            specs[row_of[tid] * n + col_of[det]] = _CHOSEN
+    head = "| track \\ det | " + " | ".join(f"d{d}" for d in stage.det_indices.tolist()) + " |\n|---|" + "---|" * n + "\n"
+    body = "".join(f"| #{tid} | " + " | ".join(specs[r * n:(r + 1) * n]) + " |\n" for r, tid in enumerate(track_ids))
+    return head + body % tuple(stage.cost.ravel().tolist())
 
 
 def cost_markdown(record: StepRecord) -> str:
