@@ -1,9 +1,13 @@
-"""Shared test fixtures: where ../shared lives, and skipping cleanly without it."""
+"""Shared test fixtures: where ../shared lives, and skipping cleanly without it; a headless Rerun viewer."""
 
 from __future__ import annotations
 
+import glob
+import socket
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 import pytest
@@ -31,3 +35,35 @@ def shared() -> Callable[..., Path]:
 def shared_if_present() -> Callable[..., Path | None]:
     """``shared_if_present("data", ...)``: the path under ../shared, or None (for tests that also run without it)."""
     return lambda *parts: p if (p := SHARED.joinpath(*parts)).exists() else None
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class HeadlessViewer:
+    """A running headless Rerun viewer: its control client and the URL a recording streams to."""
+
+    client: Any
+    url: str
+
+
+@pytest.fixture
+def headless_viewer() -> Iterator[HeadlessViewer]:
+    """A headless Rerun viewer, or a skip where none can draw. It needs a Vulkan driver (Debian's
+    mesa-vulkan-drivers, which .ci/run installs): with OpenGL alone it starts, then panics at its first frame."""
+    import rerun as rr
+
+    if not glob.glob("/usr/share/vulkan/icd.d/*.json") and not glob.glob("/etc/vulkan/icd.d/*.json"):
+        pytest.skip("no Vulkan driver on this machine (apt-get install mesa-vulkan-drivers)")
+    port = free_port()
+    try:
+        client = rr.experimental.ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
+    except Exception as exc:  # no display stack, no GPU adapter: nothing to test here
+        pytest.skip(f"the headless viewer could not start: {exc}")
+    yield HeadlessViewer(client, f"rerun+http://127.0.0.1:{port}/proxy")
+    client.quit()

@@ -135,11 +135,7 @@ def test_a_recording_cut_off_anywhere_reads_back_its_whole_frames(tmp_path):
     assert shorter  # the cuts do lose frames: these are not all cuts of the footer
 
 
-def test_the_viewer_opens_a_cut_off_recording_through_its_whole_messages(tmp_path):
-    import socket
-
-    import rerun as rr
-
+def test_the_viewer_opens_a_cut_off_recording_through_its_whole_messages(tmp_path, headless_viewer):
     from sort3d_viz.recording.framing import readable
 
     rec = tmp_path / "x.rrd"
@@ -148,19 +144,10 @@ def test_the_viewer_opens_a_cut_off_recording_through_its_whole_messages(tmp_pat
     data = rec.read_bytes()
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(data[: len(data) * 2 // 3])
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    try:
-        viewer = rr.experimental.ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
-    except Exception as exc:  # no GPU and no software Vulkan here
-        pytest.skip(f"a headless Rerun viewer cannot start here: {exc}")
-    try:
-        viewer.open(str(readable(cut)))
-        time.sleep(2)
-        state = viewer.get_state()
-    finally:
-        viewer.quit()
+    viewer = headless_viewer.client
+    viewer.open(str(readable(cut)))
+    time.sleep(2)
+    state = viewer.get_state()
     assert readable(cut) != cut and readable(rec) == rec
     frame = next(t for t in state.recordings[0].timelines if t.name == "frame")
     assert frame.start == 1 and frame.end >= 1

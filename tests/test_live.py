@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -11,7 +10,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pytest
 from rerun.chunk import RrdReader
 from typer.testing import CliRunner
 
@@ -19,6 +17,8 @@ from sort3d_viz.cli import app
 from sort3d_viz.recording.readback import component_rows
 from sort3d_viz.sources import open_sources
 from sort3d_viz.sources.synthetic import SyntheticSource
+
+from .conftest import free_port
 
 runner = CliRunner()
 _TIMELINES = ("frame", "time", "log_time", "log_tick")
@@ -39,42 +39,26 @@ def _contents(path: Path) -> dict[tuple[str, str], list]:
     return {k: sorted(v) for k, v in out.items()}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_connect_streams_to_a_headless_viewer_while_tracking_and_writes_the_same_file(tmp_path):
-    import rerun as rr
-
-    port = _free_port()
-    try:
-        viewer = rr.experimental.ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
-    except Exception as exc:  # no GPU and no software Vulkan (mesa-vulkan-drivers) on this machine
-        pytest.skip(f"a headless Rerun viewer cannot start here: {exc}")
-    url = f"rerun+http://127.0.0.1:{port}/proxy"
+def test_connect_streams_to_a_headless_viewer_while_tracking_and_writes_the_same_file(tmp_path, headless_viewer):
+    viewer, url = headless_viewer.client, headless_viewer.url
     live = tmp_path / "live.rrd"
-    try:
-        run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", "synthetic:crossing", "--connect", url, "--realtime", "-o", str(live)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        seen_while_running = []
-        while run.poll() is None:
-            state = viewer.get_state()
-            if run.poll() is None and state.recordings:
-                frame = next((t for t in state.recordings[0].timelines if t.name == "frame"), None)
-                if frame is not None:
-                    seen_while_running.append(frame.end)
-            time.sleep(0.5)
-        out, err = run.communicate()
-        assert run.returncode == 0, err
-        # Frames arrived in the viewer while the run was still going, more of them each time.
-        partial = sorted({f for f in seen_while_running if f < 90})  # the run writes its last frames as it finishes
-        assert len(partial) >= 3 and seen_while_running == sorted(seen_while_running), seen_while_running
-        paths = {e.entity_path for e in viewer.get_recording_schema(paths_only=True).entities}
-        assert {"/world/camera/image/tracks", "/association/cost", "/events"} <= paths
-    finally:
-        viewer.quit()
+    run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", "synthetic:crossing", "--connect", url, "--realtime", "-o", str(live)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen_while_running = []
+    while run.poll() is None:
+        state = viewer.get_state()
+        if run.poll() is None and state.recordings:
+            frame = next((t for t in state.recordings[0].timelines if t.name == "frame"), None)
+            if frame is not None:
+                seen_while_running.append(frame.end)
+        time.sleep(0.5)
+    out, err = run.communicate()
+    assert run.returncode == 0, err
+    # Frames arrived in the viewer while the run was still going, more of them each time.
+    partial = sorted({f for f in seen_while_running if f < 90})  # the run writes its last frames as it finishes
+    assert len(partial) >= 3 and seen_while_running == sorted(seen_while_running), seen_while_running
+    paths = {e.entity_path for e in viewer.get_recording_schema(paths_only=True).entities}
+    assert {"/world/camera/image/tracks", "/association/cost", "/events"} <= paths
     plain = tmp_path / "plain.rrd"
     r = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(plain)])
     assert r.exit_code == 0, r.output
@@ -82,7 +66,7 @@ def test_connect_streams_to_a_headless_viewer_while_tracking_and_writes_the_same
 
 
 def test_connect_to_nothing_is_one_line(tmp_path):
-    r = runner.invoke(app, ["run", "synthetic:crossing", "--connect", f"rerun+http://127.0.0.1:{_free_port()}/proxy", "-o", str(tmp_path / "x.rrd")])
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--connect", f"rerun+http://127.0.0.1:{free_port()}/proxy", "-o", str(tmp_path / "x.rrd")])
     assert r.exit_code == 2 and "no viewer answers there" in r.output and "Traceback" not in r.output
     r = runner.invoke(app, ["run", "synthetic:crossing", "--connect", "localhost", "-o", str(tmp_path / "x.rrd")])
     assert r.exit_code == 2 and "expected a viewer URL" in r.output

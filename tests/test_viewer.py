@@ -3,33 +3,17 @@
 Needs a Vulkan driver (Debian: mesa-vulkan-drivers, which .ci/run installs); skipped without one.
 """
 
-import glob
-import socket
 import time
 
 import pytest
-import rerun as rr
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
-def viewer():
-    if not glob.glob("/usr/share/vulkan/icd.d/*.json") and not glob.glob("/etc/vulkan/icd.d/*.json"):
-        pytest.skip("no Vulkan driver on this machine (apt-get install mesa-vulkan-drivers)")
-    try:
-        client = rr.experimental.ViewerClient.spawn(headless=True, port=_free_port(), hide_welcome_screen=True)
-    except Exception as exc:  # no display stack, no GPU adapter: nothing to test here
-        pytest.skip(f"the headless viewer could not start: {exc}")
-    yield client
-    client.quit()
+def viewer(headless_viewer):
+    return headless_viewer.client
 
 
 @pytest.mark.parametrize("trackers", ["depth", "sort2d,depth"])
