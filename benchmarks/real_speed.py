@@ -9,7 +9,8 @@ peers' own input objects), one process pinned to one core with one BLAS thread, 
   ``depth`` with the geometry depth a default run uses. ``sort2d`` is the fused step
   (``tracker/sort_fused.py``); ``sort2d (loop)`` the shared loop on the same model, same records.
 - ``original SORT``: ``abewley/sort`` itself, ``update()`` — give a clone with ``--original-sort DIR``
-  (GPL: fetched and run, never part of this project); it solves with ``lap`` when installed.
+  (GPL: fetched and run, never part of this project); it solves with ``lap`` when installed. Each
+  group then also says in how many frames ``sort2d``'s rows differ from the original's, ids included.
 - ``rf-sort``, ``rf-bytetrack``, ``rf-ocsort``: roboflow ``trackers`` (the ``[peers]`` extra), their defaults.
 
 Run: python -m benchmarks.real_speed [--original-sort ~/src/sort] [--repeats 3] [--groups MOT15 MOT17 MOT20]
@@ -124,6 +125,23 @@ def runners(seqs: list[Prepared], sort_module: Any) -> dict[str, Callable[[], No
     return out
 
 
+def frames_unlike_original(seqs: list[Prepared], sort_module: Any) -> int:
+    """Frames where ``sort2d`` reports other rows than the original SORT's ``update()``: ids compared as
+    they are (not relabelled), boxes to 1e-9, in the original's order (newest track first)."""
+    differ = 0
+    for s in seqs:
+        sort_module.KalmanBoxTracker.count = 0
+        original = sort_module.Sort(max_age=1, min_hits=3, iou_threshold=0.3)
+        ours = lane_tracker(s.plan, "sort2d", {})
+        for k, (boxes, desc) in enumerate(zip(s.boxes, s.desc2d)):
+            theirs = original.update(boxes)
+            r = ours.step(desc, frame=k + 1)
+            mine = np.column_stack([r.output_boxes[:, [0, 1, 3, 4]], r.output_ids]) if len(r.output_ids) else np.empty((0, 5))
+            same = theirs.shape == mine.shape and np.array_equal(theirs[:, 4], mine[:, 4]) and np.allclose(theirs[:, :4], mine[:, :4], rtol=0, atol=1e-9)
+            differ += not same
+    return differ
+
+
 def main(argv: list[str] | None = None, header: bool = True) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--original-sort", type=Path, default=os.environ.get("SORT3D_ORIGINAL_SORT"), help="a clone of abewley/sort")
@@ -156,6 +174,9 @@ def main(argv: list[str] | None = None, header: bool = True) -> None:
         line = " | ".join(f"{name} {frames / t:,.0f}" for name, t in best.items())
         ratio = f"; sort2d / original SORT = {best['original SORT'] / best['sort2d']:.2f}x" if "original SORT" in best else ""
         print(f"{group} ({len(seqs)} sequences, {frames:,} frames, {dets:.1f} detections per frame): {line}{ratio}", flush=True)
+        if sort_module is not None:
+            print(f"  sort2d's rows differ from the original SORT's in {frames_unlike_original(seqs, sort_module):,} of {frames:,} frames"
+                  " (ids as they are, boxes to 1e-9)", flush=True)
 
 
 if __name__ == "__main__":
