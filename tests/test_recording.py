@@ -273,3 +273,25 @@ def test_a_comparison_stores_the_frames_once_and_model_depth_stays_within_budget
     assert (tmp_path / "model.rrd").stat().st_size / 90 <= 0.3e6
     maps = component_rows(tmp_path / "model.rrd", L.DEPTH, "EncodedDepthImage:blob")
     assert 1 < len(maps) <= 90
+
+
+def test_the_size_before_sending_counts_what_the_columns_carry(tmp_path):
+    """The free-space check before each send sees array bytes, label characters, 8 bytes a number,
+    and image blobs once (they are counted as they arrive)."""
+    import rerun as rr
+
+    from sort3d_viz.recording.columns import ColumnBuffer, Strips
+
+    sizes: list[int] = []
+    rec = rr.RecordingStream("size-test")
+    rec.save(str(tmp_path / "s.rrd"))
+    buf = ColumnBuffer(rec, first_frame=1, fps=10.0, before_send=sizes.append)
+    buf.add(1, "a", rr.Boxes2D, 2, centers=np.zeros((2, 2)), half_sizes=np.ones((2, 2)), labels=["d0 0.91", "d1 0.5"])
+    buf.add(2, "a", rr.Boxes2D, 1, centers=np.zeros((1, 2)), half_sizes=np.ones((1, 2)), labels=["d0 1.00"])
+    buf.add(1, "s", rr.Scalars, 1, scalars=[3.0])
+    buf.add(1, "t", rr.LineStrips2D, 1, strips=Strips(np.zeros((3, 2)), np.array([3], np.int32)))
+    buf.add(1, "i", rr.EncodedImage, 1, blob=[b"x" * 1000], media_type=["image/jpeg"])
+    buf.flush()
+    rec.flush()
+    arrays = 2 * (2 * 2 * 8) + 2 * (1 * 2 * 8)
+    assert sizes == [arrays + len("d0 0.91") + len("d1 0.5") + len("d0 1.00") + 64 * 2, 8 + 64, 3 * 2 * 8 + 4 + 64, 1000 + len("image/jpeg") + 64]

@@ -127,16 +127,20 @@ class ColumnBuffer:
 
 
 def _size(e: _Entity) -> int:
-    """About how many bytes an entity's buffered columns take (what sending them may write)."""
-    total = e.blob_bytes
+    """About how many bytes an entity's buffered columns take (what sending them may write). A frame's
+    list holds one kind of value (labels, texts, numbers, image blobs), so its first value says which."""
+    total = e.blob_bytes  # the blobs, counted as they came
     for chunks in e.components.values():
         for c in chunks:
             if isinstance(c, np.ndarray):
                 total += c.nbytes
             elif isinstance(c, Strips):
                 total += c.points.nbytes + c.lengths.nbytes
-            elif not isinstance(c, (bytes, bytearray)) and hasattr(c, "__len__"):
-                total += sum(len(v) if isinstance(v, str) else 8 for v in c if not isinstance(v, bytes))
+            elif isinstance(c, (list, tuple)) and c:
+                if isinstance(c[0], str):
+                    total += sum(map(len, c))
+                elif not isinstance(c[0], (bytes, bytearray)):
+                    total += 8 * len(c)
     return total + 64 * len(e.frames)
 
 
