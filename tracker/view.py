@@ -54,7 +54,7 @@ class GroundPlane:
         homography (UCMCTrack's mapping). Pixels at or above the horizon get NaN.
         """
         Ai = self._from_image
-        xy, ok, b, gamma = self._located(u, v)
+        xy, ok, b, gamma = self._ground_points(u, v)
         J = gamma[:, None, None] * Ai[None, :2, :2] - (gamma**2)[:, None, None] * b[:, :2, None] * Ai[None, 2:3, :2]
         cov = J @ cov_uv @ np.swapaxes(J, 1, 2)
         cov[~ok] = np.nan
@@ -62,10 +62,11 @@ class GroundPlane:
 
     def locate_points(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`locate` without the covariances: ground points ``(M, 2)`` (NaN at or above the horizon) and which are valid."""
-        xy, ok, _, _ = self._located(u, v)
+        xy, ok, _, _ = self._ground_points(u, v)
         return xy, ok
 
-    def _located(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _ground_points(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Ground points of pixels, which are valid, and the homography's product and 1/w (for the Jacobian)."""
         uv1 = np.stack([u, v, np.ones_like(u)], axis=1)
         b = uv1 @ self._from_image.T
         with np.errstate(divide="ignore", invalid="ignore"):
