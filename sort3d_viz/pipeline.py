@@ -30,6 +30,7 @@ from .camera import PinholeCamera
 from .sources.frames import Frame, SequenceInfo, Source
 from .sources.kitti import kitti_result_rows
 from .sources.motchallenge import result_rows
+from .interpolation import interpolate_rows
 from .outputs import OutputError, StagedFile
 
 
@@ -56,8 +57,14 @@ class ResultsWriter:
     path: Path
     fmt: str = "mot"
     camera: PinholeCamera | None = None  #: with KITTI rows: back-project each track's feet into 3D
+    #: ``run --interpolate``: once the run is complete, fill each track's gaps of at most ``max_gap`` frames
+    #: (``interpolation.interpolate_rows``; MOTChallenge rows only)
+    interpolate: str | None = None
+    max_gap: int = 0
 
     def __post_init__(self) -> None:
+        if self.interpolate and self.fmt != "mot":
+            raise OutputError(f"{self.path}: --interpolate fills MOTChallenge results; KITTI rows are written as tracked")
         self.staged = StagedFile(Path(self.path))  # raises OutputError when it cannot be written
         # Unbuffered, one write per frame: a run killed at any moment leaves whole rows only.
         self._fh = open(self.staged.temp, "wb", buffering=0)
@@ -103,6 +110,19 @@ class ResultsWriter:
             # x and depth from the track; the bottom of the box at that depth for the height
             feet[own] = np.column_stack([p[:, 0], (b[own, 4] - self.camera.cy) * p[:, 2] / self.camera.fy, p[:, 2]])
         return feet
+
+    def finish(self) -> None:
+        """The run is complete: with ``interpolate``, the rows written are read back with the gaps filled."""
+        if not self.interpolate or self._size == 0:
+            return
+        self._fh.flush()
+        rows = np.loadtxt(self.staged.temp, delimiter=",", ndmin=2)
+        rows, _ = interpolate_rows(rows, self.max_gap, self.interpolate)  # type: ignore[arg-type]
+        lines = [f"{int(r[0])},{int(r[1])},{r[2]:.2f},{r[3]:.2f},{r[4]:.2f},{r[5]:.2f},{r[6]:.3f},-1,-1,-1" for r in rows.tolist()]
+        os.ftruncate(self._fh.fileno(), 0)
+        os.lseek(self._fh.fileno(), 0, os.SEEK_SET)
+        self._size = 0
+        self._write("\n".join(lines) + "\n")
 
     def close(self, outcome: str = "done") -> None:
         if not self._fh.closed:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from ..descriptors import DescriptorConfig
 from ..detectors import DetectorError
 from ..errors import SequenceError
 from ..outputs import OutputError
+from ..interpolation import InterpolationError, check_available, max_gap_frames
 from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
 from ..peers import PEERS, PeerError, peer_name
@@ -51,6 +53,7 @@ def run(
     connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
     timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
+    interpolate: str = typer.Option(None, "--interpolate", metavar="linear|gaussian", help="Offline, after the run: fill each track's gaps of up to 1 s in the results and the recording (linear; gaussian also smooths, as StrongSORT's GSI), for comparing with published offline numbers. Filled boxes are drawn apart from the tracked ones."),
     jobs: int = typer.Option(0, "--jobs", "-j", help="Processes that track a folder's sequences side by side: 0 one per core (at most one per sequence), 1 one after another in this process. The outputs are the same either way."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
@@ -68,6 +71,11 @@ def run(
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
     if jobs < 0:
         fail(f"--jobs {jobs}: give 0 (one process per core) or a number of processes")
+    if interpolate is not None:
+        try:
+            check_available(interpolate)
+        except InterpolationError as exc:
+            fail(str(exc))
     if not 0.0 < confidence < 1.0:
         fail("--confidence must lie strictly between 0 and 1")
     try:
@@ -80,7 +88,7 @@ def run(
     live_url = connect if connect is not None else (spawn_viewer() if live else None)
     if live and connect is None:
         typer.echo(f"streaming to the viewer at {live_url}", err=True)
-    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url)
+    options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url, interpolate=interpolate)
     request = RunRequest(names, labels, per_tracker, detector, depth, min_score, depth_statistic, settings, seed, out, results,
                          many, options, realtime, timings)
     opened = time.perf_counter()
@@ -173,7 +181,9 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
                 seq_name = src.info.name if sp.results_format == "mot" else getattr(src, "seq", slug)
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
                 res_path = results / name if (many or len(names) > 1) else results
-                writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera))
+                writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera, options.interpolate, max_gap_frames(src.info.fps)))
+        if options.interpolate:
+            options = dataclasses.replace(options, max_gap=max_gap_frames(src.info.fps))
         recording = RecordingFile(rec_path, src.info, names, options, depth_maps=sp.shows_depth_maps)
     except OutputError as exc:
         for w in writers:

@@ -47,6 +47,10 @@ class RecordingOptions:
     #: also stream to the viewer at this gRPC URL while writing the file (``run --live`` / ``--connect``);
     #: per-frame data then goes out every frame
     live_url: str | None = None
+    #: ``run --interpolate``: after a complete run, each track's short gaps filled ("linear" or "gaussian"),
+    #: drawn apart from the tracked boxes (``tracks/filled``), gaps of at most ``max_gap`` frames
+    interpolate: str | None = None
+    max_gap: int = 0
 
 
 #: fewer free bytes than this on the recording's disk count as a full disk

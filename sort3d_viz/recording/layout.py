@@ -17,6 +17,7 @@ RGB = f"{IMAGE}/rgb"
 DEPTH = f"{IMAGE}/depth"
 DETECTIONS_2D = f"{IMAGE}/detections"
 TRACKS_2D = f"{IMAGE}/tracks"
+FILLED_2D = f"{TRACKS_2D}/filled"  #: ``run --interpolate``: boxes filled into gaps after the run, not tracked
 PREDICTIONS_2D = f"{IMAGE}/predictions"
 COVARIANCE_2D = f"{IMAGE}/covariance"
 MATCHES_2D = f"{IMAGE}/matches"

@@ -13,6 +13,7 @@ import rerun as rr
 
 from tracker import StepRecord
 
+from ..interpolation import interpolate_rows
 from ..events import Event, EventDetector
 from ..outputs import OutputError
 from ..sources.frames import Frame, SequenceInfo
@@ -68,6 +69,7 @@ class RecordingSink:
         self._unchecked = 0  # frames since the file was last checked for a full disk
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
+        self._reported: list[np.ndarray] = []  #: with ``options.interpolate``: each frame's reported rows (frame, id, x, y, w, h)
         self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps, before_send=target.reserve)
         self._log_static()
 
@@ -270,6 +272,9 @@ class RecordingSink:
         cam = self.camera
         ids = record.output_ids
         boxes = self._output_boxes_with_depth(desc, record)
+        if self.options.interpolate and len(ids):
+            b = boxes[:, [0, 1, 3, 4]]
+            self._reported.append(np.column_stack([np.full(len(ids), record.frame, float), ids, b[:, :2], b[:, 2:] - b[:, :2]]))
         centres2, half2 = xyxy(boxes[:, [0, 1, 3, 4]])
         self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, class_ids=self._class_ids(ids))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
@@ -369,7 +374,20 @@ class RecordingSink:
     def finish(self) -> None:
         """The run is complete: send what is buffered and check it was written (raises OutputError on a full disk)."""
         self.cols.flush()
+        if self.options.interpolate and self._reported:
+            self._log_filled()
         self.file.check_written()
+
+    def _log_filled(self) -> None:
+        """Boxes ``--interpolate`` filled into the tracks' gaps, at their frames, labelled as filled."""
+        rows, filled = interpolate_rows(np.concatenate(self._reported), self.options.max_gap, self.options.interpolate)  # type: ignore[arg-type]
+        rows = rows[filled]
+        for frame in np.unique(rows[:, 0]).astype(int).tolist():
+            r = rows[rows[:, 0] == frame]
+            ids = r[:, 1].astype(np.int64)
+            self._log_at(frame, L.FILLED_2D, rr.Boxes2D(
+                array=r[:, 2:6], array_format=rr.Box2DFormat.XYWH, class_ids=self._class_ids(ids),
+                labels=[f"#{i} filled" for i in ids.tolist()], radii=0.75))
 
     def close(self, outcome: str = "done") -> None:
         with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so

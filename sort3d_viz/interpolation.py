@@ -1,0 +1,97 @@
+"""Offline gap filling of finished tracks (``run --interpolate``): not part of online tracking.
+
+Published "offline" numbers (ByteTrack's, UCMCTrack's, StrongSORT's) fill each track's short gaps after
+the run: ``linear`` draws the box on the straight line between the frames either side of a gap (ByteTrack's
+and UCMCTrack's interpolation); ``gaussian`` then smooths every track's box coordinates over time with a
+Gaussian (scipy's) of the length scale StrongSORT's GSI gives its Gaussian-process regression, which
+shrinks as the track grows: the same idea as GSI, not its regression.
+Rows are MOTChallenge's ``frame, id, x, y, w, h, score, ...``; filled rows are returned marked as such.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+Interpolation = Literal["linear", "gaussian"]
+INTERPOLATIONS: tuple[str, ...] = ("linear", "gaussian")
+#: gaps longer than this are left open (a person who was away that long may not have walked straight)
+MAX_GAP_SECONDS = 1.0
+#: StrongSORT's GSI ``tau``: the smoothing length scale is ``tau * log(tau^3 / n)`` frames, within [1/tau, tau^2]
+GSI_TAU = 10.0
+
+
+def max_gap_frames(fps: float, seconds: float = MAX_GAP_SECONDS) -> int:
+    """The longest gap (in missing frames) that is filled at this frame rate: 20 frames at 20 fps, 30 at 30 fps."""
+    return max(1, round(seconds * fps))
+
+
+def interpolate_rows(rows: np.ndarray, max_gap: int, kind: Interpolation = "linear") -> tuple[np.ndarray, np.ndarray]:
+    """``rows`` (R, >= 6) with each track's gaps of at most ``max_gap`` frames filled, sorted by frame then id,
+    and a boolean mask of the rows that were filled. A filled row copies the earlier row's other columns
+    (score included): it is where the track would have been, not a detection."""
+    if kind not in INTERPOLATIONS:
+        raise ValueError(f"unknown interpolation {kind!r}; choose from {', '.join(INTERPOLATIONS)}")
+    rows = np.asarray(rows, float)
+    if rows.size == 0:
+        return rows.reshape(0, max(rows.shape[-1] if rows.ndim == 2 else 10, 6)), np.zeros(0, bool)
+    out, filled = [], []
+    for track in np.unique(rows[:, 1]):
+        t = rows[rows[:, 1] == track]
+        t = t[np.argsort(t[:, 0], kind="stable")]
+        frames = t[:, 0].astype(np.int64)
+        gaps = np.diff(frames) - 1
+        new = []
+        for i in np.flatnonzero((gaps >= 1) & (gaps <= max_gap)):
+            f0, f1 = frames[i], frames[i + 1]
+            k = np.arange(f0 + 1, f1)
+            w = ((k - f0) / (f1 - f0))[:, None]
+            r = np.repeat(t[i][None], len(k), axis=0)
+            r[:, 0] = k
+            r[:, 2:6] = (1.0 - w) * t[i, 2:6] + w * t[i + 1, 2:6]
+            new.append(r)
+        both = np.concatenate([t] + new) if new else t
+        mark = np.r_[np.zeros(len(t), bool), np.ones(len(both) - len(t), bool)]
+        order = np.argsort(both[:, 0], kind="stable")
+        both, mark = both[order], mark[order]
+        if kind == "gaussian":
+            both = _smoothed(both)
+        out.append(both)
+        filled.append(mark)
+    result, mask = np.concatenate(out), np.concatenate(filled)
+    order = np.lexsort((result[:, 1], result[:, 0]))
+    return result[order], mask[order]
+
+
+class InterpolationError(ValueError):
+    """An interpolation that cannot run here (its library is not installed)."""
+
+
+def check_available(kind: str) -> None:
+    """Raise InterpolationError, before a run starts, when ``kind`` cannot run here."""
+    if kind not in INTERPOLATIONS:
+        raise InterpolationError(f"--interpolate {kind!r}: choose {' or '.join(INTERPOLATIONS)}")
+    if kind == "gaussian":
+        try:
+            import sklearn  # noqa: F401
+        except ImportError:
+            raise InterpolationError("--interpolate gaussian needs scikit-learn: pip install 'sort3d-viz[offline]'") from None
+
+
+def _smoothed(track: np.ndarray) -> np.ndarray:
+    """One track's box coordinates regressed on time (StrongSORT's GSI: a GP with fixed RBF kernel per coordinate)."""
+    try:
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise InterpolationError("--interpolate gaussian needs scikit-learn: pip install 'sort3d-viz[offline]'") from exc
+    n = len(track)
+    scale = float(np.clip(GSI_TAU * np.log(GSI_TAU**3 / n), 1.0 / GSI_TAU, GSI_TAU**2))
+    out = track.copy()
+    t = track[:, :1]
+    for col in range(2, 6):
+        gpr = GaussianProcessRegressor(RBF(scale, "fixed"))
+        gpr.fit(t, track[:, col])
+        out[:, col] = gpr.predict(t)
+    return out
