@@ -67,8 +67,14 @@ def test_avoided_switches_pair_up_trackers():
     sort_events, _ = _events("sort2d")
     depth_events, _ = _events("depth")
     marks = avoided_switches({"sort2d": sort_events, "depth": depth_events})
-    assert len(marks["sort2d"]) == 2 and all(others == ["depth"] for _, others in marks["sort2d"])
-    assert marks["depth"] == []
+    sort_sw = [e for e in sort_events if e.kind == "id_switch"]
+    depth_sw = [e for e in depth_events if e.kind == "id_switch"]
+    assert len(depth_sw) < len(sort_sw)
+    # A switch is marked exactly when the other tracker made none for that person within 10 frames.
+    shared = lambda e, others: any(o.gt_id == e.gt_id and abs(o.frame - e.frame) <= 10 for o in others)  # noqa: E731
+    assert [e for e, _ in marks["sort2d"]] == [e for e in sort_sw if not shared(e, depth_sw)]
+    assert marks["sort2d"] and all(others == ["depth"] for _, others in marks["sort2d"])
+    assert [e for e, _ in marks["depth"]] == [e for e in depth_sw if not shared(e, sort_sw)]
 
 
 def test_events_command_lists_and_filters(tmp_path):
@@ -112,7 +118,9 @@ def test_comparison_recording_keeps_trackers_apart_and_marks_avoided_switches(tm
     rows = event_rows(out)
     assert {r["tracker"] for r in rows} == {"sort2d", "depth"}
     avoided = [r for r in rows if r["kind"] == "switch_avoided_by_other"]
-    assert len(avoided) == 2 and all(r["tracker"] == "sort2d" and "depth" in r["cause"] for r in avoided)
+    expected = avoided_switches({"sort2d": _events("sort2d")[0], "depth": _events("depth")[0]})
+    assert len(avoided) == len(expected["sort2d"]) + len(expected["depth"]) >= 1
+    assert all(r["tracker"] == "sort2d" and "depth" in r["cause"] for r in avoided)
     counters = component_by_frame(out, f"sort2d/{L.EVENT_STATS}/id_switch", "Scalars:scalars")
     assert counters[90] == [2.0]
 

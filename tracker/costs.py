@@ -127,3 +127,31 @@ def depth_consistency(
         return diff * diff / (pred_var[rows] + det_var[cols])
     diff = pred_z[:, None] - det_z[None, :]
     return diff * diff / (pred_var[:, None] + det_var[None, :])
+
+
+def mahalanobis_logdet(diff: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Squared Mahalanobis distances and ``log det S`` of differences ``(..., k)`` under covariances ``(..., k, k)``.
+
+    Closed forms for 2x2 (the ground plane) and 3x3 (3D) matrices, where nearly all of the association's
+    arithmetic goes; Cholesky for any other size.
+    """
+    if diff.shape[-1] == 2:
+        a, b, c = S[..., 0, 0], S[..., 0, 1], S[..., 1, 1]
+        det = a * c - b * b
+        x, y = diff[..., 0], diff[..., 1]
+        return (c * x * x - 2.0 * b * x * y + a * y * y) / det, np.log(det)
+    if diff.shape[-1] == 3:  # the adjugate: 3D positions (depth maps, KITTI)
+        s = S
+        c00 = s[..., 1, 1] * s[..., 2, 2] - s[..., 1, 2] * s[..., 2, 1]
+        c01 = s[..., 1, 2] * s[..., 2, 0] - s[..., 1, 0] * s[..., 2, 2]
+        c02 = s[..., 1, 0] * s[..., 2, 1] - s[..., 1, 1] * s[..., 2, 0]
+        c11 = s[..., 0, 0] * s[..., 2, 2] - s[..., 0, 2] * s[..., 2, 0]
+        c12 = s[..., 0, 1] * s[..., 2, 0] - s[..., 0, 0] * s[..., 2, 1]
+        c22 = s[..., 0, 0] * s[..., 1, 1] - s[..., 0, 1] * s[..., 1, 0]
+        det = s[..., 0, 0] * c00 + s[..., 0, 1] * c01 + s[..., 0, 2] * c02
+        x, y, z = diff[..., 0], diff[..., 1], diff[..., 2]
+        q = c00 * x * x + c11 * y * y + c22 * z * z + 2.0 * (c01 * x * y + c02 * x * z + c12 * y * z)
+        return q / det, np.log(det)
+    L = np.linalg.cholesky(S)
+    sol = np.linalg.solve(L, diff[..., None])[..., 0]
+    return np.sum(sol * sol, axis=-1), 2.0 * np.sum(np.log(np.diagonal(L, axis1=-2, axis2=-1)), axis=-1)

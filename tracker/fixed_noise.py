@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tracker import Measurement
+from .association import Measurement
 
 from .lifecycle import LifecycleConfig
 from .motion import MotionModel
@@ -19,6 +19,12 @@ class FixedNoiseModel:
 
     motion: MotionModel
     lifecycle: LifecycleConfig
+    memory_names: tuple[str, ...] = ()  #: nothing is kept of a track beyond its filter
+    noise_modes = None  #: one motion mode
+    reupdate_after_gap = False  #: no re-update through gaps (SORT's)
+
+    def initial_memory(self, n: int) -> np.ndarray:
+        return np.empty((n, 0))
 
     def measure_z(self, dets: np.ndarray) -> np.ndarray:
         """The measurement vector of each detection (each model defines it)."""
@@ -34,7 +40,7 @@ class FixedNoiseModel:
         x0[:, : z.shape[1]] = z
         return x0, np.repeat(self.motion.P0[None], len(z), axis=0)
 
-    def process_noise(self, x: np.ndarray) -> np.ndarray:
+    def process_noise(self, x: np.ndarray, memory: np.ndarray | None = None) -> np.ndarray:
         return self.motion.Q
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:

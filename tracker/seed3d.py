@@ -19,8 +19,7 @@ from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
 from .record import stage_record
 from .boxes import area_aspect_to_box, with_depth
-from .sort2d import iou_box_stage
-from .tracker import Association, Measurement, Predicted
+from .association import Association, Measurement, Predicted, iou_box_stage
 
 
 @dataclass(frozen=True)

@@ -10,14 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import costs
-from .assignment import Assignment, sort_assignment, sparse_sort_assignment
+from .association import Association, Measurement, Predicted, iou_box_stage
 from .boxes import area_aspect_to_box, box_to_area_aspect
 from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
-from .record import stage_record
-from .tracker import Association, Measurement, Predicted
 
 
 @dataclass(frozen=True)
@@ -27,53 +24,6 @@ class Sort2DConfig:
     iou_threshold: float = 0.3  #: matched pairs with IoU below this are rejected
     max_age: int = 1  #: frames a track may go unmatched before it is deleted
     min_hits: int = 3  #: consecutive matches before a track is reported
-
-
-def iou_stage(
-    pred: Predicted,
-    dets: np.ndarray,
-    iou: np.ndarray,
-    threshold: float,
-    label: str,
-) -> Association:
-    """SORT's one-stage IoU association wrapped as a record (cost = 1 - IoU)."""
-    return _stage_record(pred, dets, sort_assignment(iou, threshold), 1.0 - iou, iou >= threshold, threshold, label)
-
-
-def _stage_record(
-    pred: Predicted, dets: np.ndarray, a: Assignment, cost: np.ndarray, allowed: np.ndarray, threshold: float, label: str
-) -> Association:
-    stage = stage_record("iou", f"1 - {label}", f"{label} >= {threshold:g}", pred.ids, np.arange(len(dets)), cost, allowed, a.track_rows, a.det_cols)
-    return Association.single(stage, a)
-
-
-def iou_box_stage(pred: Predicted, dets: np.ndarray, threshold: float, volume: bool) -> Association:
-    """SORT's association on image IoU, or on the descriptor boxes' volume IoU with ``volume``.
-
-    With many boxes, only pairs that overlap along image x are scored (every other IoU is exactly
-    0) and the association works on those pairs; the recorded matrices are the same as dense ones.
-    """
-    label = "IoU3D" if volume else "IoU"
-    tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
-    shape = (len(tracks), len(boxes))
-    if shape[0] * shape[1] <= costs.SPARSE_PAIRS or threshold <= 0:
-        iou = costs.iou_3d(pred.boxes, dets[:, :6]) if volume else costs.iou_2d(tracks, boxes)
-        return iou_stage(pred, dets, iou, threshold, label)
-    rows, cols = costs.iou_2d_candidates(tracks, boxes)
-    if volume:
-        values = costs.iou_3d_pairs(pred.boxes[rows], dets[cols, :6])
-    else:
-        values = costs.iou_2d_pairs(tracks[rows], boxes[cols])
-    a = sparse_sort_assignment(shape, rows, cols, values, threshold)
-    if a is None:
-        iou = np.zeros(shape)
-        iou[rows, cols] = values
-        return iou_stage(pred, dets, iou, threshold, label)
-    cost = np.ones(shape)
-    cost[rows, cols] = 1.0 - values
-    allowed = np.zeros(shape, bool)
-    allowed[rows, cols] = values >= threshold
-    return _stage_record(pred, dets, a, cost, allowed, threshold, label)
 
 
 class Sort2DModel(FixedNoiseModel):

@@ -16,8 +16,9 @@ from . import costs
 from .assignment import sort_assignment
 from .lifecycle import Counters
 from .record import Death, StepRecord, stage_record
-from .sort2d import Sort2DModel, iou_box_stage
-from .tracker import Predicted, Tracker, loop_record
+from .association import Predicted, iou_box_stage
+from .sort2d import Sort2DModel
+from .tracker import Tracker, loop_record
 from .view import View
 
 _NAN = float("nan")

@@ -12,11 +12,11 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
-from . import kalman
+from . import imm, kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
-from .assignment import Assignment
-from .record import Death, StageRecord, StepRecord, step_record
+from .association import Association, Measurement, Predicted, StageMatch  # noqa: F401  (the loop's inputs and outputs)
+from .record import Death, StepRecord, step_record
 from .view import NO_VIEW, View
 
 #: Columns of a detection descriptor row, as in the seed report.
@@ -67,91 +67,6 @@ def loop_record(
     )
 
 
-@dataclass(frozen=True)
-class Predicted:
-    """What association may look at: the prior of every live track."""
-
-    ids: np.ndarray
-    x: np.ndarray
-    P: np.ndarray
-    boxes: np.ndarray  #: (N, 6) predicted descriptor boxes
-    time_since_update: np.ndarray
-    confirmed: np.ndarray
-    last_boxes: np.ndarray | None = None  #: (N, 6) each track's last matched detection
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """The detections in a model's measurement space: ``z`` (M, m) and its noise ``R``.
-
-    ``R`` is shared (m, m) or per detection (M, m, m). A NaN component of ``z`` is not observed
-    (a foot above the horizon, a pixel without depth): updates leave that part of the state alone.
-    """
-
-    z: np.ndarray
-    R: np.ndarray
-
-    def noise(self, cols: np.ndarray) -> np.ndarray:
-        return self.R if self.R.ndim == 2 else self.R[cols]
-
-
-@dataclass(frozen=True)
-class Association:
-    """Result of all stages: matched rows/cols (into ``Predicted`` and the detections)."""
-
-    stages: tuple[StageRecord, ...]
-    track_rows: np.ndarray
-    det_cols: np.ndarray
-    costs: np.ndarray
-    stage_of_match: np.ndarray
-    unmatched_dets: np.ndarray  #: in the order new tracks are created
-    #: the unmatched detections that start tracks, in that order; None: all of ``unmatched_dets``
-    births: np.ndarray | None = None
-    #: figures the model wants a debugger to plot (e.g. an adaptive noise scale), by name
-    diagnostics: dict[str, float] | None = None
-    #: per match, whether another track could have had that detection (None: unknown, treat as yes)
-    contested: np.ndarray | None = None
-
-    @classmethod
-    def single(cls, stage: StageRecord, a: Assignment) -> Association:
-        """A one-stage association (SORT and the seed variants): that stage's pairs and leftovers."""
-        matched = stage.cost[a.track_rows, a.det_cols]
-        return cls((stage,), a.track_rows, a.det_cols, matched, np.zeros(len(a.track_rows), dtype=np.int64), a.unmatched_dets)
-
-    @classmethod
-    def cascade(cls, matches: Sequence[StageMatch], unmatched_dets: np.ndarray, births: np.ndarray | None = None,
-                diagnostics: dict[str, float] | None = None) -> Association:
-        """Several stages run one after another, each on what the earlier ones left (the depth tracker)."""
-        return cls(
-            tuple(s.record for s in matches),
-            np.concatenate([s.track_rows for s in matches]), np.concatenate([s.det_cols for s in matches]),
-            np.concatenate([s.record.matched_costs for s in matches]),
-            np.concatenate([np.full(len(s.track_rows), i, np.int64) for i, s in enumerate(matches)]),
-            unmatched_dets, births=births, diagnostics=diagnostics,
-            contested=np.concatenate([s.contested for s in matches]),
-        )
-
-
-@dataclass(frozen=True)
-class StageMatch:
-    """What one stage of a cascade decided: its record and its pairs as rows of ``Predicted`` and detection columns."""
-
-    record: StageRecord
-    track_rows: np.ndarray
-    det_cols: np.ndarray
-    #: per pair, whether another track had that detection in its gate, or this track another detection
-    contested: np.ndarray
-
-    @staticmethod
-    def left_over(n_tracks: int, n_dets: int, done: Sequence[StageMatch]) -> tuple[np.ndarray, np.ndarray]:
-        """Which tracks and which detections no stage in ``done`` has matched yet, as boolean masks."""
-        free_tracks, free_dets = np.ones(n_tracks, dtype=bool), np.ones(n_dets, dtype=bool)
-        for s in done:
-            free_tracks[s.track_rows] = False
-            free_dets[s.det_cols] = False
-        return free_tracks, free_dets
-
-
 class TrackModel(Protocol):
     """What a tracker variant supplies to the shared loop."""
 
@@ -159,10 +74,16 @@ class TrackModel(Protocol):
     lifecycle: LifecycleConfig
     uses_depth: bool
     position_names: tuple[str, ...]
+    #: names of what the model keeps of each track beyond its filter (read in ``Predicted.memory``,
+    #: returned in ``Association.memory``); empty for a model that keeps nothing
+    memory_names: tuple[str, ...]
 
     def measure(self, dets: np.ndarray, view: View) -> Measurement: ...
     def initiate(self, meas: Measurement, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
-    def process_noise(self, x: np.ndarray) -> np.ndarray: ...
+    def initial_memory(self, n: int) -> np.ndarray:
+        """``(n, len(memory_names))``: what a new track's memory starts as."""
+        ...
+    def process_noise(self, x: np.ndarray, memory: np.ndarray) -> np.ndarray: ...
     def before_predict(self, x: np.ndarray) -> np.ndarray: ...
     def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]: ...
     def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
@@ -216,6 +137,9 @@ class Tracker:
         # Each track's posterior and measurement at its last update, for re-updates through a gap.
         self.obs_x, self.obs_P = np.empty((0, n)), np.empty((0, n, n))
         self.obs_z = np.empty((0, model.motion.dim_z))
+        self.memory = model.initial_memory(0)
+        # Motion modes (IMM): one filter per mode and each track's mode probabilities (x and P then follow them).
+        self.modes = imm.ModeStates(model.noise_modes, n) if model.noise_modes is not None else None
         self.counters = Counters()
         self.frame_count = 0
         self._next_id = 1
@@ -266,8 +190,11 @@ class Tracker:
 
         # Predict every live track together, then carry the predictions along with the camera.
         if len(c):
-            x = model.before_predict(self.x)
-            self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x))
+            if self.modes is not None:
+                self.modes.predict(model, self.kalman_filter, self.memory)
+            else:
+                x = model.before_predict(self.x)
+                self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x, self.memory))
             self._compensate(view)
             c.on_predict()
         with np.errstate(invalid="ignore"):
@@ -280,20 +207,28 @@ class Tracker:
             self._keep(~invalid)
             pred_boxes = pred_boxes[~invalid]
         pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
-                         self.last_dets[:, :6].copy())
+                         self.last_dets[:, :6].copy(), self.memory.copy(), self.last_dets[:, 6].copy())
         located = model.camera_points(pred.x, pred.P, view)
 
         # Associate and update the matched tracks.
         meas = model.measure(dets, view)
         assoc = model.associate(pred, dets, meas)
         rows, cols = assoc.track_rows, assoc.det_cols
+        if assoc.memory is not None:
+            self.memory = assoc.memory
         reupdated = np.empty(0, np.int64)
         if len(rows):
             H = model.motion.H
-            z, R = kalman.unobserved_as_prior(meas.z[cols], meas.noise(cols), self.x[rows] @ H.T)
-            self.x[rows], self.P[rows] = self.kalman_filter.update(self.x[rows], self.P[rows], z, H, R)
+            if self.modes is not None:
+                self.x[rows], self.P[rows] = self.modes.update(rows, meas.z[cols], meas.noise(cols), H, self.kalman_filter,
+                                                               kalman.unobserved_as_prior)
+            else:
+                z, R = kalman.unobserved_as_prior(meas.z[cols], meas.noise(cols), self.x[rows] @ H.T)
+                self.x[rows], self.P[rows] = self.kalman_filter.update(self.x[rows], self.P[rows], z, H, R)
             if self.reupdates:
                 reupdated = self._reupdate(rows, pred.time_since_update[rows], meas.z[cols], meas.noise(cols))
+                if self.modes is not None and len(reupdated):  # every mode starts again from the re-filtered estimate
+                    self.modes.restart(reupdated, self.x[reupdated], self.P[reupdated])
                 self.obs_x[rows], self.obs_P[rows], self.obs_z[rows] = self.x[rows], self.P[rows], meas.z[cols]
             c.on_update(rows, assoc.contested)
             self.last_dets[rows] = dets[cols]
@@ -313,6 +248,9 @@ class Tracker:
             self.x = np.concatenate([self.x, x0])
             self.P = np.concatenate([self.P, P0])
             self.last_dets = np.concatenate([self.last_dets, dets[born]])
+            self.memory = np.concatenate([self.memory, model.initial_memory(len(born))])
+            if self.modes is not None:
+                self.modes.add(x0, P0)
             if self.reupdates:
                 self.obs_x, self.obs_P = np.concatenate([self.obs_x, x0]), np.concatenate([self.obs_P, P0])
                 self.obs_z = np.concatenate([self.obs_z, meas.z[born]])
@@ -351,15 +289,24 @@ class Tracker:
 
     def _compensate(self, view: View) -> None:
         """Carry the predictions along with the camera, and the stored last observations too (in one call),
-        so that a re-update interpolates in today's frame."""
+        so that a re-update interpolates in today's frame. With motion modes, each mode's estimate moves and
+        the track's prediction is then its likeliest mode's."""
         model, n = self.model, len(self.x)
+        if self.modes is not None:
+            self.modes.compensate(model, view)
+            self.x, self.P = self.modes.estimate()
         if not self.reupdates:
-            self.x, self.P = model.compensate(self.x, self.P, view)
+            if self.modes is None:
+                self.x, self.P = model.compensate(self.x, self.P, view)
             return
         m = model.motion.dim_z
         as_state = np.zeros_like(self.obs_x)
         as_state[:, :m] = np.nan_to_num(self.obs_z)
-        x, P = model.compensate(np.concatenate([self.x, self.obs_x, as_state]), np.concatenate([self.P, self.obs_P, self.obs_P]), view)
+        if self.modes is not None:  # the predictions have moved already
+            x, P = model.compensate(np.concatenate([self.obs_x, as_state]), np.concatenate([self.obs_P, self.obs_P]), view)
+            x, P = np.concatenate([self.x, x]), np.concatenate([self.P, P])
+        else:
+            x, P = model.compensate(np.concatenate([self.x, self.obs_x, as_state]), np.concatenate([self.P, self.obs_P, self.obs_P]), view)
         self.x, self.P = x[:n], P[:n]
         self.obs_x, self.obs_P = x[n:2 * n], P[n:2 * n]
         self.obs_z = np.where(np.isfinite(self.obs_z), x[2 * n:, :m], np.nan)
@@ -377,7 +324,7 @@ class Tracker:
             x, P, z0, z1 = self.obs_x[r], self.obs_P[r], self.obs_z[r], z[sel]
             for j in range(1, int(g) + 1):
                 x = model.before_predict(x)
-                x, P = kf.predict(x, P, model.motion.F, model.process_noise(x))
+                x, P = kf.predict(x, P, model.motion.F, model.process_noise(x, self.memory[r]))
                 zj = z1 if j == g else z0 + (z1 - z0) * (j / g)
                 zj, Rj = kalman.unobserved_as_prior(zj, R[sel], x @ H.T)
                 x, P = kf.update(x, P, zj, H, Rj)
@@ -386,7 +333,9 @@ class Tracker:
         return np.concatenate(done) if done else np.empty(0, np.int64)
 
     def _keep(self, mask: np.ndarray) -> None:
-        self.x, self.P, self.last_dets = self.x[mask], self.P[mask], self.last_dets[mask]
+        self.x, self.P, self.last_dets, self.memory = self.x[mask], self.P[mask], self.last_dets[mask], self.memory[mask]
+        if self.modes is not None:
+            self.modes.keep(mask)
         if self.reupdates:
             self.obs_x, self.obs_P, self.obs_z = self.obs_x[mask], self.obs_P[mask], self.obs_z[mask]
         self.counters.keep(mask)

@@ -1,0 +1,119 @@
+"""The depth tracker's settings: one default for every dataset, each value with where it comes from."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+Position = Literal["ground", "camera"]
+ReportBox = Literal["filtered", "detection"]
+
+
+@dataclass(frozen=True)
+class DepthConfig:
+    """Parameters of the depth-aware tracker: one default for every dataset.
+
+    Where each value comes from is said beside it. Published defaults were kept where they exist
+    (ByteTrack's scores and IoU thresholds, UCMCTrack's gate and pixel noise, Hybrid-SORT's tracklet
+    confidence); most of the rest was chosen on MOT17 train with its public FRCNN detections (4
+    sequences), with two lifecycle values (``min_hits``, ``report_after_gap``) set to keep MOT15's ID
+    switches below the original SORT's. The motion modes (the steady and manoeuvring accelerations and
+    how the modes interchange) and the metric veto were chosen on DanceTrack val (the 9 sequences in
+    ``../shared``): non-linear motion and long mutual occlusion. Every value was then checked, unchanged,
+    on the other groups: MOT15 train, MOT17 FRCNN, MOT17 with YOLOX-X detections and calibrated cameras,
+    its val half, KITTI val pedestrians and the synthetic scenes. Nothing in it names a dataset: the
+    frame rate, the geometry and the depth source's noise come from the sequence.
+    """
+
+    use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
+    #: where the metric part lives: ``camera`` (3D from the descriptors' depth, through the frame's camera
+    #: or a nominal one) or ``ground`` (feet through the frame's ground plane; without one, image only)
+    position: Position = "camera"
+    frame_rate: float = 30.0  #: frames per second of the sequence (sets time-based limits and noise)
+    high_score: float = 0.6  #: detections at least this confident associate first (ByteTrack's value)
+    low_score: float = 0.1  #: below this a detection is ignored; between the two it only continues tracks (ByteTrack)
+    birth_score: float = 0.7  #: an unmatched detection starts a track only when this confident (ByteTrack)
+    iou_threshold: float = 0.2  #: confirmed stage, pairs not located in metres: they need this IoU (BoT-SORT)
+    low_score_iou_threshold: float = 0.5  #: low-score stage, same (ByteTrack)
+    tentative_iou_threshold: float = 0.3  #: tentative stage, same (ByteTrack)
+    #: coasting tracks still unmatched then try the confident detections left against the box they were
+    #: last seen with (OC-SORT's recovery), pairs needing this IoU; ``None``: no such stage
+    recovery_iou_threshold: float | None = 0.3
+    #: in that stage, pairs judged in metres need this IoU with the last-seen box while the metric model fits
+    #: (MOT17 FRCNN: 0 over 0.1) ...
+    recovery_metric_min_iou: float = 0.0
+    #: ... and up to this one as the adaptive noise has had to grow (``1 - 1/scale`` of the way): where the
+    #: metric model does not fit (a moving camera nobody compensated, MOT15's KITTI-13 and ETH-Pedcross2)
+    #: a recovery by metres alone misleads
+    recovery_metric_min_iou_untrusted: float = 0.3
+    #: metric gate on squared Mahalanobis distance plus ``log det S`` (UCMCTrack's threshold)
+    metric_gate: float = 10.0
+    metric_weight: float = 0.7  #: share of the metric term in a pair's cost, the rest ``1 - IoU`` (MOT17 FRCNN)
+    #: pairs judged in metres still need this image IoU: MOT17 FRCNN is flat from 0 to 0.3, and 0.2 keeps
+    #: MOT15's uncalibrated moving cameras (no frames for motion compensation) from trusting metres alone
+    metric_min_iou: float = 0.2
+    #: on the ground plane the metric gate may veto only pairs that overlap less than this: a box that covers
+    #: the prediction this well is the track's whatever its foot point says (a dancer's raised leg, a body cut
+    #: by another's); DanceTrack: ID switches 915 -> 695. Measured depth (``camera`` positions) vetoes at any
+    #: overlap: synthetic +0.2, KITTI +0.2 HOTA over vetoing there too
+    metric_veto_max_iou: float = 0.5
+    #: Hybrid-SORT's tracklet confidence: a pair costs this much more per unit of difference between the
+    #: detection's score and the track's score extrapolated from its last two (in units of ``1 - IoU``):
+    #: a person stepping behind another loses score as they go, the one in front keeps it (Hybrid-SORT's 1)
+    score_weight: float = 1.0
+    min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
+    #: a track found again after missing, in a match another track could have had, is reported once
+    #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
+    report_after_gap: int = 2
+    #: a track hidden behind a nearer matched one is still reported at its prediction this long (0: never);
+    #: MOT17 FRCNN +0.3 HOTA, synthetic +1.8, at the cost of MOT15's moving cameras -0.2
+    report_hidden_seconds: float = 0.2
+    max_age_seconds: float = 1.5  #: a confirmed track may go unmatched this long in the open (MOT17 FRCNN)
+    #: the same limit in frames, SORT's ``max_age``: when set it replaces ``max_age_seconds``
+    max_age: int | None = None
+    #: and this long while a nearer matched track covers it, depth order telling who hides whom (MOT17 FRCNN)
+    max_age_occluded_seconds: float = 3.0
+    std_position: float = 1.0 / 20.0  #: image position noise as a fraction of box size (DeepSORT, BoT-SORT)
+    std_velocity: float = 1.0 / 160.0  #: image velocity noise as a fraction of box size (DeepSORT, BoT-SORT)
+    #: metres per second squared: how abruptly a person walking steadily changes speed (DanceTrack, with the
+    #: manoeuvring mode beside it; alone, MOT17 FRCNN chose 1)
+    acceleration_std: float = 0.6
+    #: interacting multiple models (IMM): a second motion mode for a person manoeuvring (turning, dancing,
+    #: breaking into a run), with this acceleration; each track's filter runs in both modes and the detections
+    #: say which it is in (DanceTrack: ID switches 695 -> 572 with the steady mode at 0.5); ``None``: one mode
+    manoeuvre_acceleration_std: float | None = 4.2
+    manoeuvre_onset_rate: float = 0.1  #: per second: how often a steady walker starts manoeuvring (DanceTrack)
+    manoeuvre_end_rate: float = 1.0  #: per second: how soon a manoeuvre ends (DanceTrack)
+    manoeuvre_initial: float = 0.1  #: a new track's probability of manoeuvring (DanceTrack)
+    initial_speed_std: float = 0.3  #: metres per second: a new track's speed uncertainty
+    #: how fast the acceleration noise follows confident matches that fit worse than it predicts (0: fixed);
+    #: it is what lets a car-mounted camera's sequence (MOT15 KITTI-13) keep its metric gate
+    noise_adaptation: float = 0.3
+    max_noise_scale: float = 1e4  #: the adaptive acceleration variance grows at most this many times
+    foot_noise: float = 0.05  #: pixel noise of a box's foot (or centre) point, a fraction of its height (UCMCTrack)
+    depth_noise_relative: float = 0.05  #: measured depth's std as a fraction of depth (the depth source's)
+    depth_noise_absolute: float = 0.10  #: measured depth's std floor, metres
+    #: where in a detection's depth range [z_min, z_max] the person is taken to be (1: far side,
+    #: since what hides part of a person stands in front of them)
+    depth_reference: float = 0.5
+    depth_spread_weight: float = 1.0  #: how much the depth spread inside a box adds to its depth variance
+    report_box: ReportBox = "filtered"  #: report the track's filtered box or the matched detection's
+    #: a track found again after coasting is re-filtered through the gap from a straight-line path
+    #: between its last and new detections (OC-SORT), so coasting does not leave its velocity wrong
+    reupdate_after_gap: bool = True
+
+    def __post_init__(self) -> None:
+        if self.position not in ("ground", "camera"):
+            raise ValueError(f"position must be 'ground' or 'camera', got {self.position!r}")
+        if self.report_box not in ("filtered", "detection"):
+            raise ValueError(f"report_box must be 'filtered' or 'detection', got {self.report_box!r}")
+        if not self.low_score <= self.high_score <= self.birth_score:
+            raise ValueError("scores must satisfy low_score <= high_score <= birth_score")
+        if self.frame_rate <= 0:
+            raise ValueError("frame_rate must be positive")
+        if self.max_age is not None and self.max_age < 1:
+            raise ValueError("max_age must be at least 1 frame")
+        if self.acceleration_std <= 0 or (self.manoeuvre_acceleration_std is not None and self.manoeuvre_acceleration_std <= 0):
+            raise ValueError("accelerations must be positive")
+        if min(self.manoeuvre_onset_rate, self.manoeuvre_end_rate) < 0 or not 0.0 <= self.manoeuvre_initial <= 1.0:
+            raise ValueError("manoeuvre rates must be >= 0 and manoeuvre_initial within [0, 1]")
