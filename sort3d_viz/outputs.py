@@ -3,35 +3,78 @@ target and renamed over it only once complete; a run that fails keeps what it wr
 
 from __future__ import annotations
 
+import glob
+import itertools
 import os
+import re
 from pathlib import Path
 
 #: How a run ended, as the sinks are told when they close.
 OUTCOMES = ("done", "failed", "interrupted")
+
+_STAGED = itertools.count(1)  #: numbers this process's staged files apart
+
+
+def writer_of(target: Path) -> int | None:
+    """The pid of a live process staging a file for ``target`` (``StagedFile``), or None.
+
+    Files left by a run that was killed outright (its pid gone) do not count: they are what it managed to write."""
+    target = Path(target)
+    pattern = re.compile(re.escape(target.stem) + r"\.partial\.(\d+)-\d+" + re.escape(target.suffix) + "$")
+    for path in glob.glob(glob.escape(str(target.with_name(target.stem))) + ".partial.*"):
+        m = pattern.match(Path(path).name)
+        if m and _alive(int(m.group(1))):
+            return int(m.group(1))
+    return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class OutputError(OSError):
     """An output that cannot be written where asked (the message names the path)."""
 
 
-class StagedFile:
-    """A file written at ``<stem>.partial<ext>`` beside ``target``.
+def safe_component(name: str) -> str:
+    """``name`` (read from an input file, e.g. ``seqinfo.ini``'s ``name=``) as one harmless file name inside the
+    output folder: separators, NUL and other odd characters become ``_``, and it never starts with a dot, so
+    ``..``, ``/abs/path`` or ``a/../../b`` cannot reach outside the folder."""
+    cleaned = "".join(c if c.isalnum() or c in "-_+.," else "_" for c in name)
+    cleaned = cleaned.lstrip(".")
+    return cleaned or "_"
 
-    ``finish("done")`` renames it over the target; ``finish("failed")`` or ``finish("interrupted")``
-    renames it to ``<stem>.failed<ext>`` / ``<stem>.interrupted<ext>`` and leaves the target alone.
+
+class StagedFile:
+    """A file written at ``<stem>.partial.<pid>-<n><ext>`` beside ``target``: a name of this process's own,
+    created exclusively (never through a link planted there), so two runs never write into one file.
+
+    A target that a live process is still staging is refused (``OutputError``), whether another run's or
+    this run's own (``-o same.rrd --results same.rrd``). ``finish("done")`` renames the file over the target;
+    ``finish("failed")`` or ``finish("interrupted")`` renames it to ``<stem>.failed<ext>`` /
+    ``<stem>.interrupted<ext>`` and leaves the target alone.
     """
 
     def __init__(self, target: Path) -> None:
         self.target = Path(target)
-        self.temp = self.target.with_name(f"{self.target.stem}.partial{self.target.suffix}")
         self.final: Path | None = None  #: where the file ended up, once finished
         self.replaced = False  #: whether finishing replaced an earlier file at the target
         if self.target.is_dir():
             raise OutputError(f"{self.target}: is a folder, not a file to write")
+        busy = writer_of(self.target)
+        if busy is not None:
+            who = "this run writes it already" if busy == os.getpid() else f"another run (pid {busy}) is writing it"
+            raise OutputError(f"{self.target}: {who}; give each output a name of its own")
+        self.temp = self.target.with_name(f"{self.target.stem}.partial.{os.getpid()}-{next(_STAGED)}{self.target.suffix}")
         try:
             self.target.parent.mkdir(parents=True, exist_ok=True)
-            with open(self.temp, "wb"):
-                pass
+            os.close(os.open(self.temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644))
         except OSError as exc:
             raise OutputError(f"{self.target}: cannot write here ({exc.strerror or exc})") from None
 

@@ -64,8 +64,8 @@ def test_a_run_killed_at_a_random_moment_keeps_the_earlier_outputs_and_whole_row
     run.send_signal(signal.SIGKILL)
     run.communicate(timeout=30)
     assert {name: _digest(tmp_path / name) for name in before} == before
-    partial_rrd, partial_txt = tmp_path / "x.partial.rrd", tmp_path / "x.partial.txt"
-    assert partial_rrd.is_file() and partial_txt.is_file()  # what a SIGKILL leaves: the run's own files, never renamed
+    # what a SIGKILL leaves: the run's own files, named after its process, never renamed
+    (partial_rrd,), (partial_txt,) = tmp_path.glob(f"x.partial.{run.pid}-*.rrd"), tmp_path.glob(f"x.partial.{run.pid}-*.txt")
     frames = _frames_read_back(partial_rrd)
     assert frames == list(range(1, len(frames) + 1))  # every frame up to the last flushed batch
     _whole_rows(partial_txt)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ from ..depth import DepthError
 from ..descriptors import DescriptorConfig
 from ..detectors import DetectorError
 from ..errors import SequenceError
-from ..outputs import OutputError
+from ..outputs import OutputError, safe_component
 from ..interpolation import InterpolationError, check_available, max_gap_frames
 from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, ResultsWriter, run_lanes
 from ..recording import RecordingFile, RecordingOptions
@@ -40,8 +41,8 @@ def run(
     tracker: str = typer.Option(DEFAULT_TRACKER, "--tracker", "-t", help="Tracker, or several comma-separated to compare side by side: " + "; ".join(f"{k} = {v.description}" for k, v in TRACKERS.items()) + "; with the [peers] extra, roboflow's " + ", ".join(PEERS) + " (or bytetrack, ocsort, botsort); and results:PATH, any tracker's results file (MOTChallenge or KITTI rows) or a folder of them, one per sequence, as a lane."),
     detector: str = typer.Option("auto", help="public (the sequence's own detections), nanodet (shipped), or PATH.onnx (a YOLOv8 export); auto picks public when there are detections."),
     depth: str = typer.Option("auto", help="gt, sensor (depth/ images), geometry (ground plane), detections (KITTI 3D), model:PATH.onnx, or none (2D twins); auto picks the best available."),
-    out: Path = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences."),
-    results: Path = typer.Option(None, "--results", help="Also write tracks (MOTChallenge rows, KITTI rows for KITTI); a folder when SOURCE holds several sequences."),
+    out: str = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences or the name ends in /."),
+    results: str = typer.Option(None, "--results", help="Also write tracks (MOTChallenge rows, KITTI rows for KITTI); a folder when SOURCE holds several sequences or the name ends in /."),
     settings: list[str] = typer.Option([], "--set", help="Tracker setting NAME=VALUE, repeatable (e.g. --set max_age=20)."),
     seed: int = typer.Option(0, help="Seed of a synthetic scenario (same seed, same scene)."),
     min_score: float = typer.Option(None, help="Drop detections scoring below this (public detections), or the detector's score threshold."),
@@ -69,6 +70,7 @@ def run(
     labels = lane_labels(names)
     if depth_statistic not in ("robust", "minmax"):
         fail(f"--depth-statistic {depth_statistic!r}: choose robust or minmax")
+    out_path, results_path = _output_path(out), _output_path(results)
     if jobs < 0:
         fail(f"--jobs {jobs}: give 0 (one process per core) or a number of processes")
     if interpolate is not None:
@@ -83,13 +85,18 @@ def run(
     except SequenceError as exc:
         fail(str(exc))
     many = len(sources) > 1
+    if many:
+        rec_stems = [run_name(src, [labels[t] for t in names], detector, depth, settings, seed) for src in sources]
+        clash = output_clash(sources, rec_stems) or (output_clash(sources, [results_stem(src) for src in sources]) if results_path else None)
+        if clash:
+            fail(clash)
     if connect is not None and (problem := viewer_problem(connect)):
         fail(f"--connect {connect!r}: {problem}")
     live_url = connect if connect is not None else (spawn_viewer() if live else None)
     if live and connect is None:
         typer.echo(f"streaming to the viewer at {live_url}", err=True)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url, interpolate=interpolate)
-    request = RunRequest(names, labels, per_tracker, detector, depth, min_score, depth_statistic, settings, seed, out, results,
+    request = RunRequest(names, labels, per_tracker, detector, depth, min_score, depth_statistic, settings, seed, out_path, results_path,
                          many, options, realtime, timings)
     opened = time.perf_counter()
     workers = side_by_side(jobs, sources, streaming=live_url is not None or realtime)
@@ -134,7 +141,7 @@ def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> 
     except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
         fail(str(exc))
     stem = run_name(src, list(trackers), rq.detector, rq.depth, rq.settings, rq.seed)
-    rec_path = (rq.out / f"{stem}.rrd" if rq.many else rq.out) if rq.out is not None else RECORDINGS_DIR / f"{stem}.rrd"
+    rec_path = (rq.out / f"{stem}.rrd" if rq.many or rq.out.is_dir() else rq.out) if rq.out is not None else RECORDINGS_DIR / f"{stem}.rrd"
     spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress)
     if rq.timings:
         typer.echo(spent)
@@ -165,7 +172,40 @@ def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings:
     if depth != "auto":
         parts.append("depth_" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
     parts += [item.replace("=", "") for item in sorted(settings)]
-    return "".join(c if c.isalnum() or c in "-_+.," else "_" for c in "-".join(parts))
+    return safe_component("-".join(parts))
+
+
+def _output_path(given: str | None) -> Path | None:
+    """``-o`` / ``--results`` as typed: a name ending in ``/`` is a folder (made now), whatever the number of sequences."""
+    if given is None:
+        return None
+    if given.endswith(("/", os.sep)):
+        try:
+            Path(given).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            fail(f"{given}: cannot make this folder ({exc.strerror or exc})")
+    return Path(given)
+
+
+def results_stem(src: Any) -> str:
+    """The results file's name for a source (before ``.txt``): its sequence name, made one safe file name."""
+    return safe_component(src.info.name if src.offers.results_format == "mot" else getattr(src, "seq", src.info.name))
+
+
+def output_clash(sources: list[Any], stems: list[str]) -> str | None:
+    """A line naming two sources whose outputs would land on one file (names equal but for case count too:
+    they are one file on a case-insensitive disk), or None."""
+    seen: dict[str, Any] = {}
+    for src, stem in zip(sources, stems):
+        other = seen.setdefault(stem.lower(), src)
+        if other is not src:
+            return (f"{_where(other)} and {_where(src)} would both be written as {stem!r}: "
+                    "track them in separate runs or give them different names (seqinfo.ini's name=)")
+    return None
+
+
+def _where(src: Any) -> str:
+    return str(getattr(src, "folder", None) or getattr(src, "root", None) or src.info.name)
 
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
@@ -173,14 +213,13 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     """One planned source through every lane into one recording (and results files); outputs land only when
     complete. ``progress`` wraps the frames (default: a progress bar). Returns where the time went (``--timings``)."""
     src, names = sp.source, list(trackers)
-    slug = source_slug(src)
     writers: list[ResultsWriter] = []
     try:
         for t in names:
             if results is not None:
-                seq_name = src.info.name if sp.results_format == "mot" else getattr(src, "seq", slug)
+                seq_name = results_stem(src)
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
-                res_path = results / name if (many or len(names) > 1) else results
+                res_path = results / name if (many or len(names) > 1 or results.is_dir()) else results
                 writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera, options.interpolate, max_gap_frames(src.info.fps)))
         if options.interpolate:
             options = dataclasses.replace(options, max_gap=max_gap_frames(src.info.fps))

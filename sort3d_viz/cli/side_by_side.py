@@ -122,7 +122,7 @@ def _show(outcome: Outcome, bar: Any) -> None:
 def _broken(names: list[str]) -> Outcome:
     """One line for a pool that lost a worker: the executor then ends the other workers too."""
     return Outcome("", f"error: a worker process died (killed, or out of memory); not finished: {', '.join(names)}. "
-                       "Recordings cut off are kept as .partial.rrd or .interrupted.rrd beside where they were going\n", 1)
+                       "Recordings cut off are kept as .partial.<pid>-<n>.rrd or .interrupted.rrd beside where they were going\n", 1)
 
 
 def run_side_by_side(sources: list, request: Any, workers: int) -> None:
