@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import os
 import shutil
+import sys
+import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,9 +57,29 @@ class RecordingOptions:
     max_gap: int = 0
 
 
+_WEDGED: list = []  #: recording streams whose writer stopped: Rerun would wait for them forever when they are dropped
+
+
+def _never_wait_for(rec: rr.RecordingStream) -> None:
+    """Keep a stream whose writer is stuck from being dropped (Rerun's drop waits for the writer), and end the
+    process without dropping it: the run has already said what it kept, and it exits 2 as failed runs do."""
+    if not _WEDGED:
+        atexit.register(_exit_now)
+    _WEDGED.append(rec)
+
+
+def _exit_now() -> None:
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(2)
+
+
 #: fewer free bytes than this on the recording's disk count as a full disk
 _DISK_FULL = 256 * 1024
 _FLUSH_STEP_S = 2.0  #: a flush is waited for in steps this long, the disk looked at between them
+#: a flush whose file has not grown for this long has failed (a write error Rerun only logs: ``ulimit -f``, EIO)
+_FLUSH_STALL_S = 10.0
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -159,6 +183,7 @@ class RecordingFile:
         Rerun's writer thread only logs a failed write, and a flush behind one can wait forever, so the
         wait goes in short steps with the disk looked at between them.
         """
+        size, moved = self._written(), time.monotonic()
         while True:
             try:
                 self.rec.flush(timeout_sec=_FLUSH_STEP_S)
@@ -168,11 +193,25 @@ class RecordingFile:
                 elif "timed out" not in str(exc):  # any error but "Flush timed out" (still under way: wait on)
                     self.write_error = str(exc)
                 else:
-                    continue
+                    now, written = time.monotonic(), self._written()
+                    if written != size:
+                        size, moved = written, now
+                    if now - moved < _FLUSH_STALL_S:
+                        continue
+                    self.write_error = (f"nothing could be written for {_FLUSH_STALL_S:.0f} s (a file size limit, a failing "
+                                        "disk, or a viewer that does not take the data)")
+                    _never_wait_for(self.rec)
                 return
             if self._disk_full():
                 self.write_error = "no space left on the disk"
             return
+
+    def _written(self) -> int:
+        """Bytes in the file being written so far (-1: it cannot be looked at)."""
+        try:
+            return self.staged.temp.stat().st_size
+        except OSError:
+            return -1
 
     def _disk_full(self) -> bool:
         try:

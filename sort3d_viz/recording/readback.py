@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -126,6 +127,21 @@ def _signal_name(number: int) -> str:
         return f"signal {number}"
 
 
+@contextlib.contextmanager
+def _no_code_from_the_working_folder() -> Iterator[None]:
+    """Start the fork server (a ``python -c``) without the working folder on its path: a ``signal.py`` there
+    would otherwise be imported in place of the standard library's (``PYTHONSAFEPATH``, Python 3.11+)."""
+    before = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("PYTHONSAFEPATH", None)
+        else:
+            os.environ["PYTHONSAFEPATH"] = before
+
+
 def read_isolated(read: Callable[[Path], T], path: Path) -> T:
     """``read(path)`` (a module-level function) in a child process, its result sent back.
 
@@ -136,8 +152,9 @@ def read_isolated(read: Callable[[Path], T], path: Path) -> T:
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([__name__])
     receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(read, str(path), send), daemon=True)
-    child.start()
+    child = ctx.Process(target=_child, args=(read, str(Path(path).absolute()), send), daemon=True)
+    with _no_code_from_the_working_folder():
+        child.start()
     send.close()
     try:
         answer = receive.recv()

@@ -39,7 +39,12 @@ def read_calibration(path: Path) -> np.ndarray:
                 raise SequenceError(f"{path}:{lineno}: P2 is not numeric") from None
             if len(values) != 12:
                 raise SequenceError(f"{path}:{lineno}: P2 needs 12 numbers, found {len(values)}")
-            return np.array(values).reshape(3, 4)
+            P = np.array(values).reshape(3, 4)
+            fx, fy = P[0, 0], P[1, 1]
+            if not (np.isfinite(P).all() and fx > 0 and fy > 0 and abs(np.linalg.det(P[:, :3])) > 0):
+                raise SequenceError(f"{path}:{lineno}: P2 is not a camera's projection (focal lengths {fx:.3g}, {fy:.3g}; "
+                                    "it needs positive focal lengths and an invertible left 3x3)")
+            return P
     raise SequenceError(f"{path}: no P2 line")
 
 

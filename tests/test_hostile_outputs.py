@@ -1,0 +1,176 @@
+"""Names read from input files never place outputs outside the output folder, and two writers never share a file."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.outputs import OutputError, StagedFile, safe_component
+from sort3d_viz.recording.readback import component_by_frame, entity_paths
+from sort3d_viz.recording import layout as L
+
+runner = CliRunner()
+
+HOSTILE = ["../../../../escaped", "/tmp/sort3d-abs-escape", "a/../../b", "..", ".hidden", "x\\..\\y"]
+
+
+def _sequence(folder: Path, name: str) -> Path:
+    """A tiny MOTChallenge sequence whose ``seqinfo.ini`` says ``name=``."""
+    (folder / "det").mkdir(parents=True)
+    (folder / "seqinfo.ini").write_text(
+        f"[Sequence]\nname={name}\nimDir=img1\nframeRate=10\nseqLength=5\nimWidth=640\nimHeight=480\nimExt=.jpg\n")
+    rows = [f"{f},-1,{100 + 3 * f},{100},40,100,0.9,-1,-1,-1" for f in range(1, 6)]
+    (folder / "det" / "det.txt").write_text("\n".join(rows) + "\n")
+    return folder
+
+
+def _files_under(root: Path) -> set[Path]:
+    return {p for p in root.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("name", HOSTILE)
+def test_a_sequence_name_cannot_write_outside_the_results_folder(tmp_path, name):
+    seq = _sequence(tmp_path / "data" / "seq", name)
+    out = tmp_path / "out"
+    before = _files_under(tmp_path)
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d,depth", "--results", str(out / "res"), "-o", str(out / "r.rrd")])
+    assert r.exit_code == 0, r.output
+    written = _files_under(tmp_path) - before
+    assert written and all(out in p.parents for p in written), written
+    safe = safe_component(name)
+    assert sorted(p.name for p in (out / "res").iterdir()) == sorted([f"{safe}-sort2d.txt", f"{safe}-depth.txt"])
+    assert not list(Path("/tmp").glob("sort3d-abs-escape*"))
+
+
+def test_safe_component_is_one_plain_name():
+    for name in HOSTILE + ["a\0b", "", "MOT17-02-FRCNN"]:
+        safe = safe_component(name)
+        assert safe and "/" not in safe and "\0" not in safe and not safe.startswith(".")
+        assert Path(safe).name == safe and safe not in (".", "..")
+    assert safe_component("MOT17-02-FRCNN") == "MOT17-02-FRCNN"
+
+
+def test_sequences_whose_names_differ_only_in_case_are_refused_in_one_line(tmp_path):
+    _sequence(tmp_path / "data" / "one", "Dance")
+    _sequence(tmp_path / "data" / "two", "dance")
+    r = runner.invoke(app, ["run", str(tmp_path / "data"), "-t", "sort2d", "--results", str(tmp_path / "res"), "-o", str(tmp_path / "rec")])
+    assert r.exit_code != 0
+    assert len(r.output.strip().splitlines()) == 1 and "would both be written as" in r.output
+    assert not (tmp_path / "res").exists()
+
+
+def test_one_command_writing_one_file_twice_is_refused(tmp_path):
+    same = tmp_path / "same.rrd"
+    r = runner.invoke(app, ["run", "-t", "sort2d", "-o", str(same), "--results", str(same), "--no-images", "--no-depth"])
+    assert r.exit_code == 2 and "this run writes it already" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())  # nothing staged is left behind
+
+
+def test_a_staged_file_never_follows_a_link_planted_at_its_name(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    first = StagedFile(tmp_path / "x.rrd")
+    (tmp_path / "x.partial.rrd").symlink_to(victim)  # the name earlier versions staged under
+    first.temp.write_bytes(b"recording")
+    first.finish()
+    assert victim.read_text() == "keep me" and (tmp_path / "x.rrd").read_bytes() == b"recording"
+    with pytest.raises(OutputError):  # a live writer (this process) holds a target
+        held = StagedFile(tmp_path / "y.rrd")
+        StagedFile(tmp_path / "y.rrd")
+    held.finish()
+
+
+def test_a_second_run_on_the_same_outputs_is_refused_and_the_first_completes(tmp_path):
+    """Two real processes aimed at one recording and one results file."""
+    rec, res = tmp_path / "x.rrd", tmp_path / "x.txt"
+    cmd = [sys.executable, "-m", "sort3d_viz.cli", "run", "-t", "sort2d", "-o", str(rec), "--results", str(res), "--no-depth"]
+    first = subprocess.Popen(cmd + ["synthetic:crowd", "--realtime"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob("x.partial.*.rrd")):
+        assert first.poll() is None and time.monotonic() < deadline, "the first run never started writing"
+        time.sleep(0.1)
+    second = subprocess.run(cmd + ["synthetic:crossing"], capture_output=True, text=True, timeout=120)
+    assert second.returncode == 2, second.stdout + second.stderr
+    err = second.stderr.strip().splitlines()
+    assert len(err) == 1 and f"another run (pid {first.pid}) is writing it" in err[0]
+    first.terminate()  # SIGTERM: the first run completes what it tracked as .interrupted
+    first.wait(timeout=60)
+    kept = tmp_path / "x.interrupted.rrd"
+    assert kept.is_file() and max(component_by_frame(kept, L.TRACKS_2D, "Boxes2D:class_ids")) >= 1
+    rows = (tmp_path / "x.interrupted.txt").read_text().splitlines()
+    assert rows and all(len(r.split(",")) == 10 for r in rows) and "\0" not in "".join(rows)
+    assert not rec.exists() and not res.exists()
+    assert os.listdir(tmp_path)  # and nothing of the second run is there
+    assert not [p for p in tmp_path.iterdir() if ".partial." in p.name]
+
+
+def test_reading_a_recording_runs_no_code_from_the_working_folder(tmp_path):
+    rec = tmp_path / "r.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(rec), "--no-images", "--no-depth"]).exit_code == 0
+    work = tmp_path / "work"
+    work.mkdir()
+    marker = tmp_path / "imported"
+    (work / "signal.py").write_text(f"open({str(marker)!r}, 'a').write('x')\nfrom importlib import import_module\n")
+    script = Path(sys.executable).parent / "sort3d-viz"  # as a user runs it (``python -m`` itself puts the folder first)
+    r = subprocess.run([str(script), "events", str(rec), "--kind", "id_switch"],
+                       cwd=work, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "id switch" in r.stdout
+    assert not marker.exists()
+
+
+def test_a_write_error_that_is_not_a_full_disk_ends_the_run_in_one_line(tmp_path):
+    """``ulimit -f``: Rerun's writer fails with EFBIG and only logs it; the run must still end, and keep what it wrote."""
+    import resource
+
+    limit = 1_000_000
+    script = Path(sys.executable).parent / "sort3d-viz"
+    r = subprocess.run([str(script), "run", "synthetic:crowd", "-t", "sort2d", "-o", str(tmp_path / "x.rrd")],
+                       preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)),
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 2, r.stderr[-2000:]
+    ours = [line for line in r.stderr.splitlines() if line.startswith(("error:", "kept"))]
+    assert ours[0].startswith(f"error: {tmp_path / 'x.rrd'}: cannot be written") and "x.failed.rrd" in ours[1]
+    kept = tmp_path / "x.failed.rrd"
+    assert 0 < kept.stat().st_size <= limit and not (tmp_path / "x.rrd").exists()
+    assert entity_paths(kept)  # readable up to where it stopped
+
+
+def test_an_output_name_ending_in_a_slash_is_a_folder_even_for_one_sequence(tmp_path):
+    r = runner.invoke(app, ["run", "-t", "sort2d", "-o", f"{tmp_path / 'rec'}/", "--results", f"{tmp_path / 'res'}/",
+                            "--no-images", "--no-depth"])
+    assert r.exit_code == 0, r.output
+    assert [p.name for p in (tmp_path / "rec").iterdir()] == ["synthetic-crossing-sort2d.rrd"]
+    assert [p.name for p in (tmp_path / "res").iterdir()] == ["synthetic-crossing.txt"]
+
+
+@pytest.mark.parametrize("row", ["5 0 0 0 0 0 0", "5 1e300 0 0 0 1e300 0", "5 1 0 1e9 0 1 0"])
+def test_a_degenerate_image_motion_row_is_refused_naming_its_line(tmp_path, row):
+    from sort3d_viz.errors import SequenceError
+    from sort3d_viz.sources.motchallenge import read_image_motion
+
+    gmc = tmp_path / "gmc.txt"
+    gmc.write_text("4 1 0 2.5 0 1 -1\n" + row + "\n")
+    with pytest.raises(SequenceError, match=r"gmc.txt:2: not a camera's motion"):
+        read_image_motion(gmc, 10)
+    gmc.write_text("4 1 0 2.5 0 1 -1\n")
+    np.testing.assert_allclose(read_image_motion(gmc, 10)[5], [[1, 0, 2.5], [0, 1, -1]])  # a plausible row reads
+
+
+def test_an_all_zero_kitti_projection_is_refused(tmp_path):
+    from sort3d_viz.errors import SequenceError
+    from sort3d_viz.sources.kitti import read_calibration
+
+    calib = tmp_path / "0001.txt"
+    calib.write_text("P2: " + " ".join(["0"] * 12) + "\n")
+    with pytest.raises(SequenceError, match=r"0001.txt:1: P2 is not a camera's projection"):
+        read_calibration(calib)
