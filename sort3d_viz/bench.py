@@ -81,13 +81,16 @@ def _benchmark(source: Source) -> str:
 
 
 def _group(source: Source) -> str:
-    """Sequences are grouped by benchmark and by the folder that holds them (``MOT17 train``, ``MOT17 yolox``)."""
+    """Sequences are grouped by the dataset and split folders that hold them (``MOT17 train``, ``DanceTrack val``),
+    named by the ground truth's layout when the dataset folder does not say it (``MOT17 val`` for ``data/val/SEQ``)."""
     kind = _benchmark(source)
     if kind in ("none", "KITTI"):
         return kind
     if source.info.name.startswith("synthetic-"):
         return "synthetic"
-    return f"{kind} {source.folder.parent.name}"
+    split = source.folder.parent
+    dataset = split.parent.name
+    return f"{dataset if dataset.lower().startswith(('mot', 'dancetrack')) else kind} {split.name}"
 
 
 def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
