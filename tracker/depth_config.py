@@ -23,6 +23,11 @@ class DepthConfig:
     on the other groups: MOT15 train, MOT17 FRCNN, MOT17 with YOLOX-X detections and calibrated cameras,
     its val half, KITTI val pedestrians and the synthetic scenes. Nothing in it names a dataset: the
     frame rate, the geometry and the depth source's noise come from the sequence.
+
+    Measured with these values (HOTA, TrackEval; before the modes, veto and score continuity in brackets):
+    DanceTrack 59.3 (52.9), MOT15 41.6 (42.0), MOT17 FRCNN 50.8 (50.8), MOT17 YOLOX 75.4 (75.7), its val half
+    70.8 (70.5), KITTI val 45.7 (45.6), synthetic 60.1 (59.9). Milder modes (onset 0.05/s) keep MOT15 and
+    YOLOX at 42.2 and 75.7 but give DanceTrack 56.7: no setting tried was better everywhere.
     """
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
