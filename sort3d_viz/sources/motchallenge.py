@@ -176,17 +176,12 @@ def read_image_motion(path: Path, length: int) -> dict[int, np.ndarray]:
             raise SequenceError(f"{path}:{lineno}: frame {index} is outside the sequence (0..{length - 1})")
         A = np.array(values).reshape(2, 3)
         with np.errstate(over="ignore", invalid="ignore"):  # a 1e300 row is refused below, in one line
-            scale = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
-        if not _PLAUSIBLE_AREA_CHANGE[0] <= scale <= _PLAUSIBLE_AREA_CHANGE[1] or np.abs(A[:, 2]).max() > _PLAUSIBLE_SHIFT_PX:
+            scale, shift = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]), float(np.abs(A[:, 2]).max())
+        if not 0.25 <= scale <= 4.0 or shift > 1e4:  # from one frame to the next: area x4 or /4, 10,000 px at most
             raise SequenceError(f"{path}:{lineno}: not a camera's motion between two frames (area scale {scale:.3g}, "
-                                f"shift {np.abs(A[:, 2]).max():.3g} px); each line is a frame number and a 2x3 affine")
+                                f"shift {shift:.3g} px); each line is a frame number and a 2x3 affine")
         out[index + 1] = A
     return out
-
-
-#: what one frame to the next can do to the image: area at most x4 or /4, shifts under 10,000 pixels
-_PLAUSIBLE_AREA_CHANGE = (0.25, 4.0)
-_PLAUSIBLE_SHIFT_PX = 1e4
 
 
 def camera_to_json(cam: PinholeCamera) -> dict:
