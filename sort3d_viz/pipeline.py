@@ -160,6 +160,10 @@ class RunSummary:
         return 1000.0 * self.timings.get(stage, 0.0) / max(self.frames, 1)
 
 
+#: a documented limit: association is quadratic in the boxes of a frame, and more than this is not a scene
+MAX_DETECTIONS_PER_FRAME = 10_000
+
+
 class DetectionError(ValueError):
     """A frame that the detector cannot run on (the message names the frame)."""
 
@@ -243,6 +247,9 @@ class FrontEnd:
                 dets = np.empty((0, 5))  # a gap in the footage: the tracks coast through it
             else:
                 raise DetectionError(f"frame {frame.index}: no image to run the detector on")
+        if len(dets) > MAX_DETECTIONS_PER_FRAME:
+            raise DetectionError(f"frame {frame.index}: {len(dets):,} detections; at most {MAX_DETECTIONS_PER_FRAME:,} a frame "
+                                 "are tracked (MOT20's crowds have under 300)")
         t2 = clock()
         source_depth = self.depth if self.depth is not None else (self.map_depth if frame.depth is not None else _NO_DEPTH)
         estimate = source_depth.estimate(dataclasses.replace(frame, detections=dets), dets)

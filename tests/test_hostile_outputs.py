@@ -1,4 +1,4 @@
-"""Names read from input files never place outputs outside the output folder, and two writers never share a file."""
+"""Hostile input: names from input files stay inside the output folder, two writers never share a file, limits hold."""
 
 from __future__ import annotations
 
@@ -174,3 +174,28 @@ def test_an_all_zero_kitti_projection_is_refused(tmp_path):
     calib.write_text("P2: " + " ".join(["0"] * 12) + "\n")
     with pytest.raises(SequenceError, match=r"0001.txt:1: P2 is not a camera's projection"):
         read_calibration(calib)
+
+
+def test_a_frame_with_more_boxes_than_the_limit_is_refused_naming_it(tmp_path):
+    from sort3d_viz.pipeline import MAX_DETECTIONS_PER_FRAME
+
+    seq = _sequence(tmp_path / "seq", "many")
+    rows = (seq / "det" / "det.txt").read_text()
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 600, size=(MAX_DETECTIONS_PER_FRAME + 1, 2))
+    rows += "".join(f"3,-1,{x:.1f},{y:.1f},20,40,0.9,-1,-1,-1\n" for x, y in xy)
+    (seq / "det" / "det.txt").write_text(rows)
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2
+    assert f"frame 3: {MAX_DETECTIONS_PER_FRAME + 2:,} detections; at most {MAX_DETECTIONS_PER_FRAME:,}" in r.output  # its own row too
+    assert (tmp_path / "r.failed.rrd").is_file()  # the frames before it are kept
+
+
+@pytest.mark.parametrize("key, value", [("seqLength", "1000000000000"), ("imWidth", "1000000"), ("imHeight", "1000000")])
+def test_declared_sizes_beyond_the_limits_are_refused_in_one_line(tmp_path, key, value):
+    seq = _sequence(tmp_path / "seq", "big")
+    ini = seq / "seqinfo.ini"
+    ini.write_text("\n".join(f"{key}={value}" if line.startswith(f"{key}=") else line for line in ini.read_text().splitlines()) + "\n")
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code != 0 and len(r.output.strip().splitlines()) == 1
+    assert "seqinfo.ini: frameRate must be positive, seqLength 1 to 10,000,000" in r.output

@@ -99,8 +99,8 @@ def read_seqinfo(folder: Path) -> SequenceInfo | None:
         )
     except (KeyError, ValueError, configparser.Error) as exc:
         raise SequenceError(f"{ini}: malformed seqinfo ({exc})") from None
-    if not (math.isfinite(info.fps) and info.fps > 0) or info.length < 1 or info.width < 0 or info.height < 0:
-        raise SequenceError(f"{ini}: frameRate must be positive, seqLength at least 1 and the image size not negative")
+    if not (math.isfinite(info.fps) and info.fps > 0) or not 1 <= info.length <= 10**7 or not (0 <= info.width <= 32768 and 0 <= info.height <= 32768):
+        raise SequenceError(f"{ini}: frameRate must be positive, seqLength 1 to 10,000,000 and the image at most 32768 pixels a side")
     cam_file, cam_para = folder / "camera.json", folder / CAM_PARA
     if cam_file.exists():
         info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_json(cam_file))
