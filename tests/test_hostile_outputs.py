@@ -199,3 +199,17 @@ def test_declared_sizes_beyond_the_limits_are_refused_in_one_line(tmp_path, key,
     r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
     assert r.exit_code != 0 and len(r.output.strip().splitlines()) == 1
     assert "seqinfo.ini: frameRate must be positive, seqLength 1 to 10,000,000" in r.output
+
+
+@pytest.mark.parametrize("delay", [0.2, 0.6])
+def test_ctrl_c_while_the_command_is_still_loading_is_one_line(tmp_path, delay):
+    import signal
+
+    script = Path(sys.executable).parent / "sort3d-viz"
+    p = subprocess.Popen([str(script), "run", "-t", "sort2d", "--no-images", "-o", str(tmp_path / "r.rrd")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # a shell's & ignores it
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "Traceback" not in err, err[-1500:]
