@@ -23,13 +23,14 @@ import itertools
 import tomllib
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from tracker import TRACKERS
 
-from .bench import BenchResult, Job, JobResult, Variant, run_bench
+from .bench import BenchResult, Job, JobResult, Variant, job_sequence, run_bench
 from .errors import SequenceError
 from .sources import open_sources
 
@@ -81,13 +82,32 @@ def load_grid(path: Path) -> Grid:
 
 
 def process_map(workers: int) -> Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]]:
-    """Jobs on ``workers`` local processes (in order; 1 runs them here)."""
+    """Jobs on ``workers`` local processes (in order; 1 runs them here).
+
+    A worker that dies (killed, out of memory) breaks the pool: the jobs finished are kept, the lost ones
+    run once more in a fresh pool, and a job lost twice comes back failed, so the table is still made."""
 
     def run(fn, jobs):
         if workers <= 1:
             return map(fn, jobs)
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            return list(pool.map(fn, jobs))
+        done: dict[int, JobResult] = {}
+        todo = list(range(len(jobs)))
+        for _ in range(2):
+            lost = []
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [(i, pool.submit(fn, jobs[i])) for i in todo]
+                for i, future in futures:
+                    try:
+                        done[i] = future.result()
+                    except BrokenProcessPool:
+                        lost.append(i)
+            todo = lost
+            if not todo:
+                break
+        for i in todo:
+            done[i] = JobResult(jobs[i].variant.label, job_sequence(jobs[i]), "", None,
+                                error="its worker process died twice (killed, or out of memory)")
+        return [done[i] for i in range(len(jobs))]
 
     return run
 

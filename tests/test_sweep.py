@@ -135,3 +135,29 @@ def test_a_worker_killed_mid_sweep_has_its_jobs_run_elsewhere_and_the_table_is_c
     result = outcome["result"]
     assert not result.failed
     assert result.scores == clean.scores  # every job ran (the lost ones elsewhere), with the same outcome
+
+
+def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path):
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    seq = _crossing_without_depth_maps(tmp_path)
+    grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 1.5, 2.0, 3.0]\n'))
+    clean = run_sweep(grid, tmp_path / "clean", workers=1)
+    before = {p.pid for p in multiprocessing.active_children()}
+    outcome: dict = {}
+    sweep = threading.Thread(target=lambda: outcome.update(result=run_sweep(grid, tmp_path / "pool", workers=2)))
+    sweep.start()
+    deadline = time.monotonic() + 60
+    while not (workers := [p for p in multiprocessing.active_children() if p.pid not in before]) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # the pool's workers have jobs in hand
+    os.kill(workers[0].pid, signal.SIGKILL)
+    sweep.join(timeout=240)
+    assert not sweep.is_alive()
+    result = outcome["result"]
+    assert not result.failed
+    assert result.scores == clean.scores  # the lost jobs ran again, with the same outcome
