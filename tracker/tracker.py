@@ -7,8 +7,7 @@ Each ``step`` returns a ``StepRecord``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -16,7 +15,7 @@ from . import imm, kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
 from .association import Association, Measurement, Predicted, StageMatch  # noqa: F401  (the loop's inputs and outputs)
-from .record import Death, StepRecord, step_record
+from .record import Death, StageRecord, StepRecord, step_record
 from .view import NO_VIEW, View
 
 #: Columns of a detection descriptor row, as in the seed report.
