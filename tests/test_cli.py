@@ -103,3 +103,42 @@ def test_event_causes_count_frames_in_words():
     from sort3d_viz.events import frames
 
     assert (frames(1), frames(3)) == ("1 frame", "3 frames")
+
+
+def test_version_and_short_help():
+    from sort3d_viz import __version__
+
+    r = runner.invoke(app, ["--version"])
+    assert r.exit_code == 0 and r.output.strip() == f"sort3d-viz {__version__}"
+    for args in (["-h"], ["run", "-h"]):
+        r = runner.invoke(app, args)
+        assert r.exit_code == 0 and r.output.startswith("Usage: ") and "[OPTIONS]" in r.output  # the runner names it "root"
+
+
+def test_a_negative_seed_is_refused_before_the_run_starts(tmp_path):
+    r = runner.invoke(app, ["run", "--seed", "-3", "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2 and "'--seed'" in r.output and "greater than or equal to 0" in r.output
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_unknown_benchmark_is_one_line(tmp_path):
+    r = runner.invoke(app, ["eval", "--benchmark", "MOT18", str(tmp_path), str(tmp_path / "res.txt")])
+    assert r.exit_code == 2 and r.output.strip().splitlines() == ["error: --benchmark 'MOT18': choose auto, MOT15, MOT16, MOT17, MOT20, KITTI"]
+
+
+def test_an_empty_ground_truth_file_is_one_line_naming_it(tmp_path):
+    seq = tmp_path / "seq"
+    assert runner.invoke(app, ["synth", "crossing", str(seq)]).exit_code == 0
+    (seq / "gt" / "gt.txt").write_text("")
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "--no-images", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2 and r.output.strip().splitlines() == [f"error: {seq / 'gt' / 'gt.txt'}: holds no rows (a sequence without ground truth has no gt/gt.txt)"]
+
+
+def test_python_dash_m_runs_the_same_command():
+    import subprocess
+    import sys
+
+    from sort3d_viz import __version__
+
+    r = subprocess.run([sys.executable, "-m", "sort3d_viz", "--version"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == f"sort3d-viz {__version__}"

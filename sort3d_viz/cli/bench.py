@@ -26,7 +26,7 @@ def bench(
     detector: str = typer.Option("auto", help="As for run."),
     ablation: bool = typer.Option(True, help="Also run each depth-aware tracker with --depth none (its 2D twin)."),
     peers: bool = typer.Option(True, help="Also run roboflow's SORT, ByteTrack, OC-SORT and BoT-SORT when the [peers] extra is installed."),
-    seed: int = typer.Option(0, help="Seed of synthetic scenarios."),
+    seed: int = typer.Option(0, min=0, help="Seed of synthetic scenarios."),
 ) -> None:
     """Score trackers on sequences with TrackEval: one table (Markdown, CSV) and a radar chart."""
     from ..bench import radar_chart, run_bench, variants_with_ablation, write_tables

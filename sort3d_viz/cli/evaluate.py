@@ -10,6 +10,9 @@ from ..errors import SequenceError
 from .common import app, fail
 
 
+BENCHMARKS = ("auto", "MOT15", "MOT16", "MOT17", "MOT20", "KITTI")  #: what TrackEval can be told the ground truth is
+
+
 @app.command("eval")
 
 
@@ -28,6 +31,8 @@ def eval_cmd(
     from ..sources.kitti import kitti_sequences
     from ..sources.motchallenge import gt_layout, is_sequence_folder, read_seqinfo
 
+    if benchmark not in BENCHMARKS:
+        fail(f"--benchmark {benchmark!r}: choose {', '.join(BENCHMARKS)}")
     if not gt.exists():
         fail(f"{gt}: no such ground-truth folder")
     kitti = (gt / "label_02").is_dir()

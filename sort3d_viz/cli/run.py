@@ -44,7 +44,7 @@ def run(
     out: str = typer.Option(None, "--out", "-o", help="Recording to write (default recordings/<source>-<tracker>.rrd); a folder when SOURCE holds several sequences or the name ends in /."),
     results: str = typer.Option(None, "--results", help="Also write tracks (MOTChallenge rows, KITTI rows for KITTI); a folder when SOURCE holds several sequences or the name ends in /."),
     settings: list[str] = typer.Option([], "--set", help="Tracker setting NAME=VALUE, repeatable (e.g. --set max_age=20)."),
-    seed: int = typer.Option(0, help="Seed of a synthetic scenario (same seed, same scene)."),
+    seed: int = typer.Option(0, min=0, help="Seed of a synthetic scenario (same seed, same scene)."),
     min_score: float = typer.Option(None, help="Drop detections scoring below this (public detections), or the detector's score threshold."),
     depth_statistic: str = typer.Option("robust", help="Depth range inside a box from a depth map: robust (central-region percentiles) or minmax (the seed's)."),
     no_images: bool = typer.Option(False, "--no-images", help="Leave video frames out of the recording."),

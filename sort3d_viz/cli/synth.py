@@ -18,7 +18,7 @@ from .common import app, fail
 def synth(
     name: str = typer.Argument(..., help="Scenario: " + ", ".join(SCENARIOS) + "."),
     outdir: Path = typer.Argument(..., help="Folder to write the MOTChallenge sequence into."),
-    seed: int = typer.Option(0, help="Scene seed."),
+    seed: int = typer.Option(0, min=0, help="Scene seed."),
 ) -> None:
     """Write a synthetic scenario as a MOTChallenge sequence (seqinfo.ini, img1/, depth/, det/, gt/)."""
     if name not in SCENARIOS:

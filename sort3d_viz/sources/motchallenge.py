@@ -178,8 +178,7 @@ def read_image_motion(path: Path, length: int) -> dict[int, np.ndarray]:
         with np.errstate(over="ignore", invalid="ignore"):  # a 1e300 row is refused below, in one line
             scale, shift = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]), float(np.abs(A[:, 2]).max())
         if not 0.25 <= scale <= 4.0 or shift > 1e4:  # from one frame to the next: area x4 or /4, 10,000 px at most
-            raise SequenceError(f"{path}:{lineno}: not a camera's motion between two frames (area scale {scale:.3g}, "
-                                f"shift {shift:.3g} px); each line is a frame number and a 2x3 affine")
+            raise SequenceError(f"{path}:{lineno}: not a camera's motion between two frames (area scale {scale:.3g}, shift {shift:.3g} px)")
         out[index + 1] = A
     return out
 
@@ -322,7 +321,9 @@ class MOTSequence:
         self.info = info
         self._dets = FrameRows(dets[dets[:, 6] >= min_score])
         gt_file = self.folder / "gt" / "gt.txt"
-        self._gt = read_rows(gt_file, 6) if gt_file.exists() else None
+        self._gt = read_rows(gt_file, 7) if gt_file.exists() else None  # frame, id, box and the "consider" flag
+        if self._gt is not None and not len(self._gt):  # (an empty one used to fail on its first frame)
+            raise SequenceError(f"{gt_file}: holds no rows (a sequence without ground truth has no gt/gt.txt)")
         self._gt_of = FrameRows(self._gt) if self._gt is not None else None
         gmc = self.folder / GMC_FILE
         self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
