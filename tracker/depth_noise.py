@@ -52,7 +52,7 @@ class MotionNoise:
         onset, end = -math.expm1(-c.manoeuvre_onset_rate * dt), -math.expm1(-c.manoeuvre_end_rate * dt)
         return NoiseModes.two(("steady", "manoeuvring"), ratio, onset, end, c.manoeuvre_initial)
 
-    def _set_acceleration(self, Q: np.ndarray, n: int) -> None:
+    def _set_acceleration(self, Q: np.ndarray) -> None:
         """Write the metric white-noise acceleration blocks into ``Q`` (N, d, d)."""
         block = acceleration_block(self.acc_var * self.scale)
         for a in range(self.metric_dim):
@@ -66,13 +66,13 @@ class MotionNoise:
         Q = diagonal(image_std(w, h, c.std_position) + [np.zeros_like(h)] * k
                      + image_std(w, h, c.std_velocity) + [np.zeros_like(h)] * k)
         if k:
-            self._set_acceleration(Q, len(x))
+            self._set_acceleration(Q)
         return Q
 
     def modal(self, x: np.ndarray) -> np.ndarray:
         """The part of ``process`` the motion modes scale: the metric acceleration alone."""
         Q = np.zeros((len(x), self.dim_x, self.dim_x))
-        self._set_acceleration(Q, len(x))
+        self._set_acceleration(Q)
         return Q
 
     def adapt(self, nis: np.ndarray) -> None:

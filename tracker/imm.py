@@ -3,8 +3,8 @@
 The modes share the state layout and differ in their process noise (a steady walker and a manoeuvring
 dancer, say). Every frame the modes' estimates are mixed by how likely each is to have turned into the
 other, each mode is predicted with its own noise, and a match weighs the modes by how well each
-predicted the detection (Blom and Bar-Shalom's IMM). The combined estimate, a moment-matched Gaussian
-over the modes, is what association and the debugger see. Shapes: ``x (N, r, n)``, ``P (N, r, n, n)``,
+predicted the detection (Blom and Bar-Shalom's IMM). Association sees each track's most likely mode's
+prediction; after a match the track's estimate is the modes' moment-matched combination. Shapes: ``x (N, r, n)``, ``P (N, r, n, n)``,
 mode probabilities ``mu (N, r)``.
 """
 
