@@ -2,9 +2,9 @@
 
 Published "offline" numbers (ByteTrack's, UCMCTrack's, StrongSORT's) fill each track's short gaps after
 the run: ``linear`` draws the box on the straight line between the frames either side of a gap (ByteTrack's
-and UCMCTrack's interpolation); ``gaussian`` then smooths every track's box coordinates over time with a
-Gaussian (scipy's) of the length scale StrongSORT's GSI gives its Gaussian-process regression, which
-shrinks as the track grows: the same idea as GSI, not its regression.
+and UCMCTrack's interpolation); ``gaussian`` then regresses every track's box coordinates on time as
+StrongSORT's GSI does (scikit-learn's Gaussian process, a fixed RBF kernel whose length scale shrinks as
+the track grows).
 Rows are MOTChallenge's ``frame, id, x, y, w, h, score, ...``; filled rows are returned marked as such.
 """
 
@@ -20,6 +20,7 @@ INTERPOLATIONS: tuple[str, ...] = ("linear", "gaussian")
 MAX_GAP_SECONDS = 1.0
 #: StrongSORT's GSI ``tau``: the smoothing length scale is ``tau * log(tau^3 / n)`` frames, within [1/tau, tau^2]
 GSI_TAU = 10.0
+_NEEDS_SKLEARN = "--interpolate gaussian needs scikit-learn: pip install 'sort3d-viz[offline]'"
 
 
 def max_gap_frames(fps: float, seconds: float = MAX_GAP_SECONDS) -> int:
@@ -76,7 +77,7 @@ def check_available(kind: str) -> None:
         try:
             import sklearn  # noqa: F401
         except ImportError:
-            raise InterpolationError("--interpolate gaussian needs scikit-learn: pip install 'sort3d-viz[offline]'") from None
+            raise InterpolationError(_NEEDS_SKLEARN) from None
 
 
 def _smoothed(track: np.ndarray) -> np.ndarray:
@@ -85,7 +86,7 @@ def _smoothed(track: np.ndarray) -> np.ndarray:
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise InterpolationError("--interpolate gaussian needs scikit-learn: pip install 'sort3d-viz[offline]'") from exc
+        raise InterpolationError(_NEEDS_SKLEARN) from exc
     n = len(track)
     scale = float(np.clip(GSI_TAU * np.log(GSI_TAU**3 / n), 1.0 / GSI_TAU, GSI_TAU**2))
     out = track.copy()
