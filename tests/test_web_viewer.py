@@ -23,6 +23,12 @@ def _text(png) -> str:
     return subprocess.run(["tesseract", str(png), "stdout"], capture_output=True, text=True).stdout
 
 
+def _shows_first_frame(text: str) -> bool:
+    """The OCR'd page shows the cost-matrix and camera views, and the table is frame 1's (OCR case varies)."""
+    low = text.lower()
+    return "cost matrix" in low and "camera" in low and re.search(r"Frame 1\b", text) is not None
+
+
 def _serve(recording):
     proc = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "view", str(recording), "--web"], stdout=subprocess.PIPE, text=True)
     link = proc.stdout.readline().strip()
@@ -56,10 +62,10 @@ def test_the_printed_link_opens_the_recording_on_the_frame_timeline_at_its_first
                 break
             time.sleep(3)
             text = _text(browser.screenshot(tmp_path / f"web{k}.png"))
-            if "Cost matrix" in text and "Frame" in text:
+            if _shows_first_frame(text):
                 break
-        assert "Cost matrix" in text and "Camera" in text, text  # the recording's own views, not the welcome page
-        assert re.search(r"Frame 1\b", text), text  # the cost table of the first frame: the cursor is at frame 1
+        # the recording's own views (not the welcome page), with the cost table of frame 1: the cursor is at frame 1
+        assert _shows_first_frame(text), text
     finally:
         for p in (first, second):
             p.terminate()
