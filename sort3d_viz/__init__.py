@@ -9,3 +9,14 @@ __version__ = "0.1.0"
 # benchmarks/long_run.py). Returned at once, resident memory stays flat. Set before Rerun loads;
 # a value the user set wins.
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
+
+__all__ = ["OnlineTracker", "__version__"]
+
+
+def __getattr__(name: str):
+    """``from sort3d_viz import OnlineTracker``, loaded on first use (the CLI's start does not pay for it)."""
+    if name == "OnlineTracker":
+        from .online import OnlineTracker
+
+        return OnlineTracker
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -232,13 +232,16 @@ class FrontEnd:
 
     def sense(self) -> Sensed | None:
         """Read, detect, depth and descriptors of the next frame (None after the last): the part that can run ahead."""
-        clock, timings = time.perf_counter, self.timings
-        t0 = clock()
+        t0 = time.perf_counter()
         frame = next(self.frames, None)
-        t1 = clock()
-        timings["read"] += t1 - t0
-        if frame is None:
-            return None
+        t1 = time.perf_counter()
+        self.timings["read"] += t1 - t0
+        return None if frame is None else self.sense_frame(frame, t1)
+
+    def sense_frame(self, frame: Frame, started: float | None = None) -> Sensed:
+        """Detect, depth and descriptors of one frame already read (``OnlineTracker`` hands its frames in here)."""
+        clock, timings = time.perf_counter, self.timings
+        t1 = clock() if started is None else started
         dets = frame.detections
         if self.detector is not None:
             if frame.image is not None:
