@@ -10,12 +10,10 @@ TrackEval's own combination over its sequences, as peers report it.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import dataclasses
 import math
-import tempfile
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,11 +22,12 @@ import numpy as np
 
 from tracker import TRACKERS
 
-from .evaluation import evaluate, evaluate_kitti
+from .evaluation import benchmark_kind, score_sequences
 from .sources.frames import Source
 from .sources.kitti import KittiSequence
-from .sources.motchallenge import MOTSequence, gt_layout, write_sequence
-from .pipeline import ResultsWriter, RunSummary, run_tracker
+from .sources.motchallenge import MOTSequence, write_sequence
+from .pipeline import RunSummary, run_tracker
+from .results_writer import ResultsWriter
 from .runner import plan
 from .sources.synthetic import SyntheticSource
 
@@ -71,19 +70,10 @@ class BenchResult:
     failed: dict[str, dict[str, str]] = field(default_factory=dict)
 
 
-def _benchmark(source: Source) -> str:
-    """How TrackEval must read a source's ground truth: MOT15 (10 columns), MOT17 (9), KITTI; ``none`` without."""
-    if isinstance(source, KittiSequence):
-        return "KITTI"
-    if isinstance(source, MOTSequence):
-        return gt_layout(source.folder / "gt" / "gt.txt") or "none"
-    return "none"
-
-
-def _group(source: Source) -> str:
+def group_of(source: Source) -> str:
     """Sequences are grouped by the dataset and split folders that hold them (``MOT17 train``, ``DanceTrack val``),
     named by the ground truth's layout when the dataset folder does not say it (``MOT17 val`` for ``data/val/SEQ``)."""
-    kind = _benchmark(source)
+    kind = benchmark_kind(source)
     if kind in ("none", "KITTI"):
         return kind
     if source.info.name.startswith("synthetic-"):
@@ -195,8 +185,8 @@ def run_bench(
         src = open_job_source(job)
         seq = job_sequence(job)
         folders[seq] = Path(job.path)
-        result.groups[seq] = group = _group(src)
-        kinds[group] = _benchmark(src)
+        result.groups[seq] = group = group_of(src)
+        kinds[group] = benchmark_kind(src)
         if group != "none":
             lengths.setdefault(group, {})[seq] = src.info.length
     for job, done in zip(jobs, map_jobs(run_job, jobs)):
@@ -219,37 +209,13 @@ def run_bench(
         batches = [(lens, complete, True)] if complete else []
         batches += [({s: lens[s] for s in f}, {v: f}, False) for v, f in per_variant.items() if v not in complete]
         for seq_lens, variants_files, whole in batches:
-            for v, per_seq in _score(kinds[group], folders, seq_lens, variants_files).items():
+            for v, per_seq in score_sequences(kinds[group], folders, seq_lens, variants_files).items():
                 for s, m in per_seq.items():
                     if s != "COMBINED_SEQ":
                         result.scores.setdefault(v, {})[s] = m
                     elif whole:
                         result.combined.setdefault(group, {})[v] = m
     return result
-
-
-def _score(kind: str, folders: dict[str, Path], lens: dict[str, int], per_variant: dict[str, dict[str, Path]]) -> dict:
-    """TrackEval's scores of some variants' results files on some sequences of one benchmark."""
-    if kind == "KITTI":
-        roots = {folders[s] for s in lens}
-        if len(roots) != 1:
-            raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
-        return evaluate_kitti(roots.pop(), lens, per_variant)
-    with _one_root({s: folders[s] for s in lens}) as root:
-        return evaluate(root, lens, per_variant, benchmark=kind)
-
-
-@contextlib.contextmanager
-def _one_root(folders: dict[str, Path]) -> Iterator[Path]:
-    """A folder holding every sequence of a group by name (TrackEval reads one ground-truth root)."""
-    parents = {f.parent for f in folders.values()}
-    if len(parents) == 1 and all(f.name == s for s, f in folders.items()):
-        yield parents.pop()
-        return
-    with tempfile.TemporaryDirectory(prefix="sort3d-gt-") as tmp:
-        for seq, folder in folders.items():
-            (Path(tmp) / seq).symlink_to(folder.resolve(), target_is_directory=True)
-        yield Path(tmp)
 
 
 def combined(result: BenchResult, variant: str, group: str) -> dict[str, float]:

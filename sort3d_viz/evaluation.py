@@ -1,7 +1,7 @@
 """HOTA / CLEAR / Identity scores computed by TrackEval itself on MOTChallenge-layout files.
 
 TrackEval is the standard; we drive its MotChallenge2DBox dataset rather than re-implementing
-it, so the numbers are the official ones. It is an optional dependency (``pip install trackeval``).
+it, so the numbers are the official ones.
 """
 
 from __future__ import annotations
@@ -10,11 +10,12 @@ import contextlib
 import io
 import shutil
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 
+from .sources.frames import Source
 from .sources.results import ResultsError, read_results
 
 #: Scores reported per sequence (TrackEval's names; HOTA-family values are percentages here).
@@ -33,7 +34,7 @@ def _trackeval():
                 setattr(np, alias, value)
         import trackeval
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise EvaluationError("evaluation needs TrackEval: pip install 'sort3d-viz[test]' (or pip install trackeval)") from exc
+        raise EvaluationError("evaluation needs TrackEval, a dependency of sort3d-viz: pip install -e . (or pip install trackeval)") from exc
     return trackeval
 
 
@@ -189,3 +190,37 @@ def seq_length(folder: Path) -> int:
     return info.length
 
 
+def benchmark_kind(source: Source) -> str:
+    """How TrackEval must read a source's ground truth: MOT15 (10 columns), MOT17 (9), KITTI; ``none`` without."""
+    from .sources.kitti import KittiSequence
+    from .sources.motchallenge import MOTSequence, gt_layout
+
+    if isinstance(source, KittiSequence):
+        return "KITTI"
+    if isinstance(source, MOTSequence):
+        return gt_layout(source.folder / "gt" / "gt.txt") or "none"
+    return "none"
+
+
+def score_sequences(kind: str, folders: dict[str, Path], lens: dict[str, int], per_variant: dict[str, dict[str, Path]]) -> dict:
+    """TrackEval's scores of some variants' results files on some sequences of one benchmark."""
+    if kind == "KITTI":
+        roots = {folders[s] for s in lens}
+        if len(roots) != 1:
+            raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
+        return evaluate_kitti(roots.pop(), lens, per_variant)
+    with _one_root({s: folders[s] for s in lens}) as root:
+        return evaluate(root, lens, per_variant, benchmark=kind)
+
+
+@contextlib.contextmanager
+def _one_root(folders: dict[str, Path]) -> Iterator[Path]:
+    """A folder holding every sequence of a group by name (TrackEval reads one ground-truth root)."""
+    parents = {f.parent for f in folders.values()}
+    if len(parents) == 1 and all(f.name == s for s, f in folders.items()):
+        yield parents.pop()
+        return
+    with tempfile.TemporaryDirectory(prefix="sort3d-gt-") as tmp:
+        for seq, folder in folders.items():
+            (Path(tmp) / seq).symlink_to(folder.resolve(), target_is_directory=True)
+        yield Path(tmp)

@@ -19,7 +19,8 @@ from tracker import DEFAULT_TRACKER, StepRecord
 
 from .camera import PinholeCamera
 from .events import EventDetector
-from .pipeline import FrontEnd, Lane, ResultsWriter, Sink
+from .pipeline import FrontEnd, Lane, Sink
+from .results_writer import ResultsWriter
 from .recording import RecordingFile, RecordingOptions
 from .runner import SourcePlan, lane_tracker, plan_source
 from .sources.frames import Frame, Offers, SequenceInfo

@@ -41,3 +41,29 @@ def test_summary_events_and_eval_agree_on_the_synthetic_scenes(scene, tmp_path):
     for tracker in ("sort2d", "depth"):
         summary, listed, trackeval = _three_counts(seq, tracker, tmp_path)
         assert summary == listed == trackeval, (tracker, summary, listed, trackeval)
+
+
+def test_the_run_summary_scores_are_trackevals(tmp_path):
+    """The table's HOTA / MOTA / IDF1 are TrackEval's on the run's own rows: the same as ``eval`` on the scene written out."""
+    seq = tmp_path / "crossing"
+    write_sequence(SyntheticSource("crossing"), seq)
+    res = tmp_path / "res.txt"
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(tmp_path / "x.rrd"), "--results", str(res), "--json"])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(next(line for line in r.output.splitlines() if line.startswith("{")))
+    lane = summary["lanes"][0]
+    scored = json.loads(runner.invoke(app, ["eval", str(seq), str(res), "--json"]).output)["res"][seq.name]
+    for m in ("HOTA", "MOTA", "IDF1"):
+        assert lane["scores"][m] == pytest.approx(scored[m], abs=1e-9), m
+    assert lane["scores"]["IDSW"] == lane["id_switches"] and summary["completed"] is True
+    assert 0 < lane["boxes"] <= lane["detections"] and lane["results"] == str(res)
+    table = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(tmp_path / "y.rrd")])
+    row = re.search(r"^\| depth \| \d+ \| \d+ \| \d+ \| – \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|$", table.output, re.M)
+    assert row is not None, table.output
+    assert float(row.group(1)) == pytest.approx(scored["HOTA"], abs=0.006)
+
+
+def test_a_run_that_reports_nothing_says_so(tmp_path):
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--set", "birth_score=1.5", "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    assert r.exit_code == 0, r.output
+    assert re.search(r"warning: depth reported no tracks from [\d,]+ detections", r.output), r.output

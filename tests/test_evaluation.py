@@ -8,7 +8,8 @@ pytest.importorskip("trackeval", reason="evaluation tests need TrackEval (pip in
 from sort3d_viz.clear_mot import IdentityMatcher  # noqa: E402
 from sort3d_viz.evaluation import evaluate, seq_length  # noqa: E402
 from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence  # noqa: E402
-from sort3d_viz.pipeline import ResultsWriter, run_tracker  # noqa: E402
+from sort3d_viz.pipeline import run_tracker
+from sort3d_viz.results_writer import ResultsWriter  # noqa: E402
 from sort3d_viz.sources.synthetic import SyntheticSource  # noqa: E402
 from tracker import make_tracker  # noqa: E402
 

@@ -9,7 +9,8 @@ from typer.testing import CliRunner
 from sort3d_viz.cli import app
 from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.peers import PEERS, PeerTracker, available
-from sort3d_viz.pipeline import ResultsWriter, run_tracker
+from sort3d_viz.pipeline import run_tracker
+from sort3d_viz.results_writer import ResultsWriter
 from sort3d_viz.runner import plan
 from sort3d_viz.sources.synthetic import SyntheticSource
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import json
 import os
 import time
 from collections.abc import Callable
@@ -21,12 +22,15 @@ from ..detectors import DetectorError
 from ..errors import SequenceError
 from ..outputs import OutputError, safe_component
 from ..interpolation import InterpolationError, check_available, max_gap_frames
-from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, ResultsWriter, run_lanes
+from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, run_lanes
+from ..results_writer import ResultsWriter
 from ..recording import RecordingFile, RecordingOptions
 from ..peers import PEERS, PeerError, peer_name
 from ..replay import is_results_lane, lane_label
 from ..viewer import spawn_viewer, viewer_problem
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
+from ..run_report import avoided, run_scores, summary_json, summary_table, tracking_warnings
+from ..run_scores import RunScoring
 from ..sources import DEFAULT_SOURCE, open_sources, source_slug
 from ..sources.synthetic import SCENARIOS
 from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, stop_on_signal, app, fail
@@ -55,6 +59,7 @@ def run(
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
     timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
     interpolate: str = typer.Option(None, "--interpolate", metavar="linear|gaussian", help="Offline, after the run: fill each track's gaps of up to 1 s in the results and the recording (linear; gaussian also smooths, as StrongSORT's GSI), for comparing with published offline numbers. Filled boxes are drawn apart from the tracked ones."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (one object per sequence, a line each) on stdout; the rest goes to stderr."),
     jobs: int = typer.Option(0, "--jobs", "-j", help="Processes that track a folder's sequences side by side: 0 one per core (at most one per sequence), 1 one after another in this process. The outputs are the same either way."),
 ) -> None:
     """Track SOURCE and write a Rerun recording of every association decision.
@@ -97,7 +102,7 @@ def run(
         typer.echo(f"streaming to the viewer at {live_url}", err=True)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url, interpolate=interpolate)
     request = RunRequest(names, labels, per_tracker, detector, depth, min_score, depth_statistic, settings, seed, out_path, results_path,
-                         many, options, realtime, timings)
+                         many, options, realtime, timings, as_json)
     opened = time.perf_counter()
     workers = side_by_side(jobs, sources, streaming=live_url is not None or realtime)
     if workers > 1:
@@ -130,6 +135,7 @@ class RunRequest:
     options: RecordingOptions
     realtime: bool
     timings: bool
+    as_json: bool = False
 
 
 def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> None:
@@ -142,7 +148,7 @@ def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> 
         fail(str(exc))
     stem = run_name(src, list(trackers), rq.detector, rq.depth, rq.settings, rq.seed)
     rec_path = (rq.out / f"{stem}.rrd" if rq.many or rq.out.is_dir() else rq.out) if rq.out is not None else RECORDINGS_DIR / f"{stem}.rrd"
-    spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress)
+    spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress, rq.as_json)
     if rq.timings:
         typer.echo(spent)
 
@@ -209,32 +215,55 @@ def _where(src: Any) -> str:
 
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
-             realtime: bool = False, progress: Callable | None = None) -> str:
+             realtime: bool = False, progress: Callable | None = None, as_json: bool = False) -> str:
     """One planned source through every lane into one recording (and results files); outputs land only when
     complete. ``progress`` wraps the frames (default: a progress bar). Returns where the time went (``--timings``)."""
     src, names = sp.source, list(trackers)
-    writers: list[ResultsWriter] = []
+    writers: dict[str, ResultsWriter] = {}  # the user's results files (--results)
+    scoring = RunScoring.for_source(src)  # ground truth to score against: each lane's rows go to a file TrackEval reads
+    scored: dict[str, ResultsWriter] = {}  # ... a file of the scoring's own where the user asked for none
+    gap = max_gap_frames(src.info.fps)
     try:
         for t in names:
             if results is not None:
                 seq_name = results_stem(src)
                 name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
                 res_path = results / name if (many or len(names) > 1 or results.is_dir()) else results
-                writers.append(ResultsWriter(res_path, sp.results_format, src.info.camera, options.interpolate, max_gap_frames(src.info.fps)))
+                writers[t] = ResultsWriter(res_path, sp.results_format, src.info.camera, options.interpolate, gap)
+            elif scoring is not None:
+                scoring.results_path(t).parent.mkdir(parents=True, exist_ok=True)
+                scored[t] = ResultsWriter(scoring.results_path(t), sp.results_format, src.info.camera, options.interpolate, gap)
         if options.interpolate:
-            options = dataclasses.replace(options, max_gap=max_gap_frames(src.info.fps))
+            options = dataclasses.replace(options, max_gap=gap)
         recording = RecordingFile(rec_path, src.info, names, options, depth_maps=sp.shows_depth_maps)
     except OutputError as exc:
-        for w in writers:
+        for w in [*writers.values(), *scored.values()]:
             w.close("failed")
             w.staged.final.unlink(missing_ok=True)  # type: ignore[union-attr]  # nothing was written
+        if scoring is not None:
+            scoring.cleanup()
         fail(str(exc))
+    try:
+        return _track_and_report(sp, trackers, rec_path, recording, writers, scored, scoring, options, realtime, progress, as_json)
+    finally:
+        if scoring is not None:
+            scoring.cleanup()
+
+
+def _track_and_report(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, recording: RecordingFile, writers: dict[str, ResultsWriter],
+                      scored: dict[str, ResultsWriter], scoring: RunScoring | None, options: RecordingOptions, realtime: bool,
+                      progress: Callable | None, as_json: bool) -> str:
+    """The run itself, then its table (with TrackEval's scores when there is ground truth) and where its files are."""
+    src, names = sp.source, list(trackers)
     recording.hold()
     lanes, sinks_of = [], {}
     for k, t in enumerate(names):
         sink = recording.sink(t)
         sinks_of[t] = sink
-        lanes.append(Lane(trackers[t], [sink] + ([writers[k]] if writers else []), name=t))
+        extra = [w for w in (writers.get(t), scored.get(t)) if w is not None]
+        if k == 0 and scoring is not None and scoring.truth is not None:
+            extra.append(scoring.truth)  # a synthetic scene's ground truth, gathered once
+        lanes.append(Lane(trackers[t], [sink, *extra], name=t))
     label = "+".join(names)
     stopping = stop_on_signal() if src.offers.live else contextlib.nullcontext(None)
     try:
@@ -246,26 +275,40 @@ def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: 
     except (SequenceError, DetectorError, DepthError, DetectionError, ValueError, OutputError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)
-        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers.values()])
         typer.echo(f"kept what was tracked before the error in {kept}; {rec_path} is untouched", err=True)
         raise typer.Exit(2)
     except KeyboardInterrupt:
         recording.release("interrupted")
-        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers])
+        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers.values()])
         typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
         raise typer.Exit(130)
-    table = _summary(src.info.name, sp, summaries, sinks_of, recording)
+    scores, score_note = run_scores(scoring, {t: w.path for t, w in {**scored, **writers}.items()})
+    table = summary_table(sp, summaries, scores)
+    if len(summaries) > 1:  # the comparison's table and the switches one lane avoided go into the recording too
+        for t, marks in avoided(summaries).items():
+            sinks_of[t].mark_avoided(marks)
+        recording.log_summary(table)
     recording.release()
     t_end = time.perf_counter()
     if recording.write_error is not None:  # the last frames could not be written (a full disk)
         typer.echo(f"error: {rec_path}: cannot be written ({recording.write_error})", err=True)
         typer.echo(f"kept what was written in {recording.final_path}; {rec_path} is untouched", err=True)
         raise typer.Exit(2)
-    typer.echo(table)
     again = " (replaced the earlier one)" if recording.staged.replaced else ""
-    typer.echo(f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}")
-    for w in writers:
-        typer.echo(f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else ""))
+    lines = [f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}"]
+    lines += [f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else "") for w in writers.values()]
+    notes = ([score_note] if score_note else []) + tracking_warnings(summaries)
+    if as_json:  # the summary alone on stdout, one object per source; what a person reads goes to stderr
+        typer.echo(json.dumps(summary_json(sp, summaries, scores, rec_path, {t: w.path for t, w in writers.items()})))
+        for line in notes + lines:
+            typer.echo(line, err=True)
+    else:
+        typer.echo(table)
+        for line in notes:
+            typer.echo(line, err=True)
+        for line in lines:
+            typer.echo(line)
     return _timings(summaries, t_done - t_run, t_end - t_done)
 
 
@@ -292,26 +335,3 @@ def _timings(summaries: list, pipeline_s: float, finish_s: float) -> str:
         split = f"{ms({**per, **lane})} | other {1000 * rest / frames:.2f}"
     return (f"timings, ms per frame over {frames} frames: {split}; "
             f"{frames / pipeline_s:.0f} frames/s; finishing the files {finish_s:.1f} s")
-
-
-def _summary(name: str, sp: SourcePlan, summaries: list, sinks_of: dict, recording: RecordingFile) -> str:
-    """The end-of-run table, from each lane's analysis; with several trackers it is also stored in the recording."""
-    from ..events import avoided_switches
-
-    evs = {s.tracker: s.analysis.events for s in summaries}
-    avoided = avoided_switches(evs) if len(summaries) > 1 else {}
-    lines = [f"{name} ({sp.detector_name} detections, {sp.depth.name} depth): {summaries[0].frames} frames", ""]
-    has_truth = summaries[0].id_switches is not None
-    head = "| tracker | tracks |" + (" ID switches | fragmentations | switches the others avoided |" if has_truth else "")
-    lines += [head, "|---|---|" + ("---|---|---|" if has_truth else "")]
-    for s in summaries:
-        row = f"| {s.tracker} | {s.tracks} |"
-        if has_truth:
-            row += f" {s.analysis.id_switches} | {s.analysis.fragmentations} | {len(avoided.get(s.tracker, [])) if len(summaries) > 1 else '–'} |"
-        lines.append(row)
-    table = "\n".join(lines)
-    if len(summaries) > 1:
-        for t, marks in avoided.items():
-            sinks_of[t].mark_avoided(marks)
-        recording.log_summary(table)
-    return table
