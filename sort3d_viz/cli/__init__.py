@@ -3,7 +3,7 @@
 ``common`` holds the typer app and what the commands share; importing this package registers them.
 """
 
-from . import bench, diff, evaluate, events, run, sweep, synth, trackers, tune, view  # noqa: F401  (each registers its command)
+from . import bench, diff, evaluate, events, export, run, sweep, synth, trackers, tune, view  # noqa: F401  (each registers its command)
 from .common import RECORDINGS_DIR, app, fail
 from .run import run_name
 
