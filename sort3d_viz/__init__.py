@@ -10,13 +10,17 @@ __version__ = "0.1.0"
 # a value the user set wins.
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 
-__all__ = ["OnlineTracker", "__version__"]
+__all__ = ["OnlineTracker", "__version__", "show"]
 
 
 def __getattr__(name: str):
-    """``from sort3d_viz import OnlineTracker``, loaded on first use (the CLI's start does not pay for it)."""
+    """``from sort3d_viz import OnlineTracker`` (and ``show``), loaded on first use (the CLI's start does not pay for it)."""
     if name == "OnlineTracker":
         from .online import OnlineTracker
 
         return OnlineTracker
+    if name == "show":
+        from .notebook import show
+
+        return show
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
