@@ -5,7 +5,9 @@ same jobs and engine as ``sweep`` (local processes, or a Dask cluster) and score
 combination over each group of sequences. The study lives in a SQLite file, so a killed tune picks
 up where it stopped: a trial that was running is marked failed and its setting asked for again.
 Each batch of trials draws from a sampler seeded with the seed and the number of trials done, so a
-resumed study asks for what an uninterrupted one would have. Afterwards, the best setting and the
+resumed study asks for what an uninterrupted one would have. The first trial is the tracker's
+defaults (when they lie in the searched ranges), so what it reports is never worse than them on the
+sequences it tuned on. Afterwards, the best setting and the
 defaults run on the tuning sequences and on the ``--check`` ones (not tuned on), side by side.
 """
 
@@ -86,6 +88,14 @@ def search_space(tracker: str, specs: Sequence[str] = ()) -> list[Param]:
     return out
 
 
+def defaults_in(tracker: str, space: Sequence[Param]) -> dict[str, Any]:
+    """The tracker's default value of each searched setting, where it is a number inside the searched range."""
+    config = TRACKERS[tracker].config()
+    values = {p.name: getattr(config, p.name) for p in space}
+    ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and p.low <= v <= p.high for p, v in zip(space, values.values()))
+    return values if ok else {}
+
+
 def _suggest(trial: Any, p: Param) -> float | int:
     if p.integer:
         return trial.suggest_int(p.name, int(p.low), int(p.high), step=int(p.step))
@@ -135,6 +145,8 @@ class Tuner:
         stored = study.user_attrs.get("what")
         if stored is None:
             study.set_user_attr("what", what)
+            if start := defaults_in(tracker, self.space):
+                study.enqueue_trial(start)  # the first trial is the defaults: the best found is never below them
         elif stored != json.loads(json.dumps(what)):  # (as stored: tuples come back as lists)
             raise TuneError(f"{self.out / 'study.db'} holds a study of other settings or sequences; give another --out "
                             "(or delete it to start over)")

@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
 from sort3d_viz.sources import open_sources
-from sort3d_viz.tune import Tuner, TuneError, search_space
+from sort3d_viz.tune import Tuner, TuneError, defaults_in, search_space
 
 pytest.importorskip("optuna", reason="optuna is a dependency of tune")
 
@@ -44,6 +44,7 @@ def test_a_tune_killed_mid_trial_resumes_to_where_an_uninterrupted_one_ends(tmp_
     resumed.run(4)
     assert _trial_params(tmp_path / "cut") == _trial_params(tmp_path / "whole")  # the same settings tried, in order
     assert resumed.completed() == whole.completed() == 4 and len({tuple(p.items()) for p in _trial_params(tmp_path / "whole")}) > 1
+    assert _trial_params(tmp_path / "whole")[0] == {"iou_threshold": 0.3, "max_age": 1, "min_hits": 3}  # the defaults first
 
 
 def test_tune_reports_the_best_against_the_defaults_and_checks_held_out_scenes(tmp_path):
@@ -60,6 +61,11 @@ def test_tune_reports_the_best_against_the_defaults_and_checks_held_out_scenes(t
     assert again.exit_code == 0 and "resuming" in again.output and "after 4 trials" in again.output
     other = CliRunner().invoke(app, ["tune", "synthetic:crowd", "-t", "sort2d", "--trials", "1", "-o", str(out)])
     assert other.exit_code == 2 and "holds a study of other settings" in other.output
+
+
+def test_the_default_space_starts_from_the_defaults():
+    assert defaults_in("depth", search_space("depth"))["metric_gate"] == 10.0
+    assert defaults_in("sort2d", search_space("sort2d", ["max_age=5:9"])) == {}  # the default (1) is outside: not enqueued
 
 
 @pytest.mark.parametrize("spec, message", [
