@@ -92,8 +92,11 @@ def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
             if not (folder / "gt" / "gt.txt").exists():
                 write_sequence(s, folder)
             out.append(MOTSequence(folder))
-        else:
+        elif isinstance(s, (MOTSequence, KittiSequence)):
             out.append(s)
+        else:
+            raise ValueError(f"{s.info.name}: scoring needs ground truth, and a video, image folder or camera has none "
+                             "(track it with sort3d-viz run; score sequences with gt/gt.txt)")
     return out
 
 

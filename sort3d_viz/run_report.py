@@ -54,6 +54,9 @@ def summary_table(sp: SourcePlan, summaries: list[RunSummary], scores: dict[str,
 def tracking_warnings(summaries: list[RunSummary]) -> list[str]:
     """One line per lane that tracked nothing, or far fewer boxes than it was given: a setting or a score threshold to check."""
     out = []
+    if summaries and summaries[0].completed and summaries[0].frames and not summaries[0].detections:
+        return [f"warning: {summaries[0].frames:,} frames but not one detection to track "
+                "(an empty det.txt, or --min-score above every detection's score?)"]
     for s in summaries:
         if not s.detections or not s.completed:
             continue

@@ -64,6 +64,6 @@ def test_the_run_summary_scores_are_trackevals(tmp_path):
 
 
 def test_a_run_that_reports_nothing_says_so(tmp_path):
-    r = runner.invoke(app, ["run", "synthetic:crossing", "--set", "birth_score=1.5", "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--set", "min_hits=1000", "-o", str(tmp_path / "x.rrd"), "--no-images"])
     assert r.exit_code == 0, r.output
     assert re.search(r"warning: depth reported no tracks from [\d,]+ detections", r.output), r.output

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -41,7 +42,32 @@ def make_config(name: str, **overrides: Any) -> Any:
     unknown = set(overrides) - fields
     if unknown:
         raise ValueError(f"tracker {name!r} has no setting {', '.join(sorted(unknown))}; it has {', '.join(sorted(fields))}")
-    return config_cls(**overrides)
+    config = config_cls(**overrides)
+    check_settings(config)
+    return config
+
+
+#: settings that are shares (overlaps, scores, weights between two terms, probabilities): they lie in [0, 1]
+_SHARE_SUFFIXES = ("_threshold", "_score", "_iou", "_iou_untrusted", "metric_weight", "depth_reference", "manoeuvre_initial",
+                   "noise_adaptation")
+#: settings that must be above zero (a gate, a rate, a scale); every other number must not be negative
+_POSITIVE = ("metric_gate", "frame_rate", "max_distance", "max_noise_scale")
+
+
+def check_settings(config: Any) -> None:
+    """Refuse a setting outside the values it can take (``iou_threshold=7``, a negative age), naming it and its range."""
+    for f in dataclasses.fields(config):
+        v = getattr(config, f.name)
+        if v is None or isinstance(v, (bool, str)) or not isinstance(v, (int, float)):
+            continue
+        if not math.isfinite(v):
+            raise ValueError(f"setting {f.name}={v}: must be a finite number")
+        if f.name.endswith(_SHARE_SUFFIXES) and not 0.0 <= v <= 1.0:
+            raise ValueError(f"setting {f.name}={v:g}: must lie in [0, 1] (an overlap, a score or a share)")
+        if f.name in _POSITIVE and v <= 0:
+            raise ValueError(f"setting {f.name}={v:g}: must be above 0")
+        if v < 0:
+            raise ValueError(f"setting {f.name}={v:g}: must not be negative")
 
 
 def make_tracker(name: str, kalman_filter: KalmanFilter | None = None, **overrides: Any) -> Tracker:

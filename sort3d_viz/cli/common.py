@@ -81,12 +81,17 @@ def parse_settings(tracker: str, settings: list[str]) -> dict[str, Any]:
 
 
 def check_writable(path: Path) -> None:
+    """Fail now, in one line, if ``path`` could not be written later; an existing file is left as it is, and
+    the probe leaves nothing behind (a run that then fails leaves no empty file)."""
+    existed = path.exists()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "ab"):
             pass
     except OSError as exc:
         fail(f"{path}: cannot write here ({exc.strerror or exc})")
+    if not existed:
+        path.unlink(missing_ok=True)
 
 
 def progress_bar(label: str, length: int, pace_fps: float | None = None, stop: threading.Event | None = None):

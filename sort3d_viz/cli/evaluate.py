@@ -35,6 +35,9 @@ def eval_cmd(
         fail(f"--benchmark {benchmark!r}: choose {', '.join(BENCHMARKS)}")
     if not gt.exists():
         fail(f"{gt}: no such ground-truth folder")
+    if not gt.is_dir():
+        hint = f" (the sequence folder is {gt.parent.parent})" if gt.name == "gt.txt" and gt.parent.name == "gt" else ""
+        fail(f"{gt}: give the ground truth's folder, not a file{hint}")
     kitti = (gt / "label_02").is_dir()
     if kitti:
         seqs = {}
@@ -82,6 +85,11 @@ def eval_cmd(
         fail(str(exc))
     except Exception as exc:  # TrackEval's own errors name the bad file or frame
         fail(f"TrackEval could not score these results: {str(exc).splitlines()[0]}")
+    for t, per in scores.items():  # results of another sequence fit the frames but not the people: say so
+        for s, m in per.items():
+            if s != "COMBINED_SEQ" and m["DetA"] < 5.0 and m["HOTA"] < 5.0:
+                typer.echo(f"warning: {t} on {s}: its boxes hardly meet the ground truth (DetA {m['DetA']:.1f}); "
+                           "are these results of this sequence?", err=True)
     if as_json:
         typer.echo(json.dumps(scores, indent=2))
         return

@@ -146,6 +146,8 @@ def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> 
         trackers = {rq.labels[t]: lane_tracker(sp, t, rq.per_tracker[t]) for t in rq.names}
     except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
         fail(str(exc))
+    for note in getattr(src, "notes", ()):
+        typer.echo(f"note: {note}", err=True)
     stem = run_name(src, list(trackers), rq.detector, rq.depth, rq.settings, rq.seed)
     rec_path = (rq.out / f"{stem}.rrd" if rq.many or rq.out.is_dir() else rq.out) if rq.out is not None else RECORDINGS_DIR / f"{stem}.rrd"
     spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress, rq.as_json)

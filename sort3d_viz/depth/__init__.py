@@ -136,6 +136,8 @@ def make_depth_source(spec: str, info: SequenceInfo, config: DescriptorConfig = 
     if spec == "none":
         return NoDepth()
     if spec.startswith("model:"):
+        if not spec[len("model:"):].strip():
+            raise DepthError("--depth model: needs the model's file: model:PATH.onnx")
         from .model import ModelDepth
 
         return ModelDepth(Path(spec[len("model:"):]), GeometryDepth(info), config)

@@ -36,7 +36,7 @@ def open_sources(spec: str, seed: int = 0, min_score: float = float("-inf")) -> 
         name = spec[len(SYNTHETIC_PREFIX):]
         if name not in SCENARIOS:
             raise SequenceError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
-        return [SyntheticSource(name, seed=seed)]
+        return [SyntheticSource(name, seed=seed, min_score=min_score)]
     if is_stream(spec):
         return [StreamSource(spec)]
     path = Path(spec)

@@ -319,6 +319,12 @@ class MOTSequence:
                 h, w = first.shape[:2] if first is not None else (0, 0)
             info = SequenceInfo(self.folder.name, 30.0, w, h, max(last, n_img))
         self.info = info
+        #: what a run should say about the input before it starts (rows it will not use)
+        self.notes: list[str] = []
+        outside = (dets[:, 0] < 1) | (dets[:, 0] > info.length)
+        if outside.any():
+            self.notes.append(f"{det_file}: {int(outside.sum()):,} rows lie outside frames 1..{info.length} "
+                              f"(seqinfo.ini's seqLength) and are not tracked; the first is row {int(np.flatnonzero(outside)[0]) + 1}")
         self._dets = FrameRows(dets[dets[:, 6] >= min_score])
         gt_file = self.folder / "gt" / "gt.txt"
         self._gt = read_rows(gt_file, 7) if gt_file.exists() else None  # frame, id, box and the "consider" flag

@@ -45,8 +45,9 @@ def simulate_detections(rendered: RenderedFrame, noise: DetectorNoise, rng: np.r
 class SyntheticSource:
     """Frames of a named scenario, rendered on the fly, deterministic for a given seed."""
 
-    def __init__(self, name: str, seed: int = 0) -> None:
+    def __init__(self, name: str, seed: int = 0, min_score: float = float("-inf")) -> None:
         self.scenario = scenario(name, seed=seed)
+        self.min_score = min_score  #: its detections scoring below this are dropped (``run --min-score``)
         cam = self.scenario.camera
         self.info = SequenceInfo(
             name=f"synthetic-{name}", fps=self.scenario.fps, width=cam.width, height=cam.height,
@@ -64,6 +65,7 @@ class SyntheticSource:
             r = self._renderer.render(k)
             rng = np.random.default_rng([sc.seed, k])
             dets = simulate_detections(r, sc.noise, rng, self.info.width, self.info.height)
+            dets = dets[dets[:, 4] >= self.min_score]
             truth = GroundTruth(ids=r.ids, boxes=r.boxes, visibility=r.visibility, centres_cam=r.centres_cam)
             yield Frame(index=k, detections=dets, image=r.image, depth=r.depth, truth=truth, camera_to_world=self.camera_to_world(k))
 

@@ -1,0 +1,84 @@
+"""Issue 24's dead ends: each mistake gets one line naming what is wrong, and nothing half-written is left."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sort3d_viz.cli import app
+from sort3d_viz.sources.motchallenge import write_sequence
+from sort3d_viz.sources.synthetic import SyntheticSource
+from tracker import TRACKERS, make_config
+
+runner = CliRunner()
+
+
+def _one_line_error(r, *needles: str) -> None:
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and all(n in r.output for n in needles), r.output
+
+
+def test_every_trackers_defaults_pass_their_own_ranges():
+    for name in TRACKERS:
+        make_config(name)
+
+
+@pytest.mark.parametrize("setting, says", [
+    ("iou_threshold=7", "must lie in [0, 1]"), ("metric_gate=0", "must be above 0"),
+    ("max_age_seconds=-1", "must not be negative"), ("metric_weight=1.5", "must lie in [0, 1]"),
+])
+def test_settings_out_of_range_are_refused(setting, says, tmp_path):
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--set", setting, "-o", str(tmp_path / "x.rrd")])
+    _one_line_error(r, f"setting {setting.split('=')[0]}=", says)
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def test_a_min_score_above_every_detection_is_not_a_perfect_empty_run(tmp_path):
+    r = runner.invoke(app, ["run", "synthetic:crossing", "--min-score", "5", "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    assert r.exit_code == 0 and "but not one detection to track" in r.output, r.output
+
+
+def test_detection_rows_past_seq_length_are_named(tmp_path):
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    det = seq / "det" / "det.txt"
+    det.write_text(det.read_text() + "95,-1,10,10,20,40,0.9,-1,-1,-1\n")
+    r = runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    assert r.exit_code == 0 and f"note: {det}: 1 rows lie outside frames 1..90" in r.output, r.output
+
+
+def test_eval_given_gt_txt_names_the_folder(tmp_path):
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    r = runner.invoke(app, ["eval", str(seq / "gt" / "gt.txt"), str(seq / "det" / "det.txt")])
+    _one_line_error(r, "give the ground truth's folder, not a file", f"the sequence folder is {seq}")
+
+
+def test_eval_of_boxes_that_never_meet_the_truth_warns(tmp_path):
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    rows = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
+    rows[:, 2] += 5000  # another sequence's people: the frames fit, the boxes are elsewhere
+    res = tmp_path / "other.txt"
+    np.savetxt(res, rows[:, :7], delimiter=",", fmt="%g")
+    r = runner.invoke(app, ["eval", str(seq), str(res)])
+    assert r.exit_code == 0 and "its boxes hardly meet the ground truth" in r.output, r.output
+
+
+def test_bench_on_a_video_is_one_line_and_leaves_no_empty_table(tmp_path):
+    video = tmp_path / "v.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
+    for i in range(5):
+        w.write(np.full((120, 160, 3), 40 * i, np.uint8))
+    w.release()
+    out = tmp_path / "bench"
+    r = runner.invoke(app, ["bench", str(video), "-o", str(out), "--no-peers"])
+    _one_line_error(r, "scoring needs ground truth")
+    assert not (out / "bench.md").exists()
+
+
+def test_an_empty_depth_model_path(tmp_path):
+    _one_line_error(runner.invoke(app, ["run", "synthetic:crossing", "--depth", "model:", "-o", str(tmp_path / "x.rrd")]),
+                    "--depth model: needs the model's file")
