@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import socket
+import subprocess
+import sys
+import time
 from urllib.parse import quote, urlparse
 
 
@@ -28,13 +32,47 @@ def proxy_url(port: int) -> str:
     return f"rerun+http://127.0.0.1:{port}/proxy"
 
 
-def spawn_viewer() -> str:
-    """Start a native viewer on a free port (it stays open after the run) and return its URL."""
-    import rerun as rr
+class ViewerError(RuntimeError):
+    """A viewer that cannot be started here (no display, or it exited): the message says what to do instead."""
 
+
+#: how long a spawned viewer may take to listen, and how long it must then stay up (its window opened)
+SPAWN_WAIT_S = 20.0
+SETTLE_S = 3.0
+_NO_DISPLAY = ("no display to open a viewer on; start one where you can see it (`rerun --port 9876`, or "
+               "`rerun --serve-web` for a browser) and pass --connect rerun+http://HOST:9876/proxy")
+
+
+def spawn_viewer() -> str:
+    """Start a native viewer on a free port (it stays open after the run) and return its URL once it listens.
+
+    The viewer is its own process (``python -m rerun``), as ``rerun`` on the command line would start it;
+    without a display, or if it exits before it listens, ``ViewerError`` says why in one line.
+    """
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ViewerError(_NO_DISPLAY)
     port = free_port()
-    rr.spawn(port=port, connect=False, hide_welcome_screen=True)
-    return proxy_url(port)
+    proc = subprocess.Popen([sys.executable, "-m", "rerun", "--port", str(port), "--hide-welcome-screen", "--expect-data-soon"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + SPAWN_WAIT_S
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            last = (proc.stderr.read().decode(errors="replace").strip().splitlines() or ["no message"])[-1] if proc.stderr else ""
+            raise ViewerError(f"the viewer exited before it could be streamed to ({last[-160:]}); {_NO_DISPLAY.split('; ', 1)[1]}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+        except OSError:
+            time.sleep(0.2)
+            continue
+        # It listens before it opens its window, and a viewer that cannot open one exits then: wait for that.
+        try:
+            proc.wait(timeout=SETTLE_S)
+        except subprocess.TimeoutExpired:
+            if proc.stderr is not None:
+                proc.stderr.close()  # it runs on after the run: its messages are its own
+            return proxy_url(port)
+    proc.kill()
+    raise ViewerError(f"the viewer did not listen within {SPAWN_WAIT_S:.0f} s; {_NO_DISPLAY.split('; ', 1)[1]}")
 
 
 def viewer_problem(url: str) -> str | None:

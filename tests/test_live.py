@@ -114,3 +114,51 @@ def test_a_camera_that_is_not_there_is_one_line(tmp_path):
     assert r.exit_code == 2 and "webcam:7" in r.output and "Traceback" not in r.output
     r = runner.invoke(app, ["run", "webcam:front", "-o", str(tmp_path / "x.rrd")])
     assert r.exit_code == 2 and "webcam:N" in r.output
+
+
+def test_live_without_a_display_is_one_line_at_once(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    start = time.monotonic()
+    r = runner.invoke(app, ["run", "--live", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "--live: no display to open a viewer on" in r.output and "--connect" in r.output, r.output
+    assert time.monotonic() - start < 10 and not (tmp_path / "x.rrd").exists()
+
+
+def test_live_whose_viewer_cannot_start_says_why(tmp_path, monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":97")  # no X server there: the real viewer process exits
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    r = runner.invoke(app, ["run", "--live", "-o", str(tmp_path / "x.rrd")])
+    assert r.exit_code == 2 and "--live: the viewer exited before it could be streamed to" in r.output, r.output
+
+
+def test_a_viewer_that_goes_away_mid_run_leaves_the_file_complete(tmp_path):
+    """A real gRPC server (Rerun's own, no GPU needed) killed while the run streams to it: the run finishes its file."""
+    port = free_port()
+    server = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-grpc", "--port", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            try:
+                __import__("socket").create_connection(("127.0.0.1", port), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        out = tmp_path / "live.rrd"
+        run = subprocess.Popen([sys.executable, "-m", "sort3d_viz", "run", "synthetic:crowd", "-t", "sort2d",
+                                "--connect", f"rerun+http://127.0.0.1:{port}/proxy", "-o", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+        while not list(tmp_path.glob("live.partial.*")) and run.poll() is None:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        assert run.poll() is None
+        server.kill()  # the viewer goes away mid-run
+        stdout, stderr = run.communicate(timeout=300)
+    finally:
+        server.kill()
+    assert run.returncode == 0 and "cannot be written" not in stderr, stderr  # (when Rerun notices, one note says so)
+    assert "went away" not in stderr or f"{out} is still written" in stderr
+    plain = tmp_path / "plain.rrd"
+    assert runner.invoke(app, ["run", "synthetic:crowd", "-t", "sort2d", "-o", str(plain)]).exit_code == 0
+    events = lambda p: runner.invoke(app, ["events", str(p), "--json"]).output  # noqa: E731
+    assert events(out) == events(plain) and events(out).count("{") > 50  # every frame's events are in the file

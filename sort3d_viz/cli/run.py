@@ -27,7 +27,7 @@ from ..results_writer import ResultsWriter
 from ..recording import RecordingFile, RecordingOptions
 from ..peers import PEERS, PeerError, peer_name
 from ..replay import is_results_lane, lane_label
-from ..viewer import spawn_viewer, viewer_problem
+from ..viewer import ViewerError, spawn_viewer, viewer_problem
 from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
 from ..run_report import avoided, run_scores, summary_json, summary_table, tracking_warnings
 from ..run_scores import RunScoring
@@ -97,7 +97,10 @@ def run(
             fail(clash)
     if connect is not None and (problem := viewer_problem(connect)):
         fail(f"--connect {connect!r}: {problem}")
-    live_url = connect if connect is not None else (spawn_viewer() if live else None)
+    try:
+        live_url = connect if connect is not None else (spawn_viewer() if live else None)
+    except ViewerError as exc:
+        fail(f"--live: {exc}")
     if live and connect is None:
         typer.echo(f"streaming to the viewer at {live_url}", err=True)
     options = RecordingOptions(confidence=confidence, log_images=not no_images, log_depth=not no_depth, live_url=live_url, interpolate=interpolate)

@@ -128,6 +128,7 @@ class RecordingFile:
         self._open = 0
         self._outcome = "done"
         self.write_error: str | None = None  #: why the file could not be written (a full disk), once it is known
+        self.viewer_lost = False  #: ``--live`` / ``--connect``: the viewer stopped taking the stream (the file did not)
 
     def sink(self, tracker: str) -> RecordingSink:
         """The sink of one tracker's lane (its own entity root when comparing)."""
@@ -190,6 +191,12 @@ class RecordingFile:
             except RuntimeError as exc:
                 if self._disk_full():
                     self.write_error = "no space left on the disk"
+                elif self.options.live_url and "grpc" in str(exc).lower():  # the viewer went away: the file goes on
+                    if not self.viewer_lost:
+                        self.viewer_lost = True
+                        print(f"note: the viewer at {self.options.live_url} went away; {self.path} is still written",
+                              file=sys.stderr)
+                    return
                 elif "timed out" not in str(exc):  # any error but "Flush timed out" (still under way: wait on)
                     self.write_error = str(exc)
                 else:
