@@ -7,6 +7,7 @@ back frame by frame up to where it got, and its results file holds whole rows on
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -151,3 +152,24 @@ def test_the_viewer_opens_a_cut_off_recording_through_its_whole_messages(tmp_pat
     assert readable(cut) != cut and readable(rec) == rec
     frame = next(t for t in state.recordings[0].timelines if t.name == "frame")
     assert frame.start == 1 and frame.end >= 1
+
+
+def test_events_and_diff_read_a_recording_cut_off_mid_run(tmp_path, shared):
+    """A killed run's file is a prefix: its lanes are in it from the first frame, so events and diff read what it holds."""
+    seq = shared("data", "MOT15", "train", "PETS09-S2L1")
+    full = tmp_path / "full.rrd"
+    r = CliRunner().invoke(app, ["run", str(seq), "-t", "sort2d,depth", "--no-images", "--no-depth", "-o", str(full)])
+    assert r.exit_code == 0, r.output
+    listed = lambda p: [json.loads(x) for x in CliRunner().invoke(app, ["events", str(p), "--json"]).output.splitlines() if x.startswith("{")]  # noqa: E731
+    whole = listed(full)
+    data = full.read_bytes()
+    for share in (0.1, 0.5, 0.9):
+        cut = tmp_path / f"cut{int(share * 100)}.rrd"
+        cut.write_bytes(data[: int(len(data) * share)])
+        r = CliRunner().invoke(app, ["events", str(cut)])
+        assert r.exit_code == 0 and "holds no tracker lanes" not in r.output, (share, r.output)
+        got = listed(cut)
+        assert all(e in whole for e in got), share  # what a prefix holds is what the whole run said
+        d = CliRunner().invoke(app, ["diff", str(cut), "--lane-a", "sort2d", "--lane-b", "depth"])
+        assert d.exit_code == 0, (share, d.output)
+    assert len(listed(tmp_path / "cut90.rrd")) > len(whole) / 2  # most of the run is in 90 % of the file

@@ -52,6 +52,7 @@ class RecordingSink:
         self.rec, self.info, self.options, self.camera = target.rec, target.info, target.options, target.camera
         self.analysis = EventDetector()  # replaced by the pipeline's (``start``); its own only when fed directly
         self._fed_analysis = False
+        self._facts_logged: bool | None = None  #: run facts logged yet (None), and whether they said there was ground truth
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
         self._markers: list[Event] = []
         self._recent: list[Event] = []  # events of the last ``marker_frames`` frames, fragmentations included
@@ -127,6 +128,7 @@ class RecordingSink:
     # -- per frame -------------------------------------------------------------------------
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
         self._frame = frame.index
+        self._log_run_facts_early()
         # Per-frame data goes through the column buffer, which carries its own times; the stream's
         # clock is set only for the few rows logged directly (``_log_at``).
         if frame.warning:
@@ -389,11 +391,23 @@ class RecordingSink:
                 array=r[:, 2:6], array_format=rr.Box2DFormat.XYWH, class_ids=self._class_ids(ids),
                 labels=[f"#{i} filled" for i in ids.tolist()], radii=0.75))
 
+    def _log_run_facts(self) -> None:
+        self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth,
+                                           first_frame=self.info.first_frame), static=True)
+
+    def _log_run_facts_early(self) -> None:
+        """The lane's facts go in at its first frame (and again once ground truth first shows), updated at the end:
+        a reader of a recording cut off mid-run (a killed run, a full disk) still finds its lanes and events."""
+        truth = self.analysis.frames_with_truth > 0
+        if self._facts_logged is None or (truth and not self._facts_logged):
+            self._log_run_facts()
+            self._facts_logged = truth
+
     def close(self, outcome: str = "done") -> None:
         with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so
             self.cols.flush()
         if self.file.write_error is None:  # ... and it is sent nothing more
-            self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth, first_frame=self.info.first_frame), static=True)
+            self._log_run_facts()  # the final count
             if len(self._camera_path) > 1 and self.shares:
                 self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)
