@@ -82,3 +82,23 @@ def test_bench_on_a_video_is_one_line_and_leaves_no_empty_table(tmp_path):
 def test_an_empty_depth_model_path(tmp_path):
     _one_line_error(runner.invoke(app, ["run", "synthetic:crossing", "--depth", "model:", "-o", str(tmp_path / "x.rrd")]),
                     "--depth model: needs the model's file")
+
+
+def test_view_without_a_display_points_at_web(tmp_path, monkeypatch):
+    rec = tmp_path / "x.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(rec), "--no-images"]).exit_code == 0
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    _one_line_error(runner.invoke(app, ["view", str(rec)]), "no display to open the viewer on: add --web")
+
+
+def test_view_web_on_a_busy_port_is_one_line(tmp_path):
+    import socket
+
+    rec = tmp_path / "x.rrd"
+    assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(rec), "--no-images"]).exit_code == 0
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        _one_line_error(runner.invoke(app, ["view", str(rec), "--web", "--port", str(port)]), f"--port {port}: something already listens there")

@@ -5,8 +5,10 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import typer
@@ -41,17 +43,28 @@ def view(
     for r, s in zip(recordings, shown):
         if s != r:
             typer.echo(f"{r} was cut off mid-write (a killed run?); showing its whole messages", err=True)
-    cmd = [sys.executable, "-m", "rerun", *map(str, shown)]
+    cmd = [sys.executable, "-m", "rerun", *map(str, shown), "--bind", "127.0.0.1"]  # nothing listens beyond this machine
+    if not web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        fail("no display to open the viewer on: add --web and open the printed link in a browser (ssh -L for a remote machine)")
     if web:
+        if port and not _free(port):
+            fail(f"--port {port}: something already listens there; give another port, or 0 for a free one")
         web_port, grpc_port = port or free_port(), free_port()
-        cmd += ["--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
-        typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
-        typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
+        cmd += ["--serve-web", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+    else:
+        cmd += ["--port", str(free_port())]
     # Its own process group, so that stopping this command stops the viewer binary it starts as well.
     viewer = subprocess.Popen(cmd, stderr=subprocess.DEVNULL if web else None, start_new_session=True)
     code = 0
     try:
         with sigterm_as_interrupt():
+            if web:  # the link once the page is served, not before
+                if not _wait_listening(web_port, viewer):
+                    typer.echo(f"error: the web viewer did not start on port {web_port}", err=True)
+                    code = 1
+                    raise KeyboardInterrupt
+                typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
+                typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
             code = viewer.wait()
     except KeyboardInterrupt:
         pass
@@ -60,3 +73,25 @@ def view(
             os.killpg(viewer.pid, signal.SIGTERM)  # no server left behind
         viewer.wait()
     raise typer.Exit(code)
+
+
+def _free(port: int) -> bool:
+    """Whether nothing listens on ``port`` of this machine."""
+    with socket.socket() as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _wait_listening(port: int, proc: subprocess.Popen, wait_s: float = 30.0) -> bool:
+    """Wait until ``port`` takes connections (False if ``proc`` exits first or it takes too long)."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+            return True
+        except OSError:
+            time.sleep(0.1)
+    return False
