@@ -102,3 +102,9 @@ def test_view_web_on_a_busy_port_is_one_line(tmp_path):
         busy.listen()
         port = busy.getsockname()[1]
         _one_line_error(runner.invoke(app, ["view", str(rec), "--web", "--port", str(port)]), f"--port {port}: something already listens there")
+
+
+def test_trackers_lists_the_peers_and_results_lanes_too():
+    out = runner.invoke(app, ["trackers"]).output
+    assert "rf-bytetrack (or bytetrack)" in out and "results:PATH" in out
+    assert "euclid3d: the seed's centroid / Euclidean variant; as the seed wrote it" in out

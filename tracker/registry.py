@@ -28,7 +28,7 @@ TRACKERS: dict[str, TrackerSpec] = {
     "depth": TrackerSpec(DepthConfig, DepthModel, "depth-aware SORT: metric depth state, IoU x depth gate, Mahalanobis recovery (default)"),
     "sort2d": TrackerSpec(Sort2DConfig, Sort2DModel, "the original SORT, output identical to it", FusedSortTracker),
     "iou3d": TrackerSpec(IoU3DConfig, IoU3DModel, "the seed's 3D-IoU variant"),
-    "euclid3d": TrackerSpec(Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant"),
+    "euclid3d": TrackerSpec(Euclid3DConfig, Euclid3DModel, "the seed's centroid / Euclidean variant; as the seed wrote it, its distance adds metres of depth to pixels, so depth weighs next to nothing and its --depth none twin tracks the same"),
 }
 DEFAULT_TRACKER = "depth"
 

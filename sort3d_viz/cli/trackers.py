@@ -28,3 +28,11 @@ def list_trackers() -> None:
             typer.echo(f"    {f.name} = {getattr(make_config(name), f.name)!r}")
             if f.name in docs:
                 typer.echo(textwrap.fill(docs[f.name], width=100, initial_indent=" " * 8, subsequent_indent=" " * 8))
+    from ..peers import PEER_ALIASES, PEERS, available
+
+    aliases = {v: k for k, v in PEER_ALIASES.items()}
+    typer.echo("")
+    typer.echo("Peers (roboflow trackers, the [peers] extra" + ("" if available() else ", not installed here") + "), with their own defaults:")
+    for name, cls in PEERS.items():
+        typer.echo(f"    {name}" + (f" (or {aliases[name]})" if name in aliases else "") + f": {cls}")
+    typer.echo("results:PATH: any tracker's results file (MOTChallenge or KITTI rows), or a folder of them, replayed as a lane.")
