@@ -17,6 +17,10 @@ import onnxruntime as ort
 NANODET_PATH = Path(str(files("sort3d_viz") / "models" / "nanodet.onnx"))
 
 
+#: a documented limit: the largest side of a detector's input (a 50,000-pixel input would need gigabytes a frame)
+MAX_INPUT_SIDE = 4096
+
+
 class DetectorError(ValueError):
     """A model file that cannot serve as a person detector (the message names the file)."""
 
@@ -151,6 +155,9 @@ class YoloV8Detector:
         ih, iw = inputs[0].shape[2], inputs[0].shape[3]
         self.input_h = ih if isinstance(ih, int) else input_size
         self.input_w = iw if isinstance(iw, int) else input_size
+        if not (16 <= self.input_h <= MAX_INPUT_SIDE and 16 <= self.input_w <= MAX_INPUT_SIDE):
+            raise DetectorError(f"{self.path}: input {self.input_w}x{self.input_h}; a detector's input is 16 to "
+                                f"{MAX_INPUT_SIDE} pixels a side (YOLOv8 exports use 640)")
 
     def detect(self, image: np.ndarray) -> np.ndarray:
         h, w = image.shape[:2]

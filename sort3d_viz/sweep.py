@@ -20,6 +20,7 @@ Grid file::
 from __future__ import annotations
 
 import itertools
+import math
 import tomllib
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -33,6 +34,10 @@ from tracker import TRACKERS
 from .bench import BenchResult, Job, JobResult, Variant, job_sequence, run_bench
 from .errors import SequenceError
 from .sources import open_sources
+
+
+#: a documented limit: settings in one grid (each is a run per sequence)
+MAX_SETTINGS = 10_000
 
 
 class SweepError(ValueError):
@@ -72,6 +77,12 @@ def load_grid(path: Path) -> Grid:
                 raise SweepError(f"{path}: trackers #{k} ({name}): no setting {key!r}; it has {', '.join(known)}")
         keys = list(settings)
         values = [v if isinstance(v, list) else [v] for v in settings.values()]
+        if empty := [k for k, v in zip(keys, values) if not v]:
+            raise SweepError(f"{path}: trackers #{k} ({name}): {empty[0]} = [] sweeps nothing; give it at least one value")
+        count = math.prod(len(v) for v in values)
+        if len(variants) + count > MAX_SETTINGS:
+            raise SweepError(f"{path}: {len(variants) + count:,} settings; a grid holds at most {MAX_SETTINGS:,} "
+                             "(for more, search with sort3d-viz tune)")
         for combo in itertools.product(*values):
             chosen = dict(zip(keys, combo))
             depth = str(chosen.pop("depth", "auto"))

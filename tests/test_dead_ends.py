@@ -108,3 +108,29 @@ def test_trackers_lists_the_peers_and_results_lanes_too():
     out = runner.invoke(app, ["trackers"]).output
     assert "rf-bytetrack (or bytetrack)" in out and "results:PATH" in out
     assert "euclid3d: the seed's centroid / Euclidean variant; as the seed wrote it" in out
+
+
+def test_a_fifo_as_det_txt_is_refused_not_waited_on(tmp_path):
+    import os
+
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    det = seq / "det" / "det.txt"
+    det.unlink()
+    os.mkfifo(det)
+    _one_line_error(runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd")]), f"{det}: not a regular file")
+
+
+def test_a_huge_sparse_det_txt_is_refused_by_its_size(tmp_path):
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    with open(seq / "det" / "det.txt", "r+b") as f:
+        f.truncate(3 << 30)  # sparse: 3 GiB on paper, nothing on disk
+    _one_line_error(runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd")]), "text files of at most 1 GiB are read")
+
+
+@pytest.mark.parametrize("values, says", [("[]", "sweeps nothing"), ("[" + ",".join(str(i) for i in range(1, 201)) + "]", "a grid holds at most 10,000")])
+def test_grids_that_sweep_nothing_or_too_much(tmp_path, values, says):
+    grid = tmp_path / "g.toml"
+    grid.write_text(f'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\nmax_age = {values}\nmin_hits = {values}\n')
+    _one_line_error(runner.invoke(app, ["sweep", str(grid), "-o", str(tmp_path / "s")]), says)

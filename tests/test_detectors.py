@@ -63,3 +63,9 @@ def test_shipped_nanodet_finds_the_people_of_a_real_frame(shared):
     boxes = np.column_stack([g[:, 2], g[:, 3], g[:, 2] + g[:, 4], g[:, 3] + g[:, 5]])
     found = (iou_2d(boxes, out[:, :4]).max(axis=1) >= 0.5).sum()
     assert found >= len(boxes) - 1 and len(boxes) >= 5
+
+
+def test_a_detector_with_a_giant_input_is_refused_on_load(tmp_path):
+    huge = yolov8_like(tmp_path / "huge.onnx", np.zeros((84, 10), np.float32), size=50_000)
+    with pytest.raises(DetectorError, match=r"input 50000x50000; a detector's input is 16 to 4096 pixels a side"):
+        YoloV8Detector(huge)

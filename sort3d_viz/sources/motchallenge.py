@@ -20,7 +20,7 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, FrameRows, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
-from .text import read_text
+from .text import check_readable_file, read_text
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -29,6 +29,7 @@ def read_rows(path: Path, min_columns: int) -> np.ndarray:
     A well-formed file is read by numpy in one go; anything else (ragged rows, words, trailing
     commas) goes through the line-by-line reader, which pads ragged rows and names a bad line.
     """
+    check_readable_file(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # an empty file: the careful reader below says so
