@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from benchmarks.common import machine_line
+from sort3d_viz.sink import Sink
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.runner import plan
@@ -57,7 +58,7 @@ def rss_mb() -> float:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
-class MemoryCurve:
+class MemoryCurve(Sink):
     """A sink that samples resident memory every ``every`` frames, and every ``often`` frames in between
     for the lowest and highest of each stretch (a single sample may land on a batch being sent)."""
 

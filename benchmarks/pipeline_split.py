@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 
 from benchmarks.common import machine_line
+from sort3d_viz.sink import Sink
 from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.sources.video import VideoSource
 from sort3d_viz.pipeline import AHEAD_STAGES, STAGES, run_tracker
@@ -41,7 +42,7 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6  # KiB on Linux
 
 
-class Memory:
+class Memory(Sink):
     """Samples resident memory every 100 frames."""
 
     def __init__(self) -> None:

@@ -124,8 +124,7 @@ class OnlineTracker:
             lane = Lane(lane_tracker(self.plan, self.tracker_name, self.settings), sinks, name=self.tracker_name)  # type: ignore[arg-type]
             analysis = EventDetector()
             for sink in sinks:
-                if hasattr(sink, "start"):
-                    sink.start(analysis)
+                sink.start(analysis)
             self._lanes[cls], self._analyses[cls] = lane, analysis
         return self._lanes[cls]
 
@@ -204,9 +203,7 @@ class OnlineTracker:
             if outcome == "done":
                 for lane in self._lanes.values():
                     for sink in lane.sinks:
-                        finish = getattr(sink, "finish", None)
-                        if finish is not None:
-                            finish()
+                        sink.finish()
         finally:
             for lane in self._lanes.values():
                 for sink in lane.sinks:

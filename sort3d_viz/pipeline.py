@@ -11,11 +11,10 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
-from tracker import StepRecord, Tracker
+from tracker import Tracker
 from tracker.view import View
 
 from .camera_motion import ImageMotionEstimator
@@ -23,19 +22,8 @@ from .depth import DepthEstimate, DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
 from .events import EventDetector
 from .detectors import Detector
+from .sink import Sink
 from .sources.frames import Frame, SequenceInfo, Source
-
-
-class Sink(Protocol):
-    """Receives each frame after tracking."""
-
-    def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None: ...
-    def close(self, outcome: str = "done") -> None:
-        """The run ended: ``done``, ``failed`` or ``interrupted`` (see ``outputs.OUTCOMES``).
-
-        A sink that draws the lane's analysis also has ``start(analysis)``, called before the first frame,
-        and one that buffers has ``finish()``, called after the last frame of a complete run (it may raise).
-        """
 
 
 #: Pipeline stages timed per run (seconds in total).
@@ -238,8 +226,7 @@ def run_lanes(
     analyses = [EventDetector(exact_boxes=getattr(lane.tracker, "reports_file_boxes", False)) for lane in lanes]
     for lane, analysis in zip(lanes, analyses):
         for sink in lane.sinks:
-            if hasattr(sink, "start"):
-                sink.start(analysis)
+            sink.start(analysis)
     frames = detections = 0
     reported = [0] * len(lanes)
     ids: list[set[int]] = [set() for _ in lanes]
@@ -277,9 +264,7 @@ def run_lanes(
             detections += len(desc)
         for lane in lanes:  # what sinks still hold goes out now, while a failure can still fail the run
             for sink in lane.sinks:
-                finish = getattr(sink, "finish", None)
-                if finish is not None:
-                    finish()
+                sink.finish()
         completed = True
         outcome = "done"
     except KeyboardInterrupt:

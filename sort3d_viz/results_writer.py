@@ -14,13 +14,14 @@ from tracker import StepRecord
 from .camera import PinholeCamera
 from .interpolation import interpolate_rows
 from .outputs import OutputError, StagedFile
+from .sink import Sink
 from .sources.frames import Frame
 from .sources.kitti import kitti_result_rows
 from .sources.motchallenge import result_rows
 
 
 @dataclass
-class ResultsWriter:
+class ResultsWriter(Sink):
     """Result rows, one file per run, written as frames arrive: MOTChallenge (``mot``) or KITTI (``kitti``).
 
     Rows go to a file of their own beside ``path``, renamed over it when the run completes (see

@@ -18,6 +18,7 @@ import numpy as np
 from tracker import StepRecord
 
 from .evaluation import EvaluationError, benchmark_kind, score_sequences
+from .sink import Sink
 from .sources.frames import Frame, Source
 from .sources.motchallenge import write_seqinfo
 
@@ -26,7 +27,7 @@ RUN_SCORES = ("HOTA", "MOTA", "IDF1")
 
 
 @dataclass
-class TruthRows:
+class TruthRows(Sink):
     """A sink gathering the ground truth that comes with each frame, as MOTChallenge ``gt.txt`` rows."""
 
     lines: list[str] = field(default_factory=list)

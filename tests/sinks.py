@@ -5,8 +5,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from sort3d_viz.sink import Sink
 
-class CallSink:
+
+class CallSink(Sink):
     """A pipeline sink that calls ``fn(frame, descriptors, record)`` per frame and remembers how the run ended."""
 
     def __init__(self, fn: Callable[[Any, Any, Any], None]) -> None:

@@ -16,6 +16,7 @@ from tracker import StepRecord
 from ..interpolation import interpolate_rows
 from ..events import Event, EventDetector
 from ..outputs import OutputError
+from ..sink import Sink
 from ..sources.frames import Frame, SequenceInfo
 from . import layout as L
 from .columns import ColumnBuffer, Strips, colours_array, xyxy
@@ -35,7 +36,7 @@ _CHECK_EVERY = 50  #: frames between checks that the recording is still being wr
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v")
 
 
-class RecordingSink:
+class RecordingSink(Sink):
     """Streams one tracker's decisions, and the events they cause, into a recording."""
 
     def __init__(self, target: Path | RecordingFile, info: SequenceInfo | None = None, tracker: str = "", options: RecordingOptions = RecordingOptions()) -> None:
