@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 from tracker.costs import iou_2d
 
@@ -74,7 +75,7 @@ class _Person:
 
 def _iou(person: np.ndarray, descriptor_box: np.ndarray) -> float:
     """IoU of a person's ``[x1, y1, x2, y2]`` with a track's descriptor box ``[x1, y1, z1, x2, y2, z2]``."""
-    return float(iou_2d(person[None], descriptor_box[None, [0, 1, 3, 4]])[0, 0])
+    return float(iou_2d(person[None], descriptor_box[None, IMAGE_BOX])[0, 0])
 
 
 def _overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -142,8 +143,8 @@ class EventDetector:
         out += self._occlusions(k, truth.ids, boxes, depth)
         detected = np.zeros(len(boxes), bool)
         if len(desc) and len(boxes):
-            detected = iou_2d(boxes, desc[:, [0, 1, 3, 4]]).max(axis=1) >= 0.5
-        tracked = record.output_boxes[:, [0, 1, 3, 4]]
+            detected = iou_2d(boxes, desc[:, IMAGE_BOX]).max(axis=1) >= 0.5
+        tracked = record.output_boxes[:, IMAGE_BOX]
         tracked = tracked if self.exact_boxes else as_written(tracked)
         track_ids = record.output_ids
         if truth.annotated_boxes is not None and truth.annotated_distractor is not None:  # TrackEval's MOT17 preprocessing

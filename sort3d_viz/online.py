@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from tracker.boxes import IMAGE_BOX
 from tracker import DEFAULT_TRACKER, StepRecord
 
 from .camera import PinholeCamera
@@ -163,7 +164,7 @@ class OnlineTracker:
                 sink.on_frame(perceived.frame, desc, record)
             self.records[cls] = record
             ids = np.array([self._global_id(cls, int(i)) for i in record.output_ids], float)
-            rows.append(np.column_stack([record.output_boxes[:, [0, 1, 3, 4]], ids, record.output_scores]).reshape(-1, 6))
+            rows.append(np.column_stack([record.output_boxes[:, IMAGE_BOX], ids, record.output_scores]).reshape(-1, 6))
             det = record.output_det_indices if len(record.output_det_indices) == len(ids) else np.full(len(ids), -1)
             taken.append(np.where(det >= 0, keep[np.maximum(det, 0)] if len(keep) else -1, -1).astype(int))
         self.last_record = self.records[order[0]] if order else None

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 from tracker.record import reported_record
 from tracker.view import View
@@ -91,18 +92,18 @@ class PeerTracker:
         frame = self.frame_count if frame is None else frame
         self._priors = []
         dets = np.asarray(dets, float).reshape(-1, 7)
-        found = self._impl.update(sv.Detections(xyxy=dets[:, [0, 1, 3, 4]].copy(), confidence=dets[:, 6].copy(), data={"row": np.arange(len(dets))}))
+        found = self._impl.update(sv.Detections(xyxy=dets[:, IMAGE_BOX].copy(), confidence=dets[:, 6].copy(), data={"row": np.arange(len(dets))}))
         ids = np.asarray(found.tracker_id if found.tracker_id is not None else np.full(len(found), -1), np.int64)
         keep = ids >= 0
         rows = np.asarray(found.data["row"], np.int64)[keep] if len(found) else _empty(dtype=np.int64)
         out_ids = ids[keep] + 1  # roboflow numbers from 0; MOTChallenge ids start at 1
         boxes = np.full((len(rows), 6), np.nan)
-        boxes[:, [0, 1, 3, 4]] = found.xyxy[keep] if len(found) else _empty((0, 4))
+        boxes[:, IMAGE_BOX] = found.xyxy[keep] if len(found) else _empty((0, 4))
         boxes[:, [2, 5]] = dets[rows][:, [2, 5]]
         pred_ids = np.array([i for i, _ in self._priors], np.int64)
         pred_boxes = np.full((len(pred_ids), 6), np.nan)
         if len(pred_ids):
-            pred_boxes[:, [0, 1, 3, 4]] = np.stack([b for _, b in self._priors])
+            pred_boxes[:, IMAGE_BOX] = np.stack([b for _, b in self._priors])
         # A peer tells what it reports and predicts, not its births or deaths.
         return reported_record(frame, len(dets), out_ids, boxes, dets[rows, 6] if len(rows) else _empty(), rows,
                                predicted_ids=pred_ids, predicted_boxes=pred_boxes)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 from tracker.record import Death, reported_record
 from tracker.view import View
@@ -92,10 +93,10 @@ class ResultsLane:
         dets = np.asarray(dets, float).reshape(-1, 7)
         ids, xyxy, scores = self.results.frame(frame)
         det_of = np.full(len(ids), -1, np.int64)
-        on_box, on_det = iou_matches(xyxy, dets[:, [0, 1, 3, 4]], DETECTION_IOU)
+        on_box, on_det = iou_matches(xyxy, dets[:, IMAGE_BOX], DETECTION_IOU)
         det_of[on_box] = on_det
         boxes = np.full((len(ids), 6), np.nan)
-        boxes[:, [0, 1, 3, 4]] = xyxy
+        boxes[:, IMAGE_BOX] = xyxy
         on = det_of >= 0
         boxes[np.ix_(on, [2, 5])] = dets[det_of[on]][:, [2, 5]]  # the detection's depth, where it has one
         births = np.array([i for i in ids.tolist() if self._first[i] == frame], np.int64)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 
 from .camera import PinholeCamera
@@ -59,7 +60,7 @@ class ResultsWriter(Sink):
         self._size += len(data)
 
     def on_frame(self, frame: Frame, descriptors: np.ndarray, record: StepRecord) -> None:
-        boxes = record.output_boxes[:, [0, 1, 3, 4]]
+        boxes = record.output_boxes[:, IMAGE_BOX]
         if self.fmt == "kitti":
             rows = kitti_result_rows(frame.index, record.output_ids, boxes, record.output_scores, self._feet(descriptors, record))
         else:

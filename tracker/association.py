@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .boxes import IMAGE_BOX
 from . import costs
 from .assignment import Assignment, gated_assignment, sort_assignment, sparse_sort_assignment
 from .record import StageRecord, stage_record
@@ -202,7 +203,7 @@ def iou_box_stage(pred: Predicted, dets: np.ndarray, threshold: float, volume: b
     0) and the association works on those pairs; the recorded matrices are the same as dense ones.
     """
     label = "IoU3D" if volume else "IoU"
-    tracks, boxes = pred.boxes[:, [0, 1, 3, 4]], dets[:, [0, 1, 3, 4]]
+    tracks, boxes = pred.boxes[:, IMAGE_BOX], dets[:, IMAGE_BOX]
     shape = (len(tracks), len(boxes))
     if shape[0] * shape[1] <= costs.SPARSE_PAIRS or threshold <= 0:
         iou = costs.iou_3d(pred.boxes, dets[:, :6]) if volume else costs.iou_2d(tracks, boxes)

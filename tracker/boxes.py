@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the image box ``[x1, y1, x2, y2]`` within a descriptor row ``[x1, y1, z1, x2, y2, z2, conf]`` or a 6-column box
+IMAGE_BOX = np.array([0, 1, 3, 4])
+IMAGE_BOX.flags.writeable = False
+
 
 def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
     """``[x1, y1, x2, y2]`` -> ``[u, v, s, r]`` exactly as SORT's ``convert_bbox_to_z``."""

@@ -36,7 +36,7 @@ import numpy as np
 
 from . import costs
 from .association import Association, Measurement, Predicted, StageMatch, StageSpec, run_cascade
-from .boxes import with_depth
+from .boxes import IMAGE_BOX, with_depth
 from .depth_config import DepthConfig, Position, ReportBox  # noqa: F401  (the tracker's settings live there)
 from .depth_metric import NOMINAL_CAMERA, UNKNOWN_VAR, MetricPlacement, located  # noqa: F401
 from .depth_noise import MotionNoise, diagonal, image_std
@@ -174,7 +174,7 @@ class DepthModel:
     def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
         boxes = self.boxes(x, last_dets, view)
         if self.config.report_box == "detection":
-            boxes[:, [0, 1, 3, 4]] = last_dets[:, [0, 1, 3, 4]]
+            boxes[:, IMAGE_BOX] = last_dets[:, IMAGE_BOX]
         return boxes
 
     def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:
@@ -216,7 +216,7 @@ class DepthModel:
         """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``."""
         c = self.config
         boxes = pred.boxes if boxes is None else boxes
-        iou = costs.iou_2d(boxes[rows][:, [0, 1, 3, 4]], dets[cols][:, [0, 1, 3, 4]])
+        iou = costs.iou_2d(boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX])
         cost, allowed = 1.0 - iou, iou >= iou_threshold
         valid = np.zeros(cost.shape, bool)
         if self.metric_dim and len(rows) and len(cols):
@@ -268,7 +268,7 @@ class DepthModel:
         if not self.metric_dim or self.config.noise_adaptation <= 0 or stage.record.name != "confirmed" or len(stage.track_rows) == 0:
             return
         rows, cols = stage.track_rows, stage.det_cols
-        iou = costs.iou_2d_pairs(pred.boxes[rows][:, [0, 1, 3, 4]], dets[cols][:, [0, 1, 3, 4]])
+        iou = costs.iou_2d_pairs(pred.boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX])
         sure = (pred.time_since_update[rows] == 1) & (iou >= 0.5)
         r, k = rows[sure], cols[sure]
         m = self._m

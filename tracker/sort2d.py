@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .association import Association, Measurement, Predicted, iou_box_stage
-from .boxes import area_aspect_to_box, box_to_area_aspect
+from .boxes import IMAGE_BOX, area_aspect_to_box, box_to_area_aspect
 from .fixed_noise import FixedNoiseModel
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
@@ -44,7 +44,7 @@ class Sort2DModel(FixedNoiseModel):
         )
 
     def measure_z(self, dets: np.ndarray) -> np.ndarray:
-        return box_to_area_aspect(dets[:, [0, 1, 3, 4]])
+        return box_to_area_aspect(dets[:, IMAGE_BOX])
 
     def before_predict(self, x: np.ndarray) -> np.ndarray:
         """SORT stops a shrinking box from reaching a negative area by zeroing its area velocity."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .boxes import IMAGE_BOX
 from . import costs
 from .assignment import sort_assignment
 from .lifecycle import Counters
@@ -31,7 +32,7 @@ _COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
 _COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])
 # One column of integers per track: id, age, hits, hit streak, frames since the last update.
 _ID, _AGE, _HITS, _STREAK, _SINCE = range(5)
-_BOX_COLUMNS = [0, 1, 3, 4]  #: the image box in a descriptor row (or rows of descriptor boxes)
+_BOX_COLUMNS = IMAGE_BOX  #: the image box in a descriptor row (or rows of descriptor boxes)
 
 
 def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

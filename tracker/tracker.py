@@ -11,6 +11,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .boxes import IMAGE_BOX
 from . import imm, kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
@@ -25,7 +26,7 @@ DESCRIPTOR_COLUMNS = ("x_min", "y_min", "z_min", "x_max", "y_max", "z_max", "con
 #: no image is this many pixels across and nobody is this many metres away; past it the filter's
 #: arithmetic (areas, and their squares in the covariances) would overflow, so such a box is refused
 MAX_COORDINATE = 1e8
-_CHECKED_2D = [0, 1, 3, 4]  #: descriptor columns that must be finite (the box) ...
+_CHECKED_2D = IMAGE_BOX  #: descriptor columns that must be finite (the box) ...
 _CHECKED_DEPTH = [0, 1, 2, 3, 4, 5]  #: ... and the depth range too, for a tracker that uses it
 
 
@@ -198,7 +199,7 @@ class Tracker:
             c.on_predict()
         with np.errstate(invalid="ignore"):
             pred_boxes = model.boxes(self.x, self.last_dets, view)
-        invalid = ~np.isfinite(pred_boxes[:, [0, 1, 3, 4]]).all(axis=1)
+        invalid = ~np.isfinite(pred_boxes[:, IMAGE_BOX]).all(axis=1)
         if invalid.any():
             deaths += [
                 Death(int(c.ids[i]), "invalid_prediction", int(c.age[i]), int(c.hits[i])) for i in np.flatnonzero(invalid)

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import rerun as rr
 
+from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 
 from ..interpolation import interpolate_rows
@@ -196,7 +197,7 @@ class RecordingSink(Sink):
 
     def _log_detections(self, desc: np.ndarray) -> None:
         labels = [f"d{i} {c:.2f}" for i, c in enumerate(desc[:, 6].tolist())]
-        centres, half = xyxy(desc[:, [0, 1, 3, 4]])
+        centres, half = xyxy(desc[:, IMAGE_BOX])
         self._add(L.DETECTIONS_2D, rr.Boxes2D, len(desc), centers=centres, half_sizes=half, labels=labels)  # grey: static style
         has_z = np.isfinite(desc[:, [2, 5]]).all(axis=1)
         all_c3, all_h3 = boxes_in_camera(self.camera, desc[:, :6])
@@ -225,7 +226,7 @@ class RecordingSink(Sink):
         n = len(ids)
         cls = self._class_ids(ids)  # colour and "#id" label come from the annotation context
         boxes = record.predicted_boxes
-        centres, half = xyxy(boxes[:, [0, 1, 3, 4]])
+        centres, half = xyxy(boxes[:, IMAGE_BOX])
         self._add(L.PREDICTIONS_2D, rr.Boxes2D, n, centers=centres, half_sizes=half, class_ids=cls)
         if not record.position_axes:  # a peer tracker: its predicted boxes, without a state to draw
             self._pred_centres = np.full((n, 3), np.nan)
@@ -276,9 +277,9 @@ class RecordingSink(Sink):
         ids = record.output_ids
         boxes = self._output_boxes_with_depth(desc, record)
         if self.options.interpolate and len(ids):
-            b = boxes[:, [0, 1, 3, 4]]
+            b = boxes[:, IMAGE_BOX]
             self._reported.append(np.column_stack([np.full(len(ids), record.frame, float), ids, b[:, :2], b[:, 2:] - b[:, :2]]))
-        centres2, half2 = xyxy(boxes[:, [0, 1, 3, 4]])
+        centres2, half2 = xyxy(boxes[:, IMAGE_BOX])
         self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, class_ids=self._class_ids(ids))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
         centres, half = boxes_in_camera(cam, boxes[has_z])
