@@ -9,6 +9,10 @@ __version__ = "0.1.0"
 # benchmarks/long_run.py). Returned at once, resident memory stays flat. Set before Rerun loads;
 # a value the user set wins.
 os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
+# OpenCV's own log (a camera it cannot open, the backends it probes: a dozen lines) would come before our one
+# line about the same thing. Set before OpenCV loads; OPENCV_LOG_LEVEL=INFO (or any value set) brings it back.
+os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own log: quiet
 
 __all__ = ["OnlineTracker", "__version__", "show"]
 

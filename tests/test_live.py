@@ -162,3 +162,11 @@ def test_a_viewer_that_goes_away_mid_run_leaves_the_file_complete(tmp_path):
     assert runner.invoke(app, ["run", "synthetic:crowd", "-t", "sort2d", "-o", str(plain)]).exit_code == 0
     events = lambda p: runner.invoke(app, ["events", str(p), "--json"]).output  # noqa: E731
     assert events(out) == events(plain) and events(out).count("{") > 50  # every frame's events are in the file
+
+
+def test_a_camera_that_is_not_there_prints_our_line_alone(tmp_path):
+    """OpenCV's own log (a dozen lines from the backends it probes) stays quiet; our line says it all."""
+    r = subprocess.run([sys.executable, "-m", "sort3d_viz", "run", "webcam:7", "-o", str(tmp_path / "x.rrd")],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    lines = [x for x in (r.stdout + r.stderr).splitlines() if x.strip()]
+    assert r.returncode == 2 and lines == ["error: webcam:7: OpenCV cannot open this camera or stream"], lines
