@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 import tomllib
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -36,6 +37,8 @@ from .errors import SequenceError
 from .sources import open_sources
 
 
+#: a cluster with no worker at all for this long has lost them: the runs not done are reported as failed
+NO_WORKERS_S = 60.0
 #: a documented limit: settings in one grid (each is a run per sequence)
 MAX_SETTINGS = 10_000
 
@@ -133,7 +136,26 @@ def dask_map(address: Any) -> Callable[[Callable[[Job], JobResult], list[Job]], 
             raise SweepError("--cluster needs Dask distributed: pip install 'sort3d-viz[cluster]'") from exc
         with Client(address) as client:
             futures = client.map(fn, jobs, pure=False)
-            return client.gather(futures)
+            done: dict[int, JobResult] = {}
+            alone_since = None  # since when the scheduler has had no worker at all
+            while len(done) < len(futures):
+                for i, f in enumerate(futures):
+                    if i not in done and f.done():
+                        done[i] = f.result()
+                if len(done) == len(futures):
+                    break
+                if client.scheduler_info().get("workers"):
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = time.monotonic()
+                elif time.monotonic() - alone_since > NO_WORKERS_S:  # every worker gone: report, do not wait for ever
+                    client.cancel([f for i, f in enumerate(futures) if i not in done])
+                    for i in range(len(jobs)):
+                        done.setdefault(i, JobResult(jobs[i].variant.label, job_sequence(jobs[i]), "", None,
+                                                     error=f"the cluster had no worker left for {NO_WORKERS_S:.0f} s"))
+                    break
+                time.sleep(0.5)
+            return [done[i] for i in range(len(jobs))]
 
     return run
 

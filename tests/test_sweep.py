@@ -161,3 +161,29 @@ def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path):
     result = outcome["result"]
     assert not result.failed
     assert result.scores == clean.scores  # the lost jobs ran again, with the same outcome
+
+
+def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_path, monkeypatch):
+    import threading
+    import time
+
+    import sort3d_viz.sweep as sweep_module
+
+    distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
+    monkeypatch.setattr(sweep_module, "NO_WORKERS_S", 3.0)
+    seq = _crossing_without_depth_maps(tmp_path)
+    grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 1.5, 2.0, 3.0, 4.0, 5.0]\n'))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1") as cluster:
+        with distributed.Client(cluster) as client:
+            outcome: dict = {}
+            sweep = threading.Thread(target=lambda: outcome.update(result=run_sweep(grid, tmp_path / "dask", cluster=cluster.scheduler_address)))
+            sweep.start()
+            deadline = time.monotonic() + 60
+            while not any(client.processing().values()) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            cluster.scale(0)  # every worker goes
+            sweep.join(timeout=120)
+    assert not sweep.is_alive()  # it used to wait for ever
+    result = outcome["result"]
+    lost = [e for per in result.failed.values() for e in per.values()]
+    assert lost and all("no worker left" in e for e in lost)
