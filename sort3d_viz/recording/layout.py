@@ -126,7 +126,7 @@ def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | Non
             ),
             column_shares=[2, 2, 1.5],
         ),
-        rrb.TimePanel(state="expanded", timeline="frame", play_state="paused", fps=fps),
+        rrb.TimePanel(state="collapsed", timeline="frame", play_state="paused", fps=fps),
         collapse_panels=True,
     )
 
@@ -155,4 +155,4 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tup
             rrb.TimeSeriesView(name="ID switches", origin="/", contents=[f"{lane_path(t, EVENT_STATS)}/id_switch" for t in trackers], plot_legend=rrb.PlotLegend("LeftTop")),
         )
     )
-    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="expanded", timeline="frame", play_state="paused", fps=fps), collapse_panels=True)
+    return rrb.Blueprint(rrb.Horizontal(*columns), rrb.TimePanel(state="collapsed", timeline="frame", play_state="paused", fps=fps), collapse_panels=True)
