@@ -134,3 +134,10 @@ def test_grids_that_sweep_nothing_or_too_much(tmp_path, values, says):
     grid = tmp_path / "g.toml"
     grid.write_text(f'sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\nmax_age = {values}\nmin_hits = {values}\n')
     _one_line_error(runner.invoke(app, ["sweep", str(grid), "-o", str(tmp_path / "s")]), says)
+
+
+def test_a_sweep_counts_its_runs_as_they_finish(tmp_path):
+    grid = tmp_path / "g.toml"
+    grid.write_text('sources = ["synthetic:crossing"]\n[[trackers]]\nname = "sort2d"\nmax_age = [1, 5]\n')
+    r = runner.invoke(app, ["sweep", str(grid), "-o", str(tmp_path / "s")])
+    assert r.exit_code == 0 and "[1/2, about" in r.output and "[2/2, about 0 s left]" in r.output, r.output

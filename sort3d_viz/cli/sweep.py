@@ -10,6 +10,7 @@ from ..depth import DepthError
 from ..detectors import DetectorError
 from ..errors import SequenceError
 from ..runner import PlanError
+from ..sources import open_sources
 from .common import check_writable, app, fail
 
 
@@ -40,7 +41,20 @@ def sweep(
     check_writable(out / "sweep.md")
     start = time.perf_counter()
     try:
-        result = run_sweep(g, out, workers, cluster, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True), record=record)
+        total = len(g.variants) * sum(len(open_sources(spec)) for spec in g.sources)
+    except SequenceError as exc:
+        fail(str(exc))
+    done = 0
+
+    def progressed(variant: str, seq: str, summary) -> None:
+        nonlocal done
+        done += 1
+        spent = time.perf_counter() - start
+        left = spent / done * (total - done)
+        typer.echo(f"  [{done}/{total}, about {left:.0f} s left] {seq} / {variant}: {summary.frames} frames", err=True)
+
+    try:
+        result = run_sweep(g, out, workers, cluster, on_run=progressed, record=record)
     except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
         fail(str(exc))
     md, csv_path = write_tables(result, g.variants, out)
