@@ -33,8 +33,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.common import machine_line  # noqa: E402
-from benchmarks.tracker_speed import pin_to_one_core  # noqa: E402
+from benchmarks.common import machine_line, pin_to_one_core  # noqa: E402
 from sort3d_viz.descriptors import build_descriptors  # noqa: E402
 from sort3d_viz.runner import lane_tracker, plan_source  # noqa: E402
 from sort3d_viz.sources.motchallenge import MOTSequence  # noqa: E402

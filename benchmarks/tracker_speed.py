@@ -25,7 +25,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from benchmarks.common import machine_line  # noqa: E402
+from benchmarks.common import machine_line, pin_to_one_core  # noqa: E402
 from benchmarks.filterpy_filter import PerTrackFilterpy  # noqa: E402
 from benchmarks.filterpy_sort import FilterpySort  # noqa: E402
 from tracker import TRACKERS, make_tracker  # noqa: E402
@@ -66,15 +66,6 @@ def time_per_frame(variants: dict[str, tuple[Callable[[], Any], Callable[[Any, n
                 step(t, d)
             runs[name].append((time.perf_counter() - start) / len(frames))
     return {name: statistics.median(r) for name, r in runs.items()}
-
-
-def pin_to_one_core() -> str:
-    """Run on a single CPU so the figures are per core; says which."""
-    if hasattr(os, "sched_setaffinity"):
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}, 1 BLAS thread"
-    return "not pinned (no sched_setaffinity), 1 BLAS thread"
 
 
 def main() -> None:

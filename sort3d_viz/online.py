@@ -22,7 +22,7 @@ from .camera import PinholeCamera
 from .events import EventDetector
 from .pipeline import FrontEnd, Lane, Sink
 from .results_writer import ResultsWriter
-from .recording import RecordingFile, RecordingOptions
+from .recording import RecordingFile, RecordingOptions, RecordingSink
 from .runner import SourcePlan, lane_tracker, plan_source
 from .sources.frames import Frame, Offers, SequenceInfo
 from .sources.motchallenge import camera_from_cam_para, camera_from_json, read_image_motion
@@ -119,7 +119,7 @@ class OnlineTracker:
                 raise ValueError("record= and results= follow one class: pass one class's boxes (or drop the class column)")
             sinks: list[Sink] = []
             if self._recording is not None:
-                sinks.append(self._recording.sink(self.tracker_name))
+                sinks.append(RecordingSink(self._recording, tracker=self.tracker_name))
             if self.results_path is not None:
                 sinks.append(ResultsWriter(self.results_path))
             lane = Lane(lane_tracker(self.plan, self.tracker_name, self.settings), sinks, name=self.tracker_name)  # type: ignore[arg-type]

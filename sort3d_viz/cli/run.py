@@ -24,7 +24,7 @@ from ..outputs import OutputError, safe_component
 from ..interpolation import InterpolationError, check_available, max_gap_frames
 from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, run_lanes
 from ..results_writer import ResultsWriter
-from ..recording import RecordingFile, RecordingOptions
+from ..recording import RecordingFile, RecordingOptions, RecordingSink
 from ..peers import PEERS, PeerError, peer_name
 from ..replay import is_results_lane, lane_label
 from ..viewer import ViewerError, spawn_viewer, viewer_problem
@@ -109,7 +109,7 @@ def run(
     opened = time.perf_counter()
     workers = side_by_side(jobs, sources, streaming=live_url is not None or realtime)
     if workers > 1:
-        run_side_by_side(sources, request, workers)
+        run_side_by_side(sources, request, workers, track_source)
     else:
         with sigterm_as_interrupt():
             for src in sources:
@@ -263,7 +263,7 @@ def _track_and_report(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, 
     recording.hold()
     lanes, sinks_of = [], {}
     for k, t in enumerate(names):
-        sink = recording.sink(t)
+        sink = RecordingSink(recording, tracker=t)
         sinks_of[t] = sink
         extra = [w for w in (writers.get(t), scored.get(t)) if w is not None]
         if k == 0 and scoring is not None and scoring.truth is not None:

@@ -1,6 +1,6 @@
 """Several sequences tracked side by side, one worker process per core, for ``run`` on a folder of them.
 
-Each worker does what ``run`` does to one source (``run.track_source``) with its printed lines kept,
+Each worker does what ``run`` does to one source (``run.track_source``, handed in) with its printed lines kept,
 and this process prints them in the sources' order, under one progress bar over all their frames.
 Tracking is the same code on the same inputs, so results files and tables are the same as one after
 another. Ctrl-C (or SIGTERM to this process) ends every running sequence as a single run ends: its
@@ -16,7 +16,7 @@ import os
 import pickle
 import signal
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -76,10 +76,8 @@ def _counted(frames: Iterable) -> Iterator:
             raise KeyboardInterrupt
 
 
-def _track(src: Any, request: Any) -> Outcome:
-    """One source's run in a worker (``run.track_source``), its lines captured and its exit code kept."""
-    from .run import track_source
-
+def _track(track_source: Callable[..., None], src: Any, request: Any) -> Outcome:
+    """One source's run in a worker (``track_source``, what ``run`` does to one source), its lines captured and its exit code kept."""
     out, err = io.StringIO(), io.StringIO()
     if _stopping.value:
         return Outcome("", "", 130)
@@ -125,9 +123,10 @@ def _broken(names: list[str]) -> Outcome:
                        "Recordings cut off are kept as .partial.<pid>-<n>.rrd or .interrupted.rrd beside where they were going\n", 1)
 
 
-def run_side_by_side(sources: list, request: Any, workers: int) -> None:
-    """Track ``sources`` on ``workers`` processes; print each one's lines in order as it is done. The first
-    sequence that fails (in the sources' order) gives the exit code, after the running ones have finished."""
+def run_side_by_side(sources: list, request: Any, workers: int, track_source: Callable[..., None]) -> None:
+    """Track ``sources`` on ``workers`` processes with ``track_source(src, request, progress=...)`` (``run``'s, handed
+    in so this module need not know ``run``); print each one's lines in order as it is done. The first sequence
+    that fails (in the sources' order) gives the exit code, after the running ones have finished."""
     ctx = multiprocessing.get_context(_START)
     done_frames, stopping, interrupting = ctx.Value("q", 0), ctx.Value("b", 0), ctx.Value("b", 0)
     total = sum(max(src.info.length, 0) for src in sources)
@@ -151,7 +150,7 @@ def run_side_by_side(sources: list, request: Any, workers: int) -> None:
     try:
         # the longest first, so that no worker is left with a long one at the end; shown in the sources' order
         by_length = sorted(range(len(sources)), key=lambda k: -max(sources[k].info.length, 0))
-        submitted = {k: pool.submit(_track, sources[k], request) for k in by_length}
+        submitted = {k: pool.submit(_track, track_source, sources[k], request) for k in by_length}
         futures = [submitted[k] for k in range(len(sources))]
         label = f"{len(sources)} sequences on {workers} processes"
         with typer.progressbar(length=total or None, label=label, file=sys.stderr) as bar:

@@ -11,7 +11,6 @@ import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
@@ -22,9 +21,6 @@ from ..outputs import OutputError, StagedFile
 from . import layout as L
 from .framing import cut_to_whole_messages
 from .palette import track_colour
-
-if TYPE_CHECKING:  # sink.py imports this module
-    from .sink import RecordingSink
 
 
 def nominal_camera(info: SequenceInfo) -> PinholeCamera:
@@ -130,12 +126,12 @@ class RecordingFile:
         self.write_error: str | None = None  #: why the file could not be written (a full disk), once it is known
         self.viewer_lost = False  #: ``--live`` / ``--connect``: the viewer stopped taking the stream (the file did not)
 
-    def sink(self, tracker: str) -> RecordingSink:
-        """The sink of one tracker's lane (its own entity root when comparing)."""
-        from .sink import RecordingSink
-
+    def add_lane(self) -> bool:
+        """A lane's sink (``RecordingSink(file, tracker=...)``) holds the file until it is closed; True for the
+        first lane, which logs what every lane shares (the camera, the frames, the depth maps)."""
         self._open += 1
-        return RecordingSink(self, tracker=tracker)
+        self._sinks += 1
+        return self._sinks == 1
 
     def class_ids(self, ids: np.ndarray) -> np.ndarray:
         """Track ids as Rerun class ids, first extending the one annotation context (at ``world``) that colours and labels them."""

@@ -45,10 +45,8 @@ class RecordingSink(Sink):
             if info is None:
                 raise ValueError("a RecordingSink on a path needs the sequence info")
             target = RecordingFile(Path(target), info, [tracker], options)
-            target._open += 1
         self.file = target
-        target._sinks += 1
-        self.shares = target._sinks == 1  #: this lane logs what all lanes share: camera, frames, depth maps
+        self.shares = target.add_lane()  #: this lane logs what all lanes share: camera, frames, depth maps
         self.tracker = tracker
         self.lane = tracker if target.compare else ""
         self.rec, self.info, self.options, self.camera = target.rec, target.info, target.options, target.camera
