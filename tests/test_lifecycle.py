@@ -143,9 +143,15 @@ def test_each_bad_detection_is_named_by_row_and_what_is_wrong(name):
     if name == "depth":
         with pytest.raises(ValueError, match="row 1 has a non-finite box or depth"):
             make_tracker(name).step(depth_only, frame=5)
+        behind = np.array([good, good])
+        behind[1, [2, 5]] = [0.0, 0.0]  # depth 0 used to pass as a person at the camera
+        with pytest.raises(ValueError, match="row 1 has depth 0..0: depth is metres in front of the camera"):
+            make_tracker(name).step(behind, frame=5)
     else:  # a 2D tracker never looks at depth, however odd
         depth_only[0, 2] = 5e9
         assert make_tracker(name).step(depth_only, frame=5).frame == 5
+        depth_only[0, [2, 5]] = [-1.0, 0.0]
+        assert make_tracker(name).step(depth_only, frame=6).frame == 6
 
 
 def test_low_score_detections_continue_tracks_but_never_start_one():

@@ -160,7 +160,7 @@ class Tracker:
         # The good path in a few reductions: NaN fails every comparison, and a box with hi > lo lies within
         # the bound when its largest hi and smallest lo do; the checks below find the row only when not.
         if (hi > lo).all() and hi.max() <= MAX_COORDINATE and lo.min() >= -MAX_COORDINATE and (
-            not self.model.uses_depth or np.abs(dets[:, 2:6:3]).max() <= MAX_COORDINATE
+            not self.model.uses_depth or (np.abs(dets[:, 2:6:3]).max() <= MAX_COORDINATE and (dets[:, 2] + dets[:, 5]).min() > 0)
         ):
             return dets
         size = np.abs(dets[:, _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D])
@@ -171,6 +171,10 @@ class Tracker:
         if largest > MAX_COORDINATE:
             far = (size > MAX_COORDINATE).any(axis=1)
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(far)[0])} lies beyond {MAX_COORDINATE:g} (pixels or metres): not a box in an image")
+        if self.model.uses_depth and ((dets[:, 2] + dets[:, 5]) <= 0).any():
+            behind = (dets[:, 2] + dets[:, 5]) <= 0
+            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(behind)[0])} has depth {dets[behind][0, 2]:g}..{dets[behind][0, 5]:g}: "
+                             "depth is metres in front of the camera (give NaN depth and --depth none, or use_depth=False, for 2D boxes)")
         if (dets[:, 3:5] <= dets[:, 0:2]).any():
             degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])
             raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
