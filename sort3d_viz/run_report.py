@@ -36,7 +36,7 @@ def summary_table(sp: SourcePlan, summaries: list[RunSummary], scores: dict[str,
     """The end-of-run Markdown table, from each lane's analysis and, with ground truth, TrackEval's scores."""
     lines = [f"{sp.source.info.name} ({sp.detector_name} detections, {sp.depth.name} depth): {summaries[0].frames} frames", ""]
     has_truth = summaries[0].id_switches is not None
-    score_names = [m for m in RUN_SCORES if scores] if scores else []
+    score_names = list(RUN_SCORES) if scores else []
     head = "| tracker | tracks |" + (" ID switches | fragmentations | switches the others avoided |" if has_truth else "")
     head += "".join(f" {m} |" for m in score_names)
     lines += [head, "|---|---|" + ("---|---|---|" if has_truth else "") + "---|" * len(score_names)]
