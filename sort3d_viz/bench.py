@@ -111,6 +111,8 @@ class Job:
     detector: str
     out: str  #: where the results file goes
     recording: str = ""  #: where the run's .rrd goes, written where the job runs ("" for none)
+    #: how the tables name the sequence: its own name, or ``group/name`` where another group has one of that name
+    key: str = ""
 
 
 @dataclass(frozen=True)
@@ -131,13 +133,18 @@ def job_sequence(job: Job) -> str:
     return job.seq or Path(job.path).name
 
 
+def job_key(job: Job) -> str:
+    """The sequence's name in the tables and results folders (see ``Job.key``)."""
+    return job.key or job_sequence(job)
+
+
 def run_job(job: Job) -> JobResult:
     """Run one job where it lands (this process, a pool worker, a cluster worker); a job that fails for its
     own reasons (its data, its settings) comes back as a failed result rather than stopping the others."""
     try:
         return _run_job(job)
     except Exception as exc:  # noqa: BLE001  (a worker boundary: whatever this run hit, the sweep reports it)
-        return JobResult(job.variant.label, job_sequence(job), "", None, error=f"{type(exc).__name__}: {exc}")
+        return JobResult(job.variant.label, job_key(job), "", None, error=f"{type(exc).__name__}: {exc}")
 
 
 def _run_job(job: Job) -> JobResult:
@@ -150,21 +157,30 @@ def _run_job(job: Job) -> JobResult:
 
         sinks.append(RecordingSink(Path(job.recording), src.info, job.variant.label))
     summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector)
-    return JobResult(job.variant.label, job_sequence(job), out.read_text(), summary)
+    return JobResult(job.variant.label, job_key(job), out.read_text(), summary)
 
 
 def jobs_for(
     sources: Sequence[Source], variants: Sequence[Variant], workdir: Path, detector: str = "auto", record: bool = False
 ) -> list[Job]:
-    """One job per (sequence, variant); with ``record``, each also writes ``recordings/<variant>/<sequence>.rrd``."""
+    """One job per (sequence, variant); with ``record``, each also writes ``recordings/<variant>/<sequence>.rrd``.
+
+    Sequences of one name in several groups (``MOT17/yolox/MOT17-02`` and ``MOT17/valhalf/MOT17-02``) are told
+    apart by their group (``MOT17_yolox/MOT17-02``), so neither run overwrites the other's results.
+    """
+    prepared = prepare(sources, workdir)
+    names = [s.seq if isinstance(s, KittiSequence) else s.folder.name for s in prepared]
+    keys = [f"{group_of(s).replace(' ', '_')}/{n}" if names.count(n) > 1 else n for s, n in zip(prepared, names)]
+    for k in {k for k in keys if keys.count(k) > 1}:
+        where = [str(getattr(s, "folder", None) or s.root) for s, key in zip(prepared, keys) if key == k]
+        raise ValueError(f"two sequences named {k.split('/')[-1]} in one group cannot be told apart: {' and '.join(where)}")
     jobs = []
-    for src in prepare(sources, workdir):
+    for src, name, key in zip(prepared, names, keys):
         kind, path, seq = ("kitti", str(src.root), src.seq) if isinstance(src, KittiSequence) else ("mot", str(src.folder), "")
-        name = seq or src.folder.name
         for v in variants:
             folder = v.label.replace("/", "-")
-            rrd = str(workdir / "recordings" / folder / f"{name}.rrd") if record else ""
-            jobs.append(Job(kind, path, seq, v, detector, str(workdir / "results" / folder / f"{name}.txt"), rrd))
+            rrd = str(workdir / "recordings" / folder / f"{key}.rrd") if record else ""
+            jobs.append(Job(kind, path, seq, v, detector, str(workdir / "results" / folder / f"{key}.txt"), rrd, key if key != name else ""))
     return jobs
 
 
@@ -182,12 +198,13 @@ def run_bench(
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
     folders: dict[str, Path] = {}  # sequence -> its ground-truth folder (the KITTI root for KITTI)
+    names: dict[str, str] = {}  # sequence key -> the name TrackEval knows it by
     kinds: dict[str, str] = {}  # group -> benchmark
     jobs = jobs_for(sources, variants, workdir, detector, record)
     for job in jobs:
         src = open_job_source(job)
-        seq = job_sequence(job)
-        folders[seq] = Path(job.path)
+        seq = job_key(job)
+        folders[seq], names[seq] = Path(job.path), job_sequence(job)
         result.groups[seq] = group = group_of(src)
         kinds[group] = benchmark_kind(src)
         if group != "none":
@@ -212,10 +229,13 @@ def run_bench(
         batches = [(lens, complete, True)] if complete else []
         batches += [({s: lens[s] for s in f}, {v: f}, False) for v, f in per_variant.items() if v not in complete]
         for seq_lens, variants_files, whole in batches:
-            for v, per_seq in score_sequences(kinds[group], folders, seq_lens, variants_files).items():
+            key_of = {names[k]: k for k in seq_lens}  # within a group the names are unique
+            scored = score_sequences(kinds[group], {names[k]: folders[k] for k in seq_lens}, {names[k]: n for k, n in seq_lens.items()},
+                                     {v: {names[k]: p for k, p in f.items()} for v, f in variants_files.items()})
+            for v, per_seq in scored.items():
                 for s, m in per_seq.items():
                     if s != "COMBINED_SEQ":
-                        result.scores.setdefault(v, {})[s] = m
+                        result.scores.setdefault(v, {})[key_of[s]] = m
                     elif whole:
                         result.combined.setdefault(group, {})[v] = m
     return result

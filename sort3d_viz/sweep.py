@@ -32,7 +32,7 @@ from typing import Any
 
 from tracker import TRACKERS
 
-from .bench import BenchResult, Job, JobResult, Variant, job_sequence, run_bench
+from .bench import BenchResult, Job, JobResult, Variant, job_key, run_bench
 from .errors import SequenceError
 from .sources import open_sources
 
@@ -119,7 +119,7 @@ def process_map(workers: int) -> Callable[[Callable[[Job], JobResult], list[Job]
             if not todo:
                 break
         for i in todo:
-            done[i] = JobResult(jobs[i].variant.label, job_sequence(jobs[i]), "", None,
+            done[i] = JobResult(jobs[i].variant.label, job_key(jobs[i]), "", None,
                                 error="its worker process died twice (killed, or out of memory)")
         return [done[i] for i in range(len(jobs))]
 
@@ -151,7 +151,7 @@ def dask_map(address: Any) -> Callable[[Callable[[Job], JobResult], list[Job]], 
                 elif time.monotonic() - alone_since > NO_WORKERS_S:  # every worker gone: report, do not wait for ever
                     client.cancel([f for i, f in enumerate(futures) if i not in done])
                     for i in range(len(jobs)):
-                        done.setdefault(i, JobResult(jobs[i].variant.label, job_sequence(jobs[i]), "", None,
+                        done.setdefault(i, JobResult(jobs[i].variant.label, job_key(jobs[i]), "", None,
                                                      error=f"the cluster had no worker left for {NO_WORKERS_S:.0f} s"))
                     break
                 time.sleep(0.5)

@@ -47,6 +47,23 @@ def test_bench_writes_a_table_with_the_depth_ablation_and_a_chart(tmp_path):
     assert (tmp_path / "radar.png").stat().st_size > 5000
 
 
+def test_bench_keeps_same_named_sequences_of_two_groups_apart(tmp_path, shared):
+    """MOT17/yolox/MOT17-09 and MOT17/valhalf/MOT17-09 share a name: each keeps its own results and scores
+    (they used to write one results file, and the group scored last took the other's)."""
+    yolox, valhalf = shared("data", "MOT17", "yolox", "MOT17-09"), shared("data", "MOT17", "valhalf", "MOT17-09")
+    r = runner.invoke(app, ["bench", str(yolox), str(valhalf), "--trackers", "sort2d", "--no-peers", "--no-ablation", "-o", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    rows = {row["sequence"]: row for row in csv.DictReader(open(tmp_path / "bench.csv"))}
+    assert {"MOT17_yolox/MOT17-09", "MOT17_valhalf/MOT17-09"} <= set(rows), sorted(rows)
+    a, b = rows["MOT17_yolox/MOT17-09"], rows["MOT17_valhalf/MOT17-09"]
+    assert a["group"] == "MOT17 yolox" and b["group"] == "MOT17 valhalf"
+    assert int(a["frames"]) == 525 and int(b["frames"]) < int(a["frames"])  # val-half is the second half
+    assert a["HOTA"] != b["HOTA"]
+    yolox_file = tmp_path / "results" / "sort2d" / "MOT17_yolox" / "MOT17-09.txt"
+    valhalf_file = tmp_path / "results" / "sort2d" / "MOT17_valhalf" / "MOT17-09.txt"
+    assert yolox_file.read_text() != valhalf_file.read_text()
+
+
 def test_eval_refuses_missing_inputs(tmp_path):
     r = runner.invoke(app, ["eval", str(tmp_path / "nope"), str(tmp_path)])
     assert r.exit_code == 2 and "no such ground-truth folder" in r.output
