@@ -110,7 +110,7 @@ def test_a_step_record_is_a_whole_frozen_record(name):
     assert dataclasses.replace(rec, frame=99).frame == 99 and rec.frame == 4
     with pytest.raises(dataclasses.FrozenInstanceError):
         rec.frame = 0  # type: ignore[misc]
-    with pytest.raises(TypeError, match="all 28 fields"):
+    with pytest.raises(TypeError, match=f"all {len(names)} fields"):
         step_record(frame=1)
 
 

@@ -29,9 +29,10 @@ def test_recording_has_one_recording_and_an_embedded_blueprint(crossing_run):
     path, _, _ = crossing_run
     reader = RrdReader(path)
     assert len(reader.recordings()) == 1
-    assert len(reader.blueprints()) == 1
+    assert len(reader.blueprints()) == 2  # the layout, then the same framed on the first people placed
     paths = entity_paths(path)
-    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.LIFECYCLE, L.EVENTS, L.EVENT_LIST, L.MARKERS_2D, L.TRUTH_2D, L.TRUTH_3D):
+    for entity in (L.RGB, L.DEPTH, L.TRACKS_2D, L.COVARIANCE_3D, L.PREDICTIONS_3D, L.MATCHES_3D, L.COST_TABLE, L.LIFECYCLE, L.EVENTS, L.EVENT_LIST, L.MARKERS_2D, L.TRUTH_2D, L.TRUTH_3D,
+                   L.FEET_3D, L.GATES_3D, L.FIELD_OF_VIEW):
         assert "/" + entity in paths
 
 

@@ -160,6 +160,18 @@ class DepthModel:
     def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None:
         return self.place.camera_points(x, P, view)
 
+    def detection_points(self, meas: Measurement, view: View) -> tuple[np.ndarray, np.ndarray] | None:
+        """Each detection's metric position and noise in camera metres (NaN: not placed), for the top view."""
+        if not self.metric_dim or meas.R.ndim != 3:
+            return None
+        return self.place.to_camera(meas.z[:, self._m], meas.R[:, self._m, self._m], view)
+
+    def gate_regions(self, pred: Predicted, view: View) -> np.ndarray | None:
+        """Each predicted track's metric gate in camera metres (see :meth:`MetricPlacement.gate_regions`)."""
+        if not self.metric_dim:
+            return None
+        return self.place.gate_regions(pred.x, pred.P, pred.boxes, self.config.metric_gate, view)
+
     def _image_boxes(self, x: np.ndarray) -> np.ndarray:
         w, h = x[:, 2], x[:, 3]
         return np.stack([x[:, 0] - w / 2, x[:, 1] - h / 2, x[:, 0] + w / 2, x[:, 1] + h / 2], axis=1)

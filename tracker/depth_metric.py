@@ -148,13 +148,36 @@ class MetricPlacement:
         """Each track's metric position and covariance in camera metres, for a debugger to draw (None: unknown)."""
         if not self.k:
             return None
-        pos, cov = x[:, self.m], P[:, self.m, self.m]
-        out = None
-        if self.config.position == "ground" and view.ground is not None:
-            out = view.ground.to_camera(pos, cov)
-        elif self.config.position == "camera":
-            out = (view.camera or NOMINAL_CAMERA).to_camera(pos, cov)
+        out = self.to_camera(x[:, self.m], P[:, self.m, self.m], view)
         if out is not None:
             unknown = ~located(P)
             out[0][unknown] = np.nan
         return out
+
+    def to_camera(self, pos: np.ndarray, cov: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None:
+        """Metric positions ``(N, k)`` and covariances in camera metres, ``(N, 3)`` and ``(N, 3, 3)`` (None: unknown)."""
+        if self.config.position == "ground" and view.ground is not None:
+            return view.ground.to_camera(pos, cov)
+        if self.config.position == "camera":
+            return (view.camera or NOMINAL_CAMERA).to_camera(pos, cov)
+        return None
+
+    def gate_regions(self, x: np.ndarray, P: np.ndarray, boxes: np.ndarray, gate: float, view: View) -> np.ndarray | None:
+        """Each track's metric gate in camera metres ``(N, 3, 3)``: the covariance whose one-sigma ellipsoid
+        around the track is where ``Mahalanobis^2 + log det S <= gate``, with ``S`` the track's covariance plus
+        the noise a detection would have at its predicted ``boxes`` (NaN: not located, or an empty gate)."""
+        if not self.k:
+            return None
+        u = (boxes[:, 0] + boxes[:, 3]) / 2.0
+        h = boxes[:, 4] - boxes[:, 1]
+        _, noise = self.locate(boxes, u, h, view)
+        if noise is None:
+            return None
+        S = P[:, self.m, self.m] + noise
+        with np.errstate(invalid="ignore", divide="ignore"):  # a box without a placement has NaN noise
+            det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0] if self.k == 2 else np.linalg.det(S)
+            room = gate - np.log(det)  # the Mahalanobis^2 left inside the gate
+        region = S * room[:, None, None]
+        region[~(located(P) & (det > 0) & (room > 0))] = np.nan
+        out = self.to_camera(x[:, self.m], region, view)
+        return None if out is None else out[1]

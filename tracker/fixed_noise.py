@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .association import Measurement
+from .association import Measurement, Predicted
 
 from .lifecycle import LifecycleConfig
 from .motion import MotionModel
@@ -61,6 +61,14 @@ class FixedNoiseModel:
 
     def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> None:
         """These models keep no position in metres (the seed variants mix pixels and depth)."""
+        return None
+
+    def detection_points(self, meas: Measurement, view: View) -> None:
+        """... nor place detections in metres."""
+        return None
+
+    def gate_regions(self, pred: Predicted, view: View) -> None:
+        """... and gate in pixels or IoU only."""
         return None
 
     def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:

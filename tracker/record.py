@@ -87,6 +87,14 @@ class StepRecord:
     diagnostics: dict[str, float] = field(default_factory=dict)
     #: tracks alive after this frame (births in, deletions out); None: the tracker does not say
     alive_ids: np.ndarray | None = None
+    #: (M, 3) each detection's metric position in camera metres, as the tracker placed it (NaN: not placed)
+    detection_points: np.ndarray | None = None
+    #: (M, 3, 3) covariances of ``detection_points`` (the measurement noise)
+    detection_point_covariances: np.ndarray | None = None
+    #: (N, 3, 3) each predicted track's metric gate around ``predicted_points``: the covariance whose one-sigma
+    #: ellipsoid holds the detections (with the noise they would have at the prediction) that pass it (NaN: not
+    #: located, or an empty gate)
+    gate_covariances: np.ndarray | None = None
 
     def detection_of(self, track_id: int) -> int | None:
         """The detection a reported track was matched to or born from this frame (None: coasting or not reported)."""

@@ -44,7 +44,8 @@ def loop_record(
     confirmations: np.ndarray, deaths: list[Death], n_tracks: int, order: np.ndarray, out_ids: np.ndarray, out_boxes: np.ndarray,
     out_scores: np.ndarray, alive_ids: np.ndarray, reupdated_ids: np.ndarray | None = None,
     located: tuple[np.ndarray, np.ndarray] | None = None, out_located: tuple[np.ndarray, np.ndarray] | None = None,
-    diagnostics: dict[str, float] | None = None,
+    diagnostics: dict[str, float] | None = None, det_located: tuple[np.ndarray, np.ndarray] | None = None,
+    gates: np.ndarray | None = None,
 ) -> StepRecord:
     """The one way a step's decisions become its record (the shared loop's and a fused step's): matched
     ``rows`` of the prediction and detection ``cols``, the ``born`` detections (the last of the ``n_tracks``
@@ -64,6 +65,8 @@ def loop_record(
         predicted_point_covariances=None if located is None else located[1],
         output_points=None if out_located is None else out_located[0],
         diagnostics=diagnostics or {}, alive_ids=alive_ids,
+        detection_points=None if det_located is None else det_located[0],
+        detection_point_covariances=None if det_located is None else det_located[1], gate_covariances=gates,
     )
 
 
@@ -89,6 +92,13 @@ class TrackModel(Protocol):
     def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
     def output_boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray: ...
     def camera_points(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray] | None: ...
+    def detection_points(self, meas: Measurement, view: View) -> tuple[np.ndarray, np.ndarray] | None:
+        """Each detection's metric position and noise in camera metres, ``(M, 3)`` and ``(M, 3, 3)`` (None: no metres)."""
+        ...
+    def gate_regions(self, pred: Predicted, view: View) -> np.ndarray | None:
+        """``(N, 3, 3)`` in camera metres: each track's metric gate as the covariance whose one-sigma ellipsoid it is
+        (None: the model gates in no metres)."""
+        ...
     def associate(self, pred: Predicted, dets: np.ndarray, meas: Measurement) -> Association: ...
     def occluded(self, x: np.ndarray, last_dets: np.ndarray, matched: np.ndarray, missed: np.ndarray, view: View) -> np.ndarray:
         """Which of the ``missed`` tracks are hidden behind ``matched`` ones (they may coast longer)."""
@@ -213,9 +223,11 @@ class Tracker:
         pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
                          self.last_dets[:, :6].copy(), self.memory.copy(), self.last_dets[:, 6].copy())
         located = model.camera_points(pred.x, pred.P, view)
+        gates = model.gate_regions(pred, view)
 
         # Associate and update the matched tracks.
         meas = model.measure(dets, view)
+        det_located = model.detection_points(meas, view)
         assoc = model.associate(pred, dets, meas)
         rows, cols = assoc.track_rows, assoc.det_cols
         if assoc.memory is not None:
@@ -284,6 +296,7 @@ class Tracker:
             n_dets=len(dets), is_missed=is_missed, new_ids=new_ids, born=born, confirmations=confirmations, deaths=deaths,
             n_tracks=n_tracks, order=order, out_ids=out_ids, out_boxes=out_boxes, out_scores=out_scores, alive_ids=c.ids.copy(),
             reupdated_ids=pred.ids[reupdated], located=located, out_located=out_located, diagnostics=assoc.diagnostics,
+            det_located=det_located, gates=gates,
         )
 
     @property

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from ..camera import PinholeCamera
 from ..sources.frames import SequenceInfo
@@ -21,6 +22,7 @@ from ..outputs import OutputError, StagedFile
 from . import layout as L
 from .framing import cut_to_whole_messages
 from .palette import track_colour
+from .top_view import Framing
 
 
 def nominal_camera(info: SequenceInfo) -> PinholeCamera:
@@ -109,11 +111,9 @@ class RecordingFile:
         self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.compare = len(trackers) > 1
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
-        size = (self.camera.width, self.camera.height)
-        if self.compare:
-            bp = L.comparison_blueprint(trackers, self.posed, size, fps=info.fps)
-        else:
-            bp = L.blueprint(trackers[0], self.posed, size, depth_view=depth_maps and options.log_depth, fps=info.fps)
+        self._depth_view = depth_maps and options.log_depth
+        self.framed = False  #: whether the views were framed on the first people placed (``frame_views``)
+        bp = self._blueprint()
         self._context_size = 0  # track ids the shared annotation context describes so far
         self._sinks = 0
         if options.live_url:  # the file and the viewer get the same stream
@@ -125,6 +125,31 @@ class RecordingFile:
         self._outcome = "done"
         self.write_error: str | None = None  #: why the file could not be written (a full disk), once it is known
         self.viewer_lost = False  #: ``--live`` / ``--connect``: the viewer stopped taking the stream (the file did not)
+
+    def _blueprint(self, eye: L.Eye | None = None, top_eye: L.TopEye | None = None) -> rrb.Blueprint:
+        size = (self.camera.width, self.camera.height)
+        if self.compare:
+            return L.comparison_blueprint(self.trackers, self.posed, size, fps=self.info.fps, eye=eye, top_eye=top_eye)
+        return L.blueprint(self.trackers[0], self.posed, size, depth_view=self._depth_view, fps=self.info.fps, eye=eye, top_eye=top_eye)
+
+    def frame_views(self, points: np.ndarray, camera_to_world: np.ndarray | None = None) -> None:
+        """Open the 3D and top views on the first people placed (camera points ``(N, 3)``; ``camera_to_world`` the
+        frame's pose when the camera moves): the layout is sent again, framed, once; a file cut off before then
+        opens with the unframed one."""
+        framing = None if self.framed else Framing.of(points)
+        if framing is None:
+            return
+        self.framed = True
+        if self.posed:  # the views are in the z-up world: the eyes go behind and above the people as the camera sees them
+            c = np.array(framing.centre)
+            if camera_to_world is not None:
+                centre, camera = camera_to_world[:3, :3] @ c + camera_to_world[:3, 3], camera_to_world[:3, 3]
+            else:
+                centre, camera = self.camera.camera_to_world(c), self.camera.centre
+            eye, top_eye = framing.world_eye(centre, camera), framing.world_top_eye(centre, camera)
+        else:
+            eye, top_eye = framing.scene_eye(), framing.top_eye()
+        self.rec.send_blueprint(self._blueprint(eye, top_eye), make_active=True, make_default=True)
 
     def add_lane(self) -> bool:
         """A lane's sink (``RecordingSink(file, tracker=...)``) holds the file until it is closed; True for the

@@ -2,7 +2,8 @@
 
 ``world`` holds the 3D scene; ``world/camera`` is the camera pose; ``world/camera/image`` is its
 pinhole, under which the 2D entities live; ``world/camera/scene`` holds 3D entities expressed in
-the camera frame. Association tables, statistics and the lifecycle log sit beside ``world``.
+the camera frame, which the top view sees from above. Association tables, statistics and the lifecycle
+log sit beside ``world``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,13 @@ COVARIANCE_3D = f"{SCENE}/covariance"
 MATCHES_3D = f"{SCENE}/matches"
 TRAJECTORIES_3D = f"{SCENE}/trajectories"
 TRUTH_3D = f"{SCENE}/truth"
+FEET_3D = f"{SCENE}/feet"  #: where the tracker placed each detection (its foot point on the ground, or its 3D point)
+DETECTION_NOISE_3D = f"{SCENE}/detection_noise"  #: the 95 % ellipsoid of each placed detection no track took
+#: the metric gate of each prediction the first stage did not match: a detection inside passes it (at the noise it would have there)
+GATES_3D = f"{SCENE}/gates"
+FIELD_OF_VIEW = f"{SCENE}/field_of_view"  #: the image's edges on the camera's horizontal plane
+#: drawn in the top view only (the 3D view would drown in them)
+TOP_ONLY = (DETECTION_NOISE_3D, GATES_3D, FIELD_OF_VIEW)
 MARKERS_2D = f"{IMAGE}/event_markers"
 MARKERS_3D = f"{SCENE}/event_markers"
 ASSOCIATION = "association"
@@ -84,11 +92,32 @@ def lane_path(lane: str, path: str) -> str:
     return f"{lane}/{path}"
 
 
-def _eye(z_up: bool) -> rrb.EyeControls3D:
-    """The 3D eye starts behind and above the camera, looking over the scene it sees."""
+#: an eye's position and the point it looks at
+Eye = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+def _eye(z_up: bool, eye: Eye | None = None) -> rrb.EyeControls3D:
+    """The 3D eye starts behind and above the camera, looking over the scene it sees; once the first people
+    are placed, at ``eye`` (behind and above them)."""
+    up = (0.0, 0.0, 1.0) if z_up else (0.0, -1.0, 0.0)
+    if eye is not None:
+        return rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=up)
     if z_up:
-        return rrb.EyeControls3D(position=(0.0, -6.0, 6.0), look_target=(0.0, 10.0, 0.0), eye_up=(0.0, 0.0, 1.0))
-    return rrb.EyeControls3D(position=(0.0, -6.0, -6.0), look_target=(0.0, 0.0, 10.0), eye_up=(0.0, -1.0, 0.0))
+        return rrb.EyeControls3D(position=(0.0, -6.0, 6.0), look_target=(0.0, 10.0, 0.0), eye_up=up)
+    return rrb.EyeControls3D(position=(0.0, -6.0, -6.0), look_target=(0.0, 0.0, 10.0), eye_up=up)
+
+
+#: an eye's position, the point it looks at and the direction up the screen
+TopEye = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+def _top_view(name: str, contents: list[str], z_up: bool, eye: TopEye | None) -> rrb.Spatial3DView:
+    """The people from straight above (the camera's forward up the screen), once they are placed at ``eye``: in the
+    camera frame without a ground (looking down its y axis), in the z-up world with one (looking down its z axis)."""
+    if eye is None and not z_up:
+        eye = ((0.0, -25.0, 10.0), (0.0, 0.0, 10.0), (0.0, 0.0, 1.0))
+    controls = None if eye is None else rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=eye[2])
+    return rrb.Spatial3DView(name=name, origin=WORLD if z_up else SCENE, contents=contents, eye_controls=controls)
 
 
 def _image_bounds(size: tuple[int, int] | None) -> rrb.VisualBounds2D | None:
@@ -104,16 +133,22 @@ def _plots(prefix: str = "") -> list[rrb.TimeSeriesView]:
     ]
 
 
-def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True, fps: float = 30.0) -> rrb.Blueprint:
-    """Camera (and depth) on the left, 3D in the middle; on the right the cost matrix, the whole cause of
-    the events on screen, and the logs and plots as tabs. ``depth_view=False`` leaves out an empty depth view."""
+def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True, fps: float = 30.0,
+              eye: Eye | None = None, top_eye: TopEye | None = None) -> rrb.Blueprint:
+    """Camera (and depth) on the left, 3D over the top view in the middle; on the right the cost matrix, the whole
+    cause of the events on screen, and the logs and plots as tabs. ``depth_view=False`` leaves out an empty depth view."""
     left = [rrb.Spatial2DView(name="Camera", origin=IMAGE, contents=["$origin/**", f"- {DEPTH}"], visual_bounds=_image_bounds(image_size))]
     if depth_view:
         left.append(rrb.Spatial2DView(name="Depth (m)", origin=IMAGE, contents=[DEPTH, TRACKS_2D, DETECTIONS_2D, MARKERS_2D], visual_bounds=_image_bounds(image_size)))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(*left),
-            rrb.Spatial3DView(name=f"3D ({tracker})", origin=WORLD, contents=["$origin/**", f"- {DEPTH}", f"- {RGB}"], eye_controls=_eye(z_up)),
+            rrb.Vertical(
+                rrb.Spatial3DView(name=f"3D ({tracker})", origin=WORLD, contents=["$origin/**", f"- {DEPTH}", f"- {RGB}", *(f"- {p}" for p in TOP_ONLY)],
+                                  eye_controls=_eye(z_up, eye)),
+                _top_view("Top view (m)", [f"{SCENE}/**"], z_up, top_eye),
+                row_shares=[3, 2],
+            ),
             rrb.Vertical(
                 rrb.TextDocumentView(name="Cost matrix", origin=COST_TABLE),
                 rrb.TextDocumentView(name="Why (events on screen)", origin=EVENT_NOW),
@@ -131,7 +166,8 @@ def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | Non
     )
 
 
-def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tuple[int, int] | None = None, fps: float = 30.0) -> rrb.Blueprint:
+def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tuple[int, int] | None = None, fps: float = 30.0,
+                         eye: Eye | None = None, top_eye: TopEye | None = None) -> rrb.Blueprint:
     """One column per tracker (camera, 3D, why/events/cost matrix) at the same frame, and the summary."""
     columns = []
     for t in trackers:
@@ -139,7 +175,11 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tup
         columns.append(
             rrb.Vertical(
                 rrb.Spatial2DView(name=f"{t}: camera", origin=IMAGE, contents=[RGB, own_2d], visual_bounds=_image_bounds(image_size)),
-                rrb.Spatial3DView(name=f"{t}: 3D", origin=WORLD, contents=[WORLD, CAMERA, IMAGE, CAMERA_PATH, own_2d, own_3d], eye_controls=_eye(z_up)),
+                rrb.Tabs(
+                    rrb.Spatial3DView(name=f"{t}: 3D", origin=WORLD, contents=[WORLD, CAMERA, IMAGE, CAMERA_PATH, own_2d, own_3d,
+                                                                             *(f"- {lane_path(t, p)}" for p in TOP_ONLY)], eye_controls=_eye(z_up, eye)),
+                    _top_view(f"{t}: top view (m)", [own_3d], z_up, top_eye),
+                ),
                 rrb.Tabs(
                     rrb.TextDocumentView(name=f"{t}: why", origin=lane_path(t, EVENT_NOW)),
                     rrb.TextLogView(name=f"{t}: events", origin=lane_path(t, EVENTS), columns=_LOG_COLUMNS),

@@ -24,9 +24,10 @@ from .columns import ColumnBuffer, Strips, colours_array, xyxy
 from .cost_table import cost_markdown
 from .depth_image import depth_millimetres
 from .file import RecordingFile, RecordingOptions
-from .geometry import boxes_in_camera, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes, in_front_of_camera
+from .geometry import boxes_in_camera, chi_scale, covariance_ellipsoids, ellipse_half_sizes, ellipsoid_axes, in_front_of_camera
 from .markers import label_positions, person_marks, why_markdown
 from .palette import track_colour
+from .top_view import field_of_view, view_depth
 from .trails import rows_of, trails
 
 
@@ -64,6 +65,7 @@ class RecordingSink(Sink):
         self._last_depth: np.ndarray | None = None
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
+        self._fov_logged = False
         self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
         self._depth_last = 0
         self._frames_seen = 0
@@ -121,6 +123,9 @@ class RecordingSink(Sink):
             L.MATCHES_3D: rr.LineStrips3D.from_fields(radii=0.01),
             L.MARKERS_2D: rr.Points2D.from_fields(radii=8.0),
             L.MARKERS_3D: rr.Points3D.from_fields(radii=0.12),
+            L.FEET_3D: rr.Points3D.from_fields(radii=-3.0, colors=_GREY, show_labels=False),
+            L.DETECTION_NOISE_3D: rr.Ellipsoids3D.from_fields(colors=_GREY, show_labels=False, fill_mode="MajorWireframe", line_radii=-0.5),
+            L.GATES_3D: rr.Ellipsoids3D.from_fields(show_labels=False, fill_mode="MajorWireframe", line_radii=-0.75),
         }
         for path, style in styles.items():
             self.log(path, style, static=True)
@@ -148,6 +153,7 @@ class RecordingSink(Sink):
         self._add(L.COST_TABLE, rr.TextDocument, 1, text=[cost_markdown(record)], media_type=["text/markdown"])
         self._log_lifecycle(record)
         self._log_events(frame, descriptors, record)
+        self._log_top_view(record)  # after the events: the gates of the tracks in them are drawn
         stats = {
             "tracks_alive": len(self._alive(record)),
             "detections": len(descriptors),
@@ -314,6 +320,38 @@ class RecordingSink(Sink):
         det_centres = self._det_centres[dets]
         ok = np.isfinite(pred_centres).all(axis=1) & np.isfinite(det_centres).all(axis=1)
         self._add(L.MATCHES_3D, rr.LineStrips3D, int(ok.sum()), strips=Strips.segments(pred_centres[ok], det_centres[ok]), colors=colours[ok])
+
+    def _log_top_view(self, record: StepRecord) -> None:
+        """What the top view adds to the 3D entities: where the tracker placed the detections in metres, the noise of
+        those no track took, and the metric gates where a gate decides who is lost (drawing every gate and every
+        noise cost a quarter more file); the field of view and the views' framing once the first people are placed."""
+        dets = record.detection_points
+        located = self._det_centres if dets is None else dets
+        if not self._fov_logged and np.isfinite(located).all(axis=1).any():
+            self._fov_logged = True
+            self.log(L.FIELD_OF_VIEW, rr.LineStrips3D([field_of_view(self.camera, view_depth(located))], colors=[(120, 120, 120)], radii=-1.0), static=True)
+            if self.shares:
+                self.file.frame_views(located, self._pose)
+        if dets is not None:
+            ok = np.isfinite(dets).all(axis=1)
+            self._add(L.FEET_3D, rr.Points3D, int(ok.sum()), positions=dets[ok])
+            if record.detection_point_covariances is not None:
+                left = record.unmatched_det_indices[ok[record.unmatched_det_indices]]
+                if record.stages:  # ... of those some stage weighed (not the boxes below every score threshold)
+                    left = left[np.isin(left, np.concatenate([st.det_indices for st in record.stages]))]
+                h, q = ellipsoid_axes(record.detection_point_covariances[left], self.options.confidence)
+                self._add(L.DETECTION_NOISE_3D, rr.Ellipsoids3D, len(left), centers=dets[left], half_sizes=h, quaternions=q)
+        gates, pids = record.gate_covariances, record.predicted_ids
+        if gates is not None and record.predicted_points is not None and len(pids):
+            # those of the tracks the first stage did not match, and of the tracks in the events on screen (the
+            # track an ID switch left was often matched elsewhere, its gate refusing its person's detection)
+            shown = ~np.isin(pids, record.matched_track_ids[record.matched_stage == 0])
+            shown |= np.isin(pids, [t for e in self._recent for t in (e.track, e.old_track)])
+            ok = shown & np.isfinite(gates).all(axis=(1, 2)) & np.isfinite(record.predicted_points).all(axis=1)
+            h, q = ellipsoid_axes(gates[ok], 0.5)
+            faint = np.column_stack([colours_array([track_colour(t) for t in pids[ok].tolist()]), np.full(int(ok.sum()), 150, np.uint8)])
+            self._add(L.GATES_3D, rr.Ellipsoids3D, int(ok.sum()), centers=record.predicted_points[ok], half_sizes=h / chi_scale(0.5, 3),
+                      quaternions=q, colors=faint)
 
     def _log_lifecycle(self, record: StepRecord) -> None:
         f = record.frame
