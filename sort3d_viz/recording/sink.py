@@ -28,6 +28,7 @@ from .geometry import boxes_in_camera, chi_scale, covariance_ellipsoids, ellipse
 from .markers import label_positions, person_marks, why_markdown
 from .palette import track_colour
 from .top_view import field_of_view, view_depth
+from .track_life import TRACKS, TrackLives, link_tracks
 from .trails import rows_of, trails
 
 
@@ -66,6 +67,7 @@ class RecordingSink(Sink):
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
         self._fov_logged = False
+        self.lives = TrackLives()  #: each track's life, written out as one document per track when the lane closes
         self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
         self._depth_last = 0
         self._frames_seen = 0
@@ -152,6 +154,7 @@ class RecordingSink(Sink):
         self._log_matches(descriptors, record)
         self._add(L.COST_TABLE, rr.TextDocument, 1, text=[cost_markdown(record)], media_type=["text/markdown"])
         self._log_lifecycle(record)
+        self.lives.add(record)
         self._log_events(frame, descriptors, record)
         self._log_top_view(record)  # after the events: the gates of the tracks in them are drawn
         stats = {
@@ -376,6 +379,8 @@ class RecordingSink(Sink):
         for e in new:
             if e.kind in self._counts:
                 self._counts[e.kind] += 1
+            for t in {e.track, e.old_track}:
+                self.lives.note(t, e.frame, e.line().split(": ", 1)[1])
         if frame.truth is not None:
             for name, n in self._counts.items():
                 self._add(f"{L.EVENT_STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(n)]))
@@ -385,7 +390,8 @@ class RecordingSink(Sink):
         self._markers = [e for e in self._recent if e.kind != "fragmentation"]
         if self._recent or self._markers_shown:  # once they are gone, one empty row clears them
             self._markers_shown = bool(self._recent)
-            self._add(L.EVENT_NOW, rr.TextDocument, 1, text=[why_markdown(self._recent, frame.index)], media_type=["text/markdown"])
+            why = link_tracks(why_markdown(self._recent, frame.index), self._p(TRACKS))  # each #id opens its track's life
+            self._add(L.EVENT_NOW, rr.TextDocument, 1, text=[why], media_type=["text/markdown"])
             self._log_markers(frame.index)
 
     def _log_markers(self, now: int) -> None:
@@ -446,6 +452,8 @@ class RecordingSink(Sink):
             self.cols.flush()
         if self.file.write_error is None:  # ... and it is sent nothing more
             self._log_run_facts()  # the final count
+            for tid in self.lives.ids:  # static: a track's whole life reads the same at any frame
+                self.log(f"{TRACKS}/{tid}", rr.TextDocument(self.lives.markdown(tid), media_type=rr.MediaType.MARKDOWN), static=True)
             if len(self._camera_path) > 1 and self.shares:
                 self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)
