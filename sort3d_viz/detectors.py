@@ -153,6 +153,9 @@ class YoloV8Detector:
             raise DetectorError(f"{self.path}: expected a YOLOv8 output [1, 4 + classes, N] (e.g. [1, 84, 8400]), got {shape}")
         self.input_name, self.output_name = inputs[0].name, outputs[0].name
         ih, iw = inputs[0].shape[2], inputs[0].shape[3]
+        if list(shape[1:]) == [ih, iw]:  # a map the size of its input: a depth (or segmentation) network
+            raise DetectorError(f"{self.path}: its output {shape} is a map the size of its input, not YOLOv8 boxes "
+                                "[1, 4 + classes, N]: a depth model goes in --depth model:PATH")
         self.input_h = ih if isinstance(ih, int) else input_size
         self.input_w = iw if isinstance(iw, int) else input_size
         if not (16 <= self.input_h <= MAX_INPUT_SIDE and 16 <= self.input_w <= MAX_INPUT_SIDE):

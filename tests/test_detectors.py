@@ -10,7 +10,7 @@ from sort3d_viz.detectors import NANODET_PATH, DetectorError, NanoDetDetector, Y
 from sort3d_viz.sources.motchallenge import read_rows  # noqa: E402
 from tracker.costs import iou_2d  # noqa: E402
 
-from .onnx_graphs import yolov8_like  # noqa: E402
+from .onnx_graphs import midas_like, yolov8_like  # noqa: E402
 
 
 def test_yolov8_decoding_letterbox_and_nms(tmp_path):
@@ -40,6 +40,14 @@ def test_a_model_of_the_wrong_shape_is_refused_with_its_name(tmp_path):
     garbage.write_bytes(b"not a model")
     with pytest.raises(DetectorError, match="garbage.onnx"):
         YoloV8Detector(garbage)
+
+
+def test_a_depth_model_given_as_detector_is_refused_on_load(tmp_path):
+    """A MiDaS-like network's [1, H, W] output has the [1, rows, columns] rank of YOLOv8's: it once loaded as a
+    detector and found nobody. Its map the size of its input gives it away."""
+    depth = midas_like(tmp_path / "midas.onnx", size=64)
+    with pytest.raises(DetectorError, match=r"midas.onnx: its output \[1, 64, 64\] is a map the size of its input.*--depth model:"):
+        YoloV8Detector(depth)
 
 
 def test_nms_keeps_the_best_of_overlapping_boxes():
