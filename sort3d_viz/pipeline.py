@@ -47,6 +47,8 @@ class RunSummary:
     overlapped: bool = False
     detections: int = 0  #: boxes the lane was given, over all frames
     reported: int = 0  #: boxes the lane reported, over all frames
+    #: of those, the boxes on one of the frame's detections (a lane whose boxes miss them is of another sequence)
+    on_detections: int = 0
 
     @property
     def id_switches(self) -> int | None:
@@ -229,6 +231,7 @@ def run_lanes(
             sink.start(analysis)
     frames = detections = 0
     reported = [0] * len(lanes)
+    on_detections = [0] * len(lanes)
     ids: list[set[int]] = [set() for _ in lanes]
     completed = False
     outcome = "failed"
@@ -260,6 +263,8 @@ def run_lanes(
                 timings[k]["sinks"] += clock() - t7
                 ids[k].update(int(i) for i in record.output_ids)
                 reported[k] += len(record.output_ids)
+                on = record.output_det_indices
+                on_detections[k] += int((on >= 0).sum()) if len(on) == len(record.output_ids) else len(record.output_ids)  # unknown: on
             frames += 1
             detections += len(desc)
         for lane in lanes:  # what sinks still hold goes out now, while a failure can still fail the run
@@ -289,6 +294,7 @@ def run_lanes(
             overlapped=overlap,
             detections=detections,
             reported=reported[k],
+            on_detections=on_detections[k],
         )
         for k, lane in enumerate(lanes)
     ]

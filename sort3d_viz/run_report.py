@@ -15,6 +15,9 @@ from .runner import SourcePlan
 COUNTS = ("IDSW", "MT", "ML", "Frag")
 #: a lane reporting fewer boxes than this share of the detections it was given is warned about
 FEW_BOXES_SHARE = 0.1
+#: a lane whose boxes sit on fewer of the frames' detections than this share (of at least ``OFF_DETECTIONS_ROWS``
+#: boxes) holds another sequence's results: a tracker's boxes sit on its detections but when they coast
+OFF_DETECTIONS_SHARE, OFF_DETECTIONS_ROWS = 0.1, 50
 
 
 def run_scores(scoring: RunScoring | None, results: dict[str, Path]) -> tuple[dict[str, dict[str, float]], str | None]:
@@ -66,6 +69,9 @@ def tracking_warnings(summaries: list[RunSummary]) -> list[str]:
         elif s.reported < FEW_BOXES_SHARE * s.detections:
             out.append(f"warning: {s.tracker} reported {s.reported:,} boxes from {s.detections:,} detections "
                        f"({100 * s.reported / s.detections:.0f}%): most detections never became tracks")
+        if s.reported >= OFF_DETECTIONS_ROWS and s.on_detections < OFF_DETECTIONS_SHARE * s.reported:
+            out.append(f"warning: {s.tracker}: only {100 * s.on_detections / s.reported:.0f}% of its {s.reported:,} boxes sit on "
+                       "this sequence's detections; are these results of this sequence?")
     return out
 
 

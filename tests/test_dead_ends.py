@@ -67,6 +67,23 @@ def test_eval_of_boxes_that_never_meet_the_truth_warns(tmp_path):
     assert r.exit_code == 0 and "its boxes hardly meet the ground truth" in r.output, r.output
 
 
+def test_a_results_lane_of_another_sequence_warns(tmp_path):
+    """``-t results:`` with a file whose frames fit but whose boxes sit on none of this sequence's detections."""
+    seq = tmp_path / "seq"
+    write_sequence(SyntheticSource("crossing"), seq)
+    rows = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
+    rows[:, 2] += 5000  # another sequence's people
+    other = tmp_path / "other.txt"
+    np.savetxt(other, np.column_stack([rows[:, :6], np.ones(len(rows)), -np.ones((len(rows), 3))]), delimiter=",", fmt="%g")
+    r = runner.invoke(app, ["run", str(seq), "-t", f"results:{other}", "-o", str(tmp_path / "x.rrd"), "--no-images"])
+    assert r.exit_code == 0 and "of its" in r.output and "boxes sit on this sequence's detections; are these results of this sequence?" in r.output, r.output
+    own = tmp_path / "own.txt"  # the sequence's own truth as results sits on its detections: no warning
+    np.savetxt(own, np.column_stack([np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)[:, :6], np.ones(len(rows)), -np.ones((len(rows), 3))]),
+               delimiter=",", fmt="%g")
+    r = runner.invoke(app, ["run", str(seq), "-t", f"results:{own}", "-o", str(tmp_path / "y.rrd"), "--no-images"])
+    assert r.exit_code == 0 and "are these results of this sequence" not in r.output, r.output
+
+
 def test_bench_on_a_video_is_one_line_and_leaves_no_empty_table(tmp_path):
     video = tmp_path / "v.avi"
     w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
