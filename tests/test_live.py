@@ -63,6 +63,8 @@ def test_connect_streams_to_a_headless_viewer_while_tracking_and_writes_the_same
     r = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(plain)])
     assert r.exit_code == 0, r.output
     assert _contents(live) == _contents(plain)  # the same recording, whether streamed or not
+    # ... and about the same size: the streamed frames' small chunks are merged when the run ends (they made it 2.7x)
+    assert live.stat().st_size < 1.1 * plain.stat().st_size, (live.stat().st_size, plain.stat().st_size)
 
 
 def test_connect_to_nothing_is_one_line(tmp_path):

@@ -6,6 +6,7 @@ import atexit
 import contextlib
 import os
 import shutil
+import subprocess
 import sys
 import time
 import uuid
@@ -75,6 +76,7 @@ def _exit_now() -> None:
 
 #: fewer free bytes than this on the recording's disk count as a full disk
 _DISK_FULL = 256 * 1024
+COMPACT_TIMEOUT_S = 300.0  #: the longest a streamed recording's compaction may take (0.6 s for 8 MB)
 _FLUSH_STEP_S = 2.0  #: a flush is waited for in steps this long, the disk looked at between them
 #: a flush whose file has not grown for this long has failed (a write error Rerun only logs: ``ulimit -f``, EIO)
 _FLUSH_STALL_S = 10.0
@@ -261,10 +263,30 @@ class RecordingFile:
                     self.rec.disconnect()
             if self.write_error is not None:
                 self._outcome = "failed"
+            if self._outcome == "done" and self.options.live_url:
+                self._compact()
             kept = self.staged.finish(self._outcome)
             if self._outcome != "done":
                 with contextlib.suppress(OSError):
                     cut_to_whole_messages(kept)  # a write cut off by a full disk: keep the whole messages
+
+    def _compact(self) -> None:
+        """A streamed run sends every frame as it comes, so its file holds ~40 times the chunks of a batched one and
+        2.7 times the bytes: Rerun's own ``rrd optimize`` merges them into the file a run without a viewer writes.
+        Where it cannot, the file stays as streamed (whole, only larger)."""
+        temp = self.staged.temp
+        merged = temp.with_name(temp.stem + ".optimized" + temp.suffix)
+        try:
+            # -I: nothing from the working folder is imported (a rerun.py there would run)
+            done = subprocess.run([sys.executable, "-I", "-m", "rerun", "rrd", "optimize", str(temp), "-o", str(merged)],
+                                  capture_output=True, timeout=COMPACT_TIMEOUT_S, cwd=temp.parent)
+            if done.returncode == 0 and merged.is_file() and merged.stat().st_size > 0:
+                os.replace(merged, temp)
+        except (OSError, subprocess.SubprocessError):
+            pass
+        finally:
+            with contextlib.suppress(OSError):
+                merged.unlink()
 
     @property
     def final_path(self) -> Path:
