@@ -115,6 +115,25 @@ def test_version_and_short_help():
         assert r.exit_code == 0 and r.output.startswith("Usage: ") and "[OPTIONS]" in r.output  # the runner names it "root"
 
 
+def test_every_command_help_has_examples_and_plain_metavars():
+    """Each command's --help ends with examples of itself, and no value is shown as a Python type
+    (``<list[str]>`` as an option's metavar, ``{RECORDING...}...``)."""
+    import re
+
+    from sort3d_viz.cli.common import EXAMPLES
+
+    names = [c.name or c.callback.__name__ for c in app.registered_commands]
+    assert sorted(names) == sorted(EXAMPLES)
+    for name in names:
+        r = runner.invoke(app, [name, "-h"])
+        assert r.exit_code == 0, (name, r.output)
+        examples = r.output.split("Examples:\n", 1)[1].splitlines()
+        assert examples and all(e.strip().startswith(f"sort3d-viz {name}") for e in examples if e.strip()), (name, examples)
+        options = r.output.split("Options:", 1)[1].split("Examples:")[0]
+        assert not re.search(r"^\s+-\S*(, --\S+)? <", options, re.M), (name, options)  # e.g. "--track <int>"
+        assert "...}..." not in r.output.splitlines()[0], r.output.splitlines()[0]
+
+
 def test_a_negative_seed_is_refused_before_the_run_starts(tmp_path):
     r = runner.invoke(app, ["run", "--seed", "-3", "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
     assert r.exit_code == 2 and "'--seed'" in r.output and "greater than or equal to 0" in r.output

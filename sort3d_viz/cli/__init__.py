@@ -4,7 +4,9 @@
 """
 
 from . import bench, diff, evaluate, events, export, run, sweep, synth, trackers, tune, view  # noqa: F401  (each registers its command)
-from .common import RECORDINGS_DIR, app, fail
+from .common import RECORDINGS_DIR, app, fail, readable_help
 from .run import run_name
+
+readable_help(app)
 
 __all__ = ["RECORDINGS_DIR", "app", "fail", "run_name"]

@@ -44,6 +44,55 @@ def _main(version: bool = typer.Option(False, "--version", callback=_print_versi
 
 RECORDINGS_DIR = Path("recordings")
 
+#: what a value looks like in --help, by its type (typer writes ``<list[str]>``, ``{RECORDING...}...``)
+_METAVARS = {Path: "PATH", int: "N", float: "X", str: "TEXT"}
+
+#: an example or two at the end of each command's --help (the README's "Use" lines)
+EXAMPLES = {
+    "run": ["sort3d-viz run synthetic:crowd -t sort2d,depth", "sort3d-viz run MOT17/train/MOT17-09-FRCNN --results out.txt"],
+    "view": ["sort3d-viz view recordings/synthetic-crossing-depth.rrd", "sort3d-viz view run.rrd --web"],
+    "events": ["sort3d-viz events recordings/synthetic-crossing-sort2d+depth.rrd --kind id_switch"],
+    "diff": ["sort3d-viz diff a.rrd b.rrd -o d.rrd && sort3d-viz view b.rrd d.rrd"],
+    "eval": ["sort3d-viz eval MOT17/train my_results/"],
+    "bench": ["sort3d-viz bench synthetic:crossing MOT15/train"],
+    "sweep": ["sort3d-viz sweep examples/sweep_mot15.toml --workers 2"],
+    "tune": ["sort3d-viz tune MOT17/yolox --check DanceTrack/val -n 30"],
+    "export": ["sort3d-viz export run.rrd --lane sort2d --frames 55:75 -o switch.mp4"],
+    "synth": ["sort3d-viz synth long-occlusion scenes/long-occlusion"],
+    "trackers": ["sort3d-viz trackers"],
+}
+
+
+def readable_help(typer_app: typer.Typer) -> None:
+    """Give every argument and option of the app's commands a plain metavar (``PATH``, ``N``, ``TEXT``; an
+    argument by its name), unless it names its own, and each command its examples. Called once all are registered."""
+    import inspect
+    import typing
+
+    for command in typer_app.registered_commands:
+        fn = command.callback
+        if fn is None:
+            continue
+        name = command.name or fn.__name__
+        if command.epilog is None and name in EXAMPLES:
+            command.epilog = "\b\nExamples:\n" + "\n".join(f"  {e}" for e in EXAMPLES[name])  # \b: click keeps the lines as they are
+        hints = typing.get_type_hints(fn)
+        for name, p in inspect.signature(fn).parameters.items():
+            info = p.default
+            if not isinstance(info, (typer.models.OptionInfo, typer.models.ArgumentInfo)) or info.metavar is not None:
+                continue
+            kind = hints.get(name)
+            many = typing.get_origin(kind) is list
+            base = typing.get_args(kind)[0] if many else kind
+            if typing.get_origin(base) is typing.Union:  # Optional[X]
+                base = next(a for a in typing.get_args(base) if a is not type(None))
+            if base is bool:
+                continue
+            if isinstance(info, typer.models.ArgumentInfo):
+                info.metavar = name.upper()  # typer adds "..." for several
+            elif base in _METAVARS:
+                info.metavar = _METAVARS[base]
+
 
 def fail(message: str) -> NoReturn:
     """A user mistake: one line on stderr, exit code 2, no traceback."""

@@ -20,7 +20,7 @@ from .common import sigterm_as_interrupt, app, fail
 
 
 def view(
-    recordings: list[Path] = typer.Argument(..., help="A .rrd file written by sort3d-viz run (and layers over it, such as a diff's).", metavar="RECORDING..."),
+    recordings: list[Path] = typer.Argument(..., help="A .rrd file written by sort3d-viz run (and layers over it, such as a diff's).", metavar="RECORDING"),
     web: bool = typer.Option(False, "--web", help="Serve the bundled web viewer on localhost instead of opening a window."),
     port: int = typer.Option(0, help="Web viewer port (with --web); 0 picks a free one."),
 ) -> None:
