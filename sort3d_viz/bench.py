@@ -17,7 +17,6 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from tracker import TRACKERS
@@ -295,32 +294,56 @@ def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path
     return md_path, csv_path
 
 
-def radar_chart(result: BenchResult, variants: Sequence[Variant], path: Path, size: int = 640) -> Path:
-    """The seed's radar plot: HOTA, MOTA, IDF1 and (inverted, normalised) IDSW per tracker, averaged over groups."""
-    data = {}
-    for v in variants:
-        per_group = [combined(result, v.label, g) for g in result.combined]
-        per_group = [m for m in per_group if m]
-        if per_group:
-            data[v.label] = {k: float(np.mean([m[k] for m in per_group])) for k in METRICS}
-    max_sw = max((v["IDSW"] for v in data.values()), default=1.0) or 1.0
-    img = np.full((size, size + 220, 3), 255, np.uint8)
-    c, r = (size // 2, size // 2), size // 2 - 60
-    axes = ["HOTA", "MOTA", "IDF1", "fewer IDSW"]
-    angles = [math.pi / 2 - k * 2 * math.pi / len(axes) for k in range(len(axes))]
-    for ring in (0.25, 0.5, 0.75, 1.0):
-        pts = [(int(c[0] + ring * r * math.cos(a)), int(c[1] - ring * r * math.sin(a))) for a in angles]
-        cv2.polylines(img, [np.array(pts)], True, (210, 210, 210), 1, cv2.LINE_AA)
-    for name, a in zip(axes, angles):
-        end = (int(c[0] + r * math.cos(a)), int(c[1] - r * math.sin(a)))
-        cv2.line(img, c, end, (180, 180, 180), 1, cv2.LINE_AA)
-        cv2.putText(img, name, (end[0] - 40, end[1] + (-10 if a > 0 else 25)), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (60, 60, 60), 1, cv2.LINE_AA)
-    palette = [(200, 60, 60), (60, 140, 220), (60, 170, 80), (230, 150, 40), (150, 70, 190), (40, 170, 170), (120, 120, 120), (220, 90, 160)]
-    for k, (label, m) in enumerate(data.items()):
-        vals = [m["HOTA"] / 100, max(m["MOTA"], 0) / 100, m["IDF1"] / 100, 1 - m["IDSW"] / max_sw * 0.9]
-        pts = [(int(c[0] + v * r * math.cos(a)), int(c[1] - v * r * math.sin(a))) for v, a in zip(vals, angles)]
-        colour = palette[k % len(palette)]
-        cv2.polylines(img, [np.array(pts)], True, colour, 2, cv2.LINE_AA)
-        cv2.putText(img, label, (size + 10, 40 + 28 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.55, colour, 2, cv2.LINE_AA)
-    cv2.imwrite(str(path), img)
+#: the radar's axes: TrackEval's scores, and the ID switches turned so that outward is better
+RADAR_AXES = ("HOTA", "MOTA", "IDF1", "fewer IDSW")
+
+
+def radar_values(m: dict[str, float], most_switches: float) -> list[float]:
+    """One tracker's point on each radar axis, 0 to 100: the scores as they are (MOTA below 0 at 0), and
+    ``100 (1 - IDSW / most)`` with ``most`` the most switches of any tracker in the group (the worst sits at 0)."""
+    sw = 100.0 * (1.0 - m["IDSW"] / most_switches) if most_switches > 0 else 100.0
+    return [m["HOTA"], max(m["MOTA"], 0.0), m["IDF1"], sw]
+
+
+def radar_chart(result: BenchResult, variants: Sequence[Variant], path: Path) -> Path:
+    """The seed's radar plot, one per group (TrackEval's combination over its sequences), a colour per tracker
+    of 20, the scale on the rings and the switches' normalisation in the caption."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display
+    import matplotlib.pyplot as plt
+
+    groups = sorted(g for g in result.combined if any(result.combined[g].get(v.label) for v in variants))
+    labels = [v.label for v in variants]
+    colours = list(plt.get_cmap("tab10").colors) + list(plt.get_cmap("tab20").colors[1::2])  # 20 apart, the 10 strongest first
+    n = max(len(groups), 1)
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig = plt.figure(figsize=(4.2 * cols + 2.6, 4.2 * rows + 0.8))
+    angles = np.linspace(0.0, 2 * np.pi, len(RADAR_AXES), endpoint=False)
+    handles = {}
+    for k, group in enumerate(groups):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="polar")
+        per = result.combined[group]
+        most = max((per[lab]["IDSW"] for lab in labels if per.get(lab)), default=0.0)
+        for j, lab in enumerate(labels):
+            m = per.get(lab)
+            if not m:
+                continue
+            vals = radar_values(m, most)
+            (line,) = ax.plot(np.r_[angles, angles[:1]], vals + vals[:1], color=colours[j % len(colours)], linewidth=1.6)
+            handles[lab] = line
+        ax.set_xticks(angles, RADAR_AXES)
+        ax.set_ylim(0, 100)
+        ax.set_yticks([25, 50, 75, 100], ["25", "50", "75", "100"], fontsize=7, color="grey")
+        seqs = sum(1 for s in result.groups.values() if s == group)
+        ax.set_title(f"{group} ({seqs} sequence{'s' if seqs != 1 else ''})", fontsize=10, pad=14)
+    fig.legend([handles[lab] for lab in labels if lab in handles], [lab for lab in labels if lab in handles],
+               loc="center right", fontsize=8, frameon=False)
+    fig.suptitle("TrackEval per group: HOTA, MOTA, IDF1 (0-100, outward is better)", fontsize=11)
+    fig.text(0.01, 0.01, "fewer IDSW = 100 (1 - IDSW / the most IDSW of any tracker in that group): the worst sits at 0",
+             fontsize=8, color="dimgrey")
+    fig.tight_layout(rect=(0, 0.03, 1 - 2.4 / (4.2 * cols + 2.6), 0.95))
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
     return path

@@ -64,6 +64,15 @@ def test_bench_keeps_same_named_sequences_of_two_groups_apart(tmp_path, shared):
     assert yolox_file.read_text() != valhalf_file.read_text()
 
 
+def test_radar_axes_run_from_0_to_100_outward_better():
+    from sort3d_viz.bench import radar_values
+
+    worst = radar_values({"HOTA": 40.0, "MOTA": -12.0, "IDF1": 50.0, "IDSW": 80.0}, most_switches=80.0)
+    best = radar_values({"HOTA": 60.0, "MOTA": 70.0, "IDF1": 75.0, "IDSW": 0.0}, most_switches=80.0)
+    assert worst == [40.0, 0.0, 50.0, 0.0] and best == [60.0, 70.0, 75.0, 100.0]
+    assert radar_values({"HOTA": 1.0, "MOTA": 1.0, "IDF1": 1.0, "IDSW": 0.0}, most_switches=0.0)[3] == 100.0
+
+
 def test_eval_refuses_missing_inputs(tmp_path):
     r = runner.invoke(app, ["eval", str(tmp_path / "nope"), str(tmp_path)])
     assert r.exit_code == 2 and "no such ground-truth folder" in r.output
