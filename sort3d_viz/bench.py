@@ -67,6 +67,7 @@ class BenchResult:
     #: variant -> sequence -> why the run failed (a failed run is reported, never dropped; its variant
     #: is not combined over a group it did not finish)
     failed: dict[str, dict[str, str]] = field(default_factory=dict)
+    interrupted: bool = False  #: Ctrl-C cut the runs short: what finished is scored, the rest is missing
 
 
 def group_of(source: Source) -> str:
@@ -191,8 +192,11 @@ def run_bench(
     on_run: Callable[[str, str, RunSummary], None] | None = None,
     map_jobs: Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]] = map,
     record: bool = False,
+    keep_on_interrupt: bool = False,
 ) -> BenchResult:
-    """Run every variant on every source (through ``map_jobs``: in turn, or on workers), then score with TrackEval."""
+    """Run every variant on every source (through ``map_jobs``: in turn, or on workers), then score with TrackEval.
+
+    ``keep_on_interrupt``: Ctrl-C stops the runs and what finished is scored (``BenchResult.interrupted``)."""
     result = BenchResult()
     files: dict[str, dict[str, dict[str, Path]]] = {}  # group -> variant -> seq -> results file
     lengths: dict[str, dict[str, int]] = {}
@@ -208,19 +212,37 @@ def run_bench(
         kinds[group] = benchmark_kind(src)
         if group != "none":
             lengths.setdefault(group, {})[seq] = src.info.length
-    for job, done in zip(jobs, map_jobs(run_job, jobs)):
-        if done.error:
-            result.failed.setdefault(done.label, {})[done.seq] = done.error
-            continue
-        out = Path(job.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(done.results)  # a remote worker's file lives on its own machine
-        result.timings.setdefault(done.label, {})[done.seq] = done.summary
-        if on_run:
-            on_run(done.label, done.seq, done.summary)
-        group = result.groups[done.seq]
-        if group != "none":
-            files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
+    try:
+        for job, done in zip(jobs, map_jobs(run_job, jobs)):
+            _take(result, job, done, files, on_run)
+    except KeyboardInterrupt:
+        if not keep_on_interrupt:
+            raise
+        result.interrupted = True  # scored as far as it got; the caller says it was cut short
+    _score(result, files, lengths, folders, names, kinds)
+    return result
+
+
+def _take(result: BenchResult, job: Job, done: JobResult, files: dict[str, dict[str, dict[str, Path]]],
+          on_run: Callable[[str, str, RunSummary], None] | None) -> None:
+    """One finished run into the result: its results file written here, its timings, or why it failed."""
+    if done.error:
+        result.failed.setdefault(done.label, {})[done.seq] = done.error
+        return
+    out = Path(job.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(done.results)  # a remote worker's file lives on its own machine
+    result.timings.setdefault(done.label, {})[done.seq] = done.summary
+    if on_run:
+        on_run(done.label, done.seq, done.summary)  # type: ignore[arg-type]
+    group = result.groups[done.seq]
+    if group != "none":
+        files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
+
+
+def _score(result: BenchResult, files: dict[str, dict[str, dict[str, Path]]], lengths: dict[str, dict[str, int]],
+           folders: dict[str, Path], names: dict[str, str], kinds: dict[str, str]) -> None:
+    """TrackEval over each group's results files: per sequence, and combined where a variant ran the whole group."""
     for group, per_variant in files.items():
         lens = lengths[group]
         complete = {v: f for v, f in per_variant.items() if len(f) == len(lens)}
@@ -237,7 +259,6 @@ def run_bench(
                         result.scores.setdefault(v, {})[key_of[s]] = m
                     elif whole:
                         result.combined.setdefault(group, {})[v] = m
-    return result
 
 
 def combined(result: BenchResult, variant: str, group: str) -> dict[str, float]:

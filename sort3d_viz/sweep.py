@@ -96,32 +96,35 @@ def load_grid(path: Path) -> Grid:
 
 
 def process_map(workers: int) -> Callable[[Callable[[Job], JobResult], list[Job]], Iterable[JobResult]]:
-    """Jobs on ``workers`` local processes (in order; 1 runs them here).
+    """Jobs on ``workers`` local processes, each result handed on (in order) as soon as it is in, so a sweep
+    counts its runs as they finish and an interrupted one keeps them (1 runs them here).
 
     A worker that dies (killed, out of memory) breaks the pool: the jobs finished are kept, the lost ones
     run once more in a fresh pool, and a job lost twice comes back failed, so the table is still made."""
 
     def run(fn, jobs):
         if workers <= 1:
-            return map(fn, jobs)
-        done: dict[int, JobResult] = {}
-        todo = list(range(len(jobs)))
-        for _ in range(2):
-            lost = []
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [(i, pool.submit(fn, jobs[i])) for i in todo]
-                for i, future in futures:
+            yield from map(fn, jobs)
+            return
+        pending, lost = list(range(len(jobs))), dict.fromkeys(range(len(jobs)), 0)
+        while pending:
+            pool = ProcessPoolExecutor(max_workers=workers)
+            try:
+                futures = {i: pool.submit(fn, jobs[i]) for i in pending}
+                left: list[int] = []
+                for k, i in enumerate(pending):
                     try:
-                        done[i] = future.result()
+                        yield futures[i].result()
                     except BrokenProcessPool:
-                        lost.append(i)
-            todo = lost
-            if not todo:
-                break
-        for i in todo:
-            done[i] = JobResult(jobs[i].variant.label, job_key(jobs[i]), "", None,
-                                error="its worker process died twice (killed, or out of memory)")
-        return [done[i] for i in range(len(jobs))]
+                        lost[i] += 1
+                        if lost[i] < 2:
+                            left = pending[k:]  # this one and the rest run again in a fresh pool
+                            break
+                        yield JobResult(jobs[i].variant.label, job_key(jobs[i]), "", None,
+                                        error="its worker process died twice (killed, or out of memory)")
+                pending = left
+            finally:  # an interrupted sweep does not wait for the jobs not started
+                pool.shutdown(wait=True, cancel_futures=True)
 
     return run
 
@@ -161,7 +164,7 @@ def dask_map(address: Any) -> Callable[[Callable[[Job], JobResult], list[Job]], 
 
 
 def run_sweep(grid: Grid, out: Path, workers: int = 1, cluster: Any = None, on_run=None, record: bool = False) -> BenchResult:
-    """Run the grid and score it; results are the same whichever way the jobs ran.
+    """Run the grid and score it; results are the same whichever way the jobs ran. Ctrl-C keeps the runs that finished, scored.
 
     With ``record``, every run also writes its recording under ``out/recordings`` from where it
     runs (on a multi-machine cluster, ``out`` must be storage the workers share).
@@ -171,4 +174,4 @@ def run_sweep(grid: Grid, out: Path, workers: int = 1, cluster: Any = None, on_r
     except SequenceError as exc:
         raise SweepError(str(exc)) from None
     mapper = dask_map(cluster) if cluster is not None else process_map(workers)
-    return run_bench(sources, grid.variants, out, grid.detector, on_run=on_run, map_jobs=mapper, record=record)
+    return run_bench(sources, grid.variants, out, grid.detector, on_run=on_run, map_jobs=mapper, record=record, keep_on_interrupt=True)

@@ -47,10 +47,15 @@ def bench(
     variants = variants_with_ablation(names, ablation)
     typer.echo(f"{len(srcs)} sequences x {len(variants)} trackers", err=True)
     try:
-        result = run_bench(srcs, variants, out, detector, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True))
+        result = run_bench(srcs, variants, out, detector, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True),
+                           keep_on_interrupt=True)
     except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
         fail(str(exc))
     md, csv_path = write_tables(result, variants, out)
     png = radar_chart(result, variants, out / "radar.png")
+    if result.interrupted:  # Ctrl-C: the runs that finished are scored and kept
+        runs = sum(len(v) for v in result.timings.values())
+        typer.echo(f"\ninterrupted after {runs} of {len(srcs) * len(variants)} runs; the tables hold those: {md}, {csv_path}", err=True)
+        raise typer.Exit(130)
     typer.echo(md.read_text())
     typer.echo(f"tables: {md}, {csv_path}; chart: {png}")

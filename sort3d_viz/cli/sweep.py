@@ -60,6 +60,9 @@ def sweep(
     md, csv_path = write_tables(result, g.variants, out)
     md = md.rename(out / "sweep.md")
     csv_path = csv_path.rename(out / "sweep.csv")
+    if result.interrupted:  # Ctrl-C: the runs that finished are scored and kept
+        typer.echo(f"\ninterrupted after {done} of {total} runs; the tables hold those: {md}, {csv_path}", err=True)
+        raise typer.Exit(130)
     typer.echo(md.read_text())
     where = f"cluster {cluster}" if cluster else f"{workers} local process{'es' if workers > 1 else ''}"
     typer.echo(f"{len(g.variants)} settings on {where} in {time.perf_counter() - start:.1f} s; tables: {md}, {csv_path}")
