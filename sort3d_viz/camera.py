@@ -30,6 +30,14 @@ class PinholeCamera:
     centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @classmethod
+    def nominal(cls, width: int | None, height: int | None) -> PinholeCamera:
+        """The one camera assumed where a sequence has no calibration (focal = image width, principal point at
+        the centre, 1920x1080 when the size is unknown): the tracker places depth with it and the recording draws
+        with it, so what the tracker puts where is where it is drawn."""
+        w, h = width or 1920, height or 1080
+        return cls(fx=float(w), fy=float(w), cx=w / 2.0, cy=h / 2.0, width=w, height=h)
+
+    @classmethod
     def looking_at_ground(cls, width: int, height: int, focal: float, height_m: float, pitch_deg: float) -> PinholeCamera:
         """A camera ``height_m`` above the ground at the world origin, looking along +y, pitched down."""
         p = math.radians(pitch_deg)

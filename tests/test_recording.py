@@ -1,5 +1,7 @@
 """A real run written by the real Rerun SDK, read back with RrdReader and checked against the tracker."""
 
+import re
+
 import numpy as np
 import pytest
 from rerun.chunk import RrdReader
@@ -251,7 +253,8 @@ def test_why_shows_the_whole_cause_of_the_events_on_screen(crossing_run):
     for frame, lines in events:
         for line in lines:
             if "(" in line and frame in why:
-                assert line.split(": ", 1)[1] in why[frame][0], (frame, line)  # cause not cut
+                shown = re.sub(r"\[(#\d+)\]\(recording://tracks/\d+\)", r"\1", why[frame][0])  # the links read as their #id
+                assert line.split(": ", 1)[1] in shown, (frame, line)  # cause not cut
 
 
 def test_a_comparison_stores_the_frames_once_and_model_depth_stays_within_budget(tmp_path):
@@ -296,3 +299,33 @@ def test_the_size_before_sending_counts_what_the_columns_carry(tmp_path):
     rec.flush()
     arrays = 2 * (2 * 2 * 8) + 2 * (1 * 2 * 8)
     assert sizes == [arrays + len("d0 0.91") + len("d1 0.5") + len("d0 1.00") + 64 * 2, 8 + 64, 3 * 2 * 8 + 4 + 64, 1000 + len("image/jpeg") + 64]
+
+
+def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path):
+    """Without a calibration the tracker places depth with the same nominal camera the recording draws with
+    (issue 27.1: it used f = 1000 about the image corner, the recording f = width about the centre, so a
+    track's ellipsoid sat metres beside its box). Each drawn ellipsoid lies on its predicted box's ray."""
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+    from sort3d_viz.sources.motchallenge import write_sequence
+
+    seq = tmp_path / "crossing"
+    write_sequence(SyntheticSource("crossing"), seq)
+    (seq / "camera.json").unlink()  # depth maps, no calibration
+    rrd = tmp_path / "r.rrd"
+    r = CliRunner().invoke(app, ["run", str(seq), "-o", str(rrd), "--no-images"])
+    assert r.exit_code == 0, r.output
+    centres = component_by_frame(rrd, L.COVARIANCE_3D, "Ellipsoids3D:centers")
+    ids = component_by_frame(rrd, L.COVARIANCE_3D, "Ellipsoids3D:class_ids")
+    boxes = component_by_frame(rrd, L.PREDICTIONS_3D, "Boxes3D:centers")
+    box_ids = component_by_frame(rrd, L.PREDICTIONS_3D, "Boxes3D:class_ids")
+    checked = 0
+    for frame, c in centres.items():
+        E, B = np.asarray(c, float).reshape(-1, 3), np.asarray(boxes[frame], float).reshape(-1, 3)
+        where = {int(i): k for k, i in enumerate(np.asarray(box_ids[frame]).ravel())}
+        for e, i in zip(E, np.asarray(ids[frame]).ravel()):
+            b = B[where[int(i)]]
+            np.testing.assert_allclose(e[:2] / e[2], b[:2] / b[2], atol=1e-3)  # the same ray from the camera
+            checked += 1
+    assert checked > 100

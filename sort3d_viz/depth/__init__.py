@@ -128,11 +128,11 @@ class GeometryDepth:
 def make_depth_source(spec: str, info: SequenceInfo, config: DescriptorConfig = DescriptorConfig()) -> DepthSource:
     """A depth source by name: gt, sensor, geometry, detections, none or model:PATH.onnx."""
     if spec in ("gt", "sensor"):
-        return MapDepth(spec, config, camera=info.camera)
+        return MapDepth(spec, config, camera=info.placing_camera())
     if spec == "geometry":
         return GeometryDepth(info)
     if spec == "detections":
-        return DetectionDepth(info.camera)
+        return DetectionDepth(info.placing_camera())
     if spec == "none":
         return NoDepth()
     if spec.startswith("model:"):

@@ -10,12 +10,12 @@ One module per concern: ``file`` (the ``.rrd`` and its blueprint), ``sink`` (one
 """
 
 from .depth_image import depth_millimetres
-from .file import RecordingFile, RecordingOptions, nominal_camera
+from .file import RecordingFile, RecordingOptions
 from .markers import label_positions, why_markdown
 from .palette import track_colour
 from .sink import EVENT_FIELDS, RecordingSink
 
 __all__ = [
     "EVENT_FIELDS", "RecordingFile", "RecordingOptions", "RecordingSink", "depth_millimetres",
-    "label_positions", "nominal_camera", "track_colour", "why_markdown",
+    "label_positions", "track_colour", "why_markdown",
 ]

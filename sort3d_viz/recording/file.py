@@ -26,12 +26,6 @@ from .palette import track_colour
 from .top_view import Framing
 
 
-def nominal_camera(info: SequenceInfo) -> PinholeCamera:
-    """A stand-in pinhole (focal = image width) for sources without calibration, to place depth in 3D."""
-    w, h = info.width or 1920, info.height or 1080
-    return PinholeCamera(fx=float(w), fy=float(w), cx=w / 2.0, cy=h / 2.0, width=w, height=h)
-
-
 @dataclass(frozen=True)
 class RecordingOptions:
     confidence: float = 0.95  #: probability mass inside the drawn covariance ellipsoids
@@ -109,7 +103,7 @@ class RecordingFile:
         self.staged = StagedFile(Path(path))  # raises OutputError when it cannot be written
         self.path = self.staged.target
         self.info, self.options, self.trackers = info, options, trackers
-        self.camera = info.camera or nominal_camera(info)
+        self.camera = info.placing_camera()
         self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
         self.compare = len(trackers) > 1
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())

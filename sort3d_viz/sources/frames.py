@@ -23,6 +23,11 @@ class SequenceInfo:
     #: the camera moves and each frame says where it stands (``Frame.camera_to_world``)
     camera_moves: bool = False
 
+    def placing_camera(self) -> PinholeCamera:
+        """The camera depth is placed with and drawn by: the sequence's, or the nominal one where it has no
+        calibration (:meth:`PinholeCamera.nominal`), the same for the tracker and the recording."""
+        return self.camera or PinholeCamera.nominal(self.width, self.height)
+
 
 @dataclass(frozen=True)
 class GroundTruth:
