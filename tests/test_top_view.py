@@ -56,13 +56,16 @@ def test_views_open_on_the_people():
     assert target == f.centre and (eye[0], eye[2]) == (target[0], target[2]) and eye[1] < target[1] - f.extent
     assert screen_up == (0.0, 0.0, 1.0)  # farther is up the screen
     # in a z-up world the eye is straight above the people, the camera's line of sight to them up the screen
-    eye, target, screen_up = f.world_top_eye(np.array([3.0, 10.0, 0.9]), np.array([3.0, 0.0, 2.5]))
+    forward = np.array([0.0, 0.9, -0.3])  # a camera looking along +y, pitched down
+    eye, target, screen_up = f.world_top_eye(np.array([3.0, 10.0, 0.9]), forward)
     assert target == (3.0, 10.0, 0.9) and eye[:2] == target[:2] and eye[2] > target[2] + f.extent and screen_up == (0.0, 1.0, 0.0)
-    eye, target = f.world_eye(np.array([3.0, 10.0, 0.9]), np.array([3.0, 0.0, 2.5]))
+    eye, target = f.world_eye(np.array([3.0, 10.0, 0.9]), forward)
     assert eye[1] < target[1] and eye[2] > target[2]  # behind and above the people, as the camera sees them
     eye, target = f.scene_eye()
     assert eye[2] < target[2] and eye[1] < target[1]
     assert Framing.of(junk) is None
+    with_camera = Framing.of(people, with_camera=True)  # the top view takes in the camera as well
+    assert with_camera.extent > f.extent and with_camera.centre[2] < f.centre[2]
     assert Framing.of(np.array([[0.0, 1.5, 10.0]])).extent == 3.0  # one person: the least spread
 
 

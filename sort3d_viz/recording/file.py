@@ -132,19 +132,19 @@ class RecordingFile:
         """Open the 3D and top views on the first people placed (camera points ``(N, 3)``; ``camera_to_world`` the
         frame's pose when the camera moves): the layout is sent again, framed, once; a file cut off before then
         opens with the unframed one."""
-        framing = None if self.framed else Framing.of(points)
-        if framing is None:
+        people, scene = (None, None) if self.framed else (Framing.of(points), Framing.of(points, with_camera=True))
+        if people is None or scene is None:
             return
         self.framed = True
         if self.posed:  # the views are in the z-up world: the eyes go behind and above the people as the camera sees them
-            c = np.array(framing.centre)
-            if camera_to_world is not None:
-                centre, camera = camera_to_world[:3, :3] @ c + camera_to_world[:3, 3], camera_to_world[:3, 3]
-            else:
-                centre, camera = self.camera.camera_to_world(c), self.camera.centre
-            eye, top_eye = framing.world_eye(centre, camera), framing.world_top_eye(centre, camera)
+            if camera_to_world is None:
+                camera_to_world = np.eye(4)
+                camera_to_world[:3, :3], camera_to_world[:3, 3] = self.camera.rotation.T, self.camera.centre
+            R, camera = camera_to_world[:3, :3], camera_to_world[:3, 3]
+            eye = people.world_eye(R @ np.array(people.centre) + camera, R[:, 2])
+            top_eye = scene.world_top_eye(R @ np.array(scene.centre) + camera, R[:, 2])
         else:
-            eye, top_eye = framing.scene_eye(), framing.top_eye()
+            eye, top_eye = people.scene_eye(), scene.top_eye()
         self.rec.send_blueprint(self._blueprint(eye, top_eye), make_active=True, make_default=True)
 
     def add_lane(self) -> bool:

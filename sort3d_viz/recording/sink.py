@@ -34,6 +34,7 @@ from .trails import rows_of, trails
 
 _GREY, _WHITE = (200, 200, 200), (255, 255, 255)  # detections, ground truth
 _CHECK_EVERY = 50  #: frames between checks that the recording is still being written (a full disk)
+FRAMING_FRAMES = 15  #: the 3D and top views open framed on the people placed in this many first frames with any
 
 #: the fields of an event row in ``events/list`` (plus the tracker's name)
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v")
@@ -67,6 +68,7 @@ class RecordingSink(Sink):
         self._det_centres = np.empty((0, 3))  # this frame's back-projected detections and predictions
         self._pred_centres = np.empty((0, 3))
         self._fov_logged = False
+        self._framing_points: list[np.ndarray] = []  #: the people placed in the first frames, to frame the views on
         self.lives = TrackLives()  #: each track's life, written out as one document per track when the lane closes
         self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
         self._depth_last = 0
@@ -330,11 +332,14 @@ class RecordingSink(Sink):
         noise cost a quarter more file); the field of view and the views' framing once the first people are placed."""
         dets = record.detection_points
         located = self._det_centres if dets is None else dets
-        if not self._fov_logged and np.isfinite(located).all(axis=1).any():
+        placed = located[np.isfinite(located).all(axis=1)]
+        if not self._fov_logged and len(placed):
             self._fov_logged = True
-            self.log(L.FIELD_OF_VIEW, rr.LineStrips3D([field_of_view(self.camera, view_depth(located))], colors=[(120, 120, 120)], radii=-1.0), static=True)
-            if self.shares:
-                self.file.frame_views(located, self._pose)
+            self.log(L.FIELD_OF_VIEW, rr.LineStrips3D([field_of_view(self.camera, view_depth(placed))], colors=[(120, 120, 120)], radii=-1.0), static=True)
+        if self.shares and not self.file.framed and len(placed):  # the views open on where the first frames' people stand
+            self._framing_points.append(placed)
+            if len(self._framing_points) >= FRAMING_FRAMES:
+                self.file.frame_views(np.concatenate(self._framing_points), self._pose)
         if dets is not None:
             ok = np.isfinite(dets).all(axis=1)
             self._add(L.FEET_3D, rr.Points3D, int(ok.sum()), positions=dets[ok])
@@ -452,6 +457,8 @@ class RecordingSink(Sink):
             self.cols.flush()
         if self.file.write_error is None:  # ... and it is sent nothing more
             self._log_run_facts()  # the final count
+            if self.shares and not self.file.framed and self._framing_points:  # a run shorter than the framing frames
+                self.file.frame_views(np.concatenate(self._framing_points), self._pose)
             for tid in self.lives.ids:  # static: a track's whole life reads the same at any frame
                 self.log(f"{TRACKS}/{tid}", rr.TextDocument(self.lives.markdown(tid), media_type=rr.MediaType.MARKDOWN), static=True)
             if len(self._camera_path) > 1 and self.shares:

@@ -28,12 +28,15 @@ class Framing:
     extent: float  #: the larger of their spreads across (x) and along (z) the view, metres
 
     @staticmethod
-    def of(points: np.ndarray) -> Framing | None:
-        """The framing of camera points ``(N, 3)`` (the finite ones in front of the camera; None: there are none)."""
+    def of(points: np.ndarray, with_camera: bool = False) -> Framing | None:
+        """The framing of camera points ``(N, 3)`` (the finite ones in front of the camera; None: there are none),
+        ``with_camera`` taking in the camera too (the top view: the people as they stand before it)."""
         p = points[np.isfinite(points).all(axis=1)]
         p = p[p[:, 2] > 0]
         if len(p) == 0:
             return None
+        if with_camera:
+            p = np.vstack([p, np.repeat([[0.0, float(np.median(p[:, 1])), 0.0]], max(1, len(p) // 10), axis=0)])
         lo, hi = np.percentile(p, 5, axis=0), np.percentile(p, 95, axis=0)
         centre = (lo + hi) / 2.0
         extent = float(max(LEAST_EXTENT, hi[0] - lo[0], hi[2] - lo[2]))
@@ -45,10 +48,10 @@ class Framing:
         x, y, z = self.centre
         return (x, y - self.height(), z), (x, y, z), (0.0, 0.0, 1.0)
 
-    def world_top_eye(self, centre: np.ndarray, camera: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
-        """The top view's eye in a z-up world (``centre`` and ``camera`` there): straight above the people, the
-        camera's horizontal line of sight to them up the screen."""
-        ahead = _ahead(centre, camera)
+    def world_top_eye(self, centre: np.ndarray, forward: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
+        """The top view's eye in a z-up world (``centre`` there, ``forward`` the camera's optical axis): straight
+        above the people, the optical axis along the ground up the screen."""
+        ahead = _ahead(forward)
         return _tuple(np.asarray(centre, float) + [0.0, 0.0, self.height()]), _tuple(centre), _tuple(ahead)
 
     def height(self) -> float:
@@ -62,17 +65,17 @@ class Framing:
         return (x, y - 0.8 * d, z - 1.1 * d), (x, y, z)
 
 
-    def world_eye(self, centre: np.ndarray, camera: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """:meth:`scene_eye` in a z-up world: behind the people along the camera's horizontal line of sight to
-        them (``centre`` and ``camera`` in the world), above them, looking at them."""
+    def world_eye(self, centre: np.ndarray, forward: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """:meth:`scene_eye` in a z-up world: behind the people along the camera's optical axis on the ground
+        (``centre`` and ``forward`` in the world), above them, looking at them."""
         d = self.extent + 2.0
-        eye = np.asarray(centre, float) - 1.1 * d * _ahead(centre, camera) + np.array([0.0, 0.0, 0.8 * d])
+        eye = np.asarray(centre, float) - 1.1 * d * _ahead(forward) + np.array([0.0, 0.0, 0.8 * d])
         return _tuple(eye), _tuple(centre)
 
 
-def _ahead(centre: np.ndarray, camera: np.ndarray) -> np.ndarray:
-    """The horizontal unit direction from the camera to the people in a z-up world (+y when straight below)."""
-    ahead = np.array([centre[0] - camera[0], centre[1] - camera[1], 0.0])
+def _ahead(forward: np.ndarray) -> np.ndarray:
+    """The optical axis along the ground of a z-up world, as a unit vector (+y for a camera looking straight down)."""
+    ahead = np.array([forward[0], forward[1], 0.0])
     n = float(np.linalg.norm(ahead))
     return ahead / n if n > 1e-6 else np.array([0.0, 1.0, 0.0])
 
