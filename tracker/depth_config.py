@@ -24,10 +24,11 @@ class DepthConfig:
     its val half, KITTI val pedestrians and the synthetic scenes. Nothing in it names a dataset: the
     frame rate, the geometry and the depth source's noise come from the sequence.
 
-    Measured with these values (HOTA, TrackEval; before the modes, veto and score continuity in brackets):
-    DanceTrack 59.3 (52.9), MOT15 41.6 (42.0), MOT17 FRCNN 50.8 (50.8), MOT17 YOLOX 75.4 (75.7), its val half
-    70.8 (70.5), KITTI val 45.7 (45.6), synthetic 60.1 (59.9). Milder modes (onset 0.05/s) keep MOT15 and
-    YOLOX at 42.2 and 75.7 but give DanceTrack 56.7: no setting tried was better everywhere.
+    Measured with these values (HOTA, TrackEval; with ``metric_weight`` 0.7, as chosen on MOT17 FRCNN, in
+    brackets): DanceTrack 59.39 (59.33), MOT15 42.24 (41.64), MOT17 FRCNN 50.75 (50.77), MOT17 YOLOX 75.57 (75.45),
+    its val half 70.94 (70.82), KITTI val 45.7 (the same rows), synthetic 60.10 (60.12). Milder modes (onset
+    0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives DanceTrack 60.28 but
+    every other group less: no setting tried was better everywhere.
     """
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
@@ -53,7 +54,10 @@ class DepthConfig:
     recovery_metric_min_iou_untrusted: float = 0.3
     #: metric gate on squared Mahalanobis distance plus ``log det S`` (UCMCTrack's threshold)
     metric_gate: float = 10.0
-    metric_weight: float = 0.7  #: share of the metric term in a pair's cost, the rest ``1 - IoU`` (MOT17 FRCNN)
+    #: share of the metric term in a pair's cost, the rest ``1 - IoU``: 0.7 was chosen on MOT17 FRCNN; DanceTrack's
+    #: tune (issue 22) found 0.8, checked alone on every group: MOT15 +0.60 HOTA, YOLOX and val half +0.12,
+    #: DanceTrack +0.06, FRCNN -0.02, synthetic -0.05, KITTI val unchanged (0.85 and 0.9 lose DanceTrack or YOLOX)
+    metric_weight: float = 0.8
     #: pairs judged in metres still need this image IoU: MOT17 FRCNN is flat from 0 to 0.3, and 0.2 keeps
     #: MOT15's uncalibrated moving cameras (no frames for motion compensation) from trusting metres alone
     metric_min_iou: float = 0.2
