@@ -79,6 +79,19 @@ def test_diff_compares_two_lanes_of_one_recording_and_refuses_what_it_cannot(tmp
         assert r.exit_code == 2 and message in r.output and "Traceback" not in r.output, (args, r.output)
 
 
+def test_diff_of_runs_of_two_scenes_is_refused_in_one_line(tmp_path):
+    """Every event of another scene would read as a change: the lanes' run facts name their sequence."""
+    recs = []
+    for name in ("crossing", "crowd"):
+        rec = tmp_path / f"{name}.rrd"
+        r = runner.invoke(app, ["run", f"synthetic:{name}", "-t", "sort2d", "-o", str(rec), "--no-images", "--no-depth"])
+        assert r.exit_code == 0, r.output
+        recs.append(rec)
+    r = runner.invoke(app, ["diff", *map(str, recs)])
+    assert r.exit_code == 2 and "is a run of synthetic-crossing" in r.output and "of synthetic-crowd" in r.output, r.output
+    assert "a diff compares two runs of one sequence" in r.output and "Traceback" not in r.output
+
+
 def test_matching_is_one_to_one_by_kind_person_and_frame():
     def ev(kind, gt, frame):
         return {"kind": kind, "gt_id": gt, "frame": frame, "track": 1, "old_track": 2, "other_gt": -1, "cause": "c"}

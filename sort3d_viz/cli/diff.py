@@ -42,6 +42,9 @@ def diff(
     lb = _pick(b, facts_b, lane_b if lane_b is not None else (la if la in facts_b and (b != a) else None), "--lane-b")
     if a == b and la == lb:
         fail(f"{a}: comparing lane {la} with itself; give --lane-a and --lane-b, or two recordings")
+    seq_a, seq_b = facts_a[la].get("sequence"), facts_b[lb].get("sequence")
+    if seq_a and seq_b and seq_a != seq_b:  # another scene's events would all read as changes
+        fail(f"{a} is a run of {seq_a} and {b} of {seq_b}: a diff compares two runs of one sequence")
     for path, lane, facts in ((a, la, facts_a), (b, lb, facts_b)):
         if not facts[lane].get("frames_with_truth"):
             fail(f"{path}: lane {lane} had no ground truth, so there are no switches to compare")

@@ -82,19 +82,21 @@ def recording_id(path: Path) -> str:
     return stores[0].recording_id
 
 
-def lane_facts(path: Path) -> dict[str, dict[str, int]]:
-    """``{tracker: {"frames_with_truth": n, "first_frame": f}}`` for every lane of a recording."""
-    facts: dict[str, dict[str, int]] = {}
+def lane_facts(path: Path) -> dict[str, dict[str, Any]]:
+    """``{tracker: {"frames_with_truth": n, "first_frame": f, "sequence": name}}`` for every lane of a recording
+    (``sequence`` only in recordings written since it was added)."""
+    facts: dict[str, dict[str, Any]] = {}
     for chunk in RrdReader(Path(path)).stream():
         if not chunk.entity_path.endswith("/events/run"):
             continue
         batch = chunk.to_record_batch()
         if "tracker" not in batch.schema.names:
             continue
-        cols = {n: batch.column(n).to_pylist() for n in batch.schema.names if n in ("tracker", "frames_with_truth", "first_frame")}
+        cols = {n: batch.column(n).to_pylist() for n in batch.schema.names if n in ("tracker", "frames_with_truth", "first_frame", "sequence")}
         first = lambda v: v[0] if isinstance(v, list) else v  # noqa: E731
         for k in range(batch.num_rows):
-            facts[first(cols["tracker"][k])] = {n: int(first(v[k])) for n, v in cols.items() if n != "tracker" and v[k] is not None}
+            facts[first(cols["tracker"][k])] = {n: (str if n == "sequence" else int)(first(v[k]))
+                                                for n, v in cols.items() if n != "tracker" and v[k] is not None}
     return facts
 
 

@@ -442,7 +442,7 @@ class RecordingSink(Sink):
 
     def _log_run_facts(self) -> None:
         self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth,
-                                           first_frame=self.info.first_frame), static=True)
+                                           first_frame=self.info.first_frame, sequence=self.info.name), static=True)
 
     def _log_run_facts_early(self) -> None:
         """The lane's facts go in at its first frame (and again once ground truth first shows), updated at the end:
