@@ -253,7 +253,7 @@ def test_why_shows_the_whole_cause_of_the_events_on_screen(crossing_run):
     for frame, lines in events:
         for line in lines:
             if "(" in line and frame in why:
-                shown = re.sub(r"\[(#\d+)\]\(recording://tracks/\d+\)", r"\1", why[frame][0])  # the links read as their #id
+                shown = re.sub(r"\[(#\d+)\]\(recording://tracks\[#\d+\]\)", r"\1", why[frame][0])  # the links read as their #id
                 assert line.split(": ", 1)[1] in shown, (frame, line)  # cause not cut
 
 

@@ -91,9 +91,10 @@ def test_recording_draws_the_tracker_positions_from_above(shared, tmp_path):
     for _, r in records[5:]:
         placed = np.isfinite(r.detection_points).all(axis=1)
         np.testing.assert_allclose(np.asarray(feet[r.frame], float).reshape(-1, 3), r.detection_points[placed], rtol=1e-6, atol=1e-5)
-        # the gates drawn are those of the tracks the first stage did not match (there is no ground truth here,
-        # so no events to add theirs), around their predictions
-        late = ~np.isin(r.predicted_ids, r.matched_track_ids[r.matched_stage == 0])
+        # the gates drawn are those of the tracks left unmatched or found by a recovery stage (there is no ground
+        # truth here, so no events to add theirs), around their predictions
+        at_once = [k for k, st in enumerate(r.stages) if st.name in ("confirmed", "tentative")]
+        late = ~np.isin(r.predicted_ids, r.matched_track_ids[np.isin(r.matched_stage, at_once)])
         gated = late & np.isfinite(r.gate_covariances).all(axis=(1, 2)) & np.isfinite(r.predicted_points).all(axis=1)
         np.testing.assert_allclose(np.asarray(gates.get(r.frame, []), float).reshape(-1, 3), r.predicted_points[gated], rtol=1e-6, atol=1e-5)
         left = r.unmatched_det_indices[placed[r.unmatched_det_indices]]

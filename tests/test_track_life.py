@@ -25,7 +25,7 @@ def crossing_sort2d(tmp_path_factory):
 
 
 def _doc(path, tid: int) -> str:
-    return component_by_frame(path, f"{TRACKS}/{tid}", "TextDocument:text")[-1][0]
+    return component_by_frame(path, TRACKS, "life")[-1][tid]  # instance k: track #k
 
 
 def test_every_track_has_its_life_and_each_frame_is_told_once(crossing_sort2d):
@@ -37,7 +37,7 @@ def test_every_track_has_its_life_and_each_frame_is_told_once(crossing_sort2d):
         lives.add(r)
     ids = sorted({int(t) for r in records for t in r.births})
     assert lives.ids == ids
-    assert {f"/{TRACKS}/{t}" for t in ids} <= entity_paths(path)
+    assert f"/{TRACKS}" in entity_paths(path)
     for tid in ids:
         doc = _doc(path, tid)
         told: dict[int, str] = {}
@@ -60,8 +60,9 @@ def test_the_switch_is_in_both_tracks_lives_and_why_links_them(crossing_sort2d):
     assert "- frame 67: id switch gt 2: track #4 -> #27" in _doc(path, 27)
     assert old.index("frame 33: deleted") < old.index("frame 67: id switch")  # in the order it happened
     why = component_by_frame(path, "why", "TextDocument:text")[67][0]
-    assert "track [#4](recording://tracks/4) -> [#27](recording://tracks/27)" in why
+    assert "track [#4](recording://tracks[#4]) -> [#27](recording://tracks[#27])" in why
 
 
-def test_links_name_the_lane_folder():
-    assert link_tracks("track #4 -> #27", "depth/tracks") == "track [#4](recording://depth/tracks/4) -> [#27](recording://depth/tracks/27)"
+def test_links_name_the_lane_folder_once_per_track():
+    assert (link_tracks("track #4 -> #27 (old track #4 was deleted)", "depth/tracks")
+            == "track [#4](recording://depth/tracks[#4]) -> [#27](recording://depth/tracks[#27]) (old track #4 was deleted)")

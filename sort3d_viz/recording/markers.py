@@ -8,11 +8,12 @@ from ..events import Event
 from . import layout as L
 
 
-def why_markdown(events: list[Event], now: int) -> str:
-    """The events whose markers are on screen, newest first, each with its whole cause."""
+def why_markdown(events: list[Event]) -> str:
+    """The events whose markers are on screen, newest first, each with its whole cause (the same text for as
+    long as the same events are on screen, so it is stored only when they change)."""
     if not events:
-        return f"_No event at frame {now}._"
-    lines = [f"**Frame {now}**, events of the last frames:", ""]
+        return "_No event on screen._"
+    lines = ["**Events on screen**, newest first:", ""]
     lines += [f"- **{e.line().split(': ', 1)[0]}**: {e.line().split(': ', 1)[1]}" for e in sorted(events, key=lambda e: -e.frame)]
     return "\n".join(lines)
 

@@ -76,6 +76,7 @@ class RecordingSink(Sink):
         self._unchecked = 0  # frames since the file was last checked for a full disk
         self._frame = info.first_frame if info is not None else 1
         self._markers_shown = False
+        self._last_why = ""  #: the "Why" text last stored
         self._reported: list[np.ndarray] = []  #: with ``options.interpolate``: each frame's reported rows (frame, id, x, y, w, h)
         self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps, before_send=target.reserve)
         self._log_static()
@@ -351,9 +352,12 @@ class RecordingSink(Sink):
                 self._add(L.DETECTION_NOISE_3D, rr.Ellipsoids3D, len(left), centers=dets[left], half_sizes=h, quaternions=q)
         gates, pids = record.gate_covariances, record.predicted_ids
         if gates is not None and record.predicted_points is not None and len(pids):
-            # those of the tracks the first stage did not match, and of the tracks in the events on screen (the
-            # track an ID switch left was often matched elsewhere, its gate refusing its person's detection)
-            shown = ~np.isin(pids, record.matched_track_ids[record.matched_stage == 0])
+            # those of the tracks left unmatched or matched only by a recovery stage (low score, last seen), and of the
+            # tracks in the events on screen (the track an ID switch left was often matched elsewhere, its gate
+            # refusing its person's detection); a track its own stage took at once needs none drawn
+            names = [st.name for st in record.stages]
+            at_once = [k for k, n in enumerate(names) if n in ("confirmed", "tentative", "iou")]
+            shown = ~np.isin(pids, record.matched_track_ids[np.isin(record.matched_stage, at_once)])
             shown |= np.isin(pids, [t for e in self._recent for t in (e.track, e.old_track)])
             ok = shown & np.isfinite(gates).all(axis=(1, 2)) & np.isfinite(record.predicted_points).all(axis=1)
             h, q = ellipsoid_axes(gates[ok], 0.5)
@@ -395,8 +399,10 @@ class RecordingSink(Sink):
         self._markers = [e for e in self._recent if e.kind != "fragmentation"]
         if self._recent or self._markers_shown:  # once they are gone, one empty row clears them
             self._markers_shown = bool(self._recent)
-            why = link_tracks(why_markdown(self._recent, frame.index), self._p(TRACKS))  # each #id opens its track's life
-            self._add(L.EVENT_NOW, rr.TextDocument, 1, text=[why], media_type=["text/markdown"])
+            why = link_tracks(why_markdown(self._recent), self._p(TRACKS))  # each #id opens its track's life
+            if why != self._last_why:  # the viewer shows the last one until the events on screen change
+                self._last_why = why
+                self._add(L.EVENT_NOW, rr.TextDocument, 1, text=[why], media_type=["text/markdown"])
             self._log_markers(frame.index)
 
     def _log_markers(self, now: int) -> None:
@@ -459,8 +465,8 @@ class RecordingSink(Sink):
             self._log_run_facts()  # the final count
             if self.shares and not self.file.framed and self._framing_points:  # a run shorter than the framing frames
                 self.file.frame_views(np.concatenate(self._framing_points), self._pose)
-            for tid in self.lives.ids:  # static: a track's whole life reads the same at any frame
-                self.log(f"{TRACKS}/{tid}", rr.TextDocument(self.lives.markdown(tid), media_type=rr.MediaType.MARKDOWN), static=True)
+            if self.lives.ids:  # static: a track's whole life reads the same at any frame
+                self.log(TRACKS, rr.AnyValues(life=self.lives.documents()), static=True)
             if len(self._camera_path) > 1 and self.shares:
                 self.log(L.CAMERA_PATH, rr.LineStrips3D([np.array(self._camera_path)], colors=[(255, 200, 60)], radii=0.03), static=True)
         self.file.release(outcome)

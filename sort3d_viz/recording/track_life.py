@@ -11,8 +11,12 @@ import re
 
 from tracker import StepRecord
 
-#: where a track's document lives (under the lane's folder in comparison runs)
+#: where the tracks' documents live (under the lane's folder in comparison runs): one entity whose ``life``
+#: component holds one document per track, instance ``k`` for track ``#k`` (an entity per track cost a chunk
+#: each, a tenth of PETS09's recording)
 TRACKS = "tracks"
+#: documents are kept for track ids up to this (a results file's ids can be anything)
+MAX_DOCUMENTED_ID = 100_000
 _ID = re.compile(r"#(\d+)")
 
 
@@ -29,6 +33,14 @@ class TrackLives:
     @property
     def ids(self) -> list[int]:
         return sorted(set(self._born) | set(self._spans))
+
+    def documents(self) -> list[str]:
+        """Every track's document at its id's position (instance ``k`` is track ``#k``; ids never used are empty)."""
+        ids = [i for i in self.ids if 0 <= i <= MAX_DOCUMENTED_ID]
+        docs = [""] * (max(ids, default=-1) + 1)
+        for i in ids:
+            docs[i] = self.markdown(i)
+        return docs
 
     def add(self, record: StepRecord) -> None:
         """One frame's decisions."""
@@ -76,5 +88,15 @@ class TrackLives:
 
 
 def link_tracks(markdown: str, folder: str) -> str:
-    """``#id`` in ``markdown`` as links to the track's document at ``folder/id`` (a click selects it)."""
-    return _ID.sub(lambda m: f"[#{m.group(1)}](recording://{folder}/{m.group(1)})", markdown)
+    """The first ``#id`` of each track in ``markdown`` as a link to its document, instance ``id`` of ``folder`` (a
+    click selects it); once per track, as the "Why" text is stored again every frame its events are on screen."""
+    seen: set[str] = set()
+
+    def link(m: re.Match) -> str:
+        tid = m.group(1)
+        if tid in seen:
+            return m.group(0)
+        seen.add(tid)
+        return f"[#{tid}](recording://{folder}[#{tid}])"
+
+    return _ID.sub(link, markdown)
