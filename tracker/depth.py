@@ -162,7 +162,7 @@ class DepthModel:
 
     def detection_points(self, meas: Measurement, view: View) -> tuple[np.ndarray, np.ndarray] | None:
         """Each detection's metric position and noise in camera metres (NaN: not placed), for the top view."""
-        if not self.metric_dim or meas.R.ndim != 3:
+        if not self.metric_dim:
             return None
         return self.place.to_camera(meas.z[:, self._m], meas.R[:, self._m, self._m], view)
 

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from . import costs
 from .depth_config import DepthConfig
 from .view import CameraPose, View
 
@@ -175,9 +176,9 @@ class MetricPlacement:
             return None
         S = P[:, self.m, self.m] + noise
         with np.errstate(invalid="ignore", divide="ignore"):  # a box without a placement has NaN noise
-            det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0] if self.k == 2 else np.linalg.det(S)
-            room = gate - np.log(det)  # the Mahalanobis^2 left inside the gate
+            _, logdet = costs.mahalanobis_logdet(np.zeros((len(S), self.k)), S)
+            room = gate - logdet  # the Mahalanobis^2 left inside the gate
         region = S * room[:, None, None]
-        region[~(located(P) & (det > 0) & (room > 0))] = np.nan
+        region[~(located(P) & np.isfinite(room) & (room > 0))] = np.nan  # det <= 0 or no placement: no gate
         out = self.to_camera(x[:, self.m], region, view)
         return None if out is None else out[1]

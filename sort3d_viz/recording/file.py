@@ -137,10 +137,8 @@ class RecordingFile:
             return
         self.framed = True
         if self.posed:  # the views are in the z-up world: the eyes go behind and above the people as the camera sees them
-            if camera_to_world is None:
-                camera_to_world = np.eye(4)
-                camera_to_world[:3, :3], camera_to_world[:3, 3] = self.camera.rotation.T, self.camera.centre
-            R, camera = camera_to_world[:3, :3], camera_to_world[:3, 3]
+            R, camera = ((camera_to_world[:3, :3], camera_to_world[:3, 3]) if camera_to_world is not None
+                         else (self.camera.rotation.T, self.camera.centre))  # camera to world: rotation and centre
             eye = people.world_eye(R @ np.array(people.centre) + camera, R[:, 2])
             top_eye = scene.world_top_eye(R @ np.array(scene.centre) + camera, R[:, 2])
         else:

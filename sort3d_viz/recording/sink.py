@@ -332,15 +332,17 @@ class RecordingSink(Sink):
         those no track took, and the metric gates where a gate decides who is lost (drawing every gate and every
         noise cost a quarter more file); the field of view and the views' framing once the first people are placed."""
         dets = record.detection_points
-        located = self._det_centres if dets is None else dets
-        placed = located[np.isfinite(located).all(axis=1)]
-        if not self._fov_logged and len(placed):
-            self._fov_logged = True
-            self.log(L.FIELD_OF_VIEW, rr.LineStrips3D([field_of_view(self.camera, view_depth(placed))], colors=[(120, 120, 120)], radii=-1.0), static=True)
-        if self.shares and not self.file.framed and len(placed):  # the views open on where the first frames' people stand
-            self._framing_points.append(placed)
-            if len(self._framing_points) >= FRAMING_FRAMES:
-                self.file.frame_views(np.concatenate(self._framing_points), self._pose)
+        framing = self.shares and not self.file.framed
+        if not self._fov_logged or framing:  # the first frames only
+            located = self._det_centres if dets is None else dets
+            placed = located[np.isfinite(located).all(axis=1)]
+            if not self._fov_logged and len(placed):
+                self._fov_logged = True
+                self.log(L.FIELD_OF_VIEW, rr.LineStrips3D([field_of_view(self.camera, view_depth(placed))], colors=[(120, 120, 120)], radii=-1.0), static=True)
+            if framing and len(placed):  # the views open on where the first frames' people stand
+                self._framing_points.append(placed)
+                if len(self._framing_points) >= FRAMING_FRAMES:
+                    self.file.frame_views(np.concatenate(self._framing_points), self._pose)
         if dets is not None:
             ok = np.isfinite(dets).all(axis=1)
             self._add(L.FEET_3D, rr.Points3D, int(ok.sum()), positions=dets[ok])
@@ -356,7 +358,7 @@ class RecordingSink(Sink):
             # tracks in the events on screen (the track an ID switch left was often matched elsewhere, its gate
             # refusing its person's detection); a track its own stage took at once needs none drawn
             names = [st.name for st in record.stages]
-            at_once = [k for k, n in enumerate(names) if n in ("confirmed", "tentative", "iou")]
+            at_once = [k for k, n in enumerate(names) if n in ("confirmed", "tentative")]
             shown = ~np.isin(pids, record.matched_track_ids[np.isin(record.matched_stage, at_once)])
             shown |= np.isin(pids, [t for e in self._recent for t in (e.track, e.old_track)])
             ok = shown & np.isfinite(gates).all(axis=(1, 2)) & np.isfinite(record.predicted_points).all(axis=1)

@@ -1,8 +1,8 @@
 """The top view and where the views open: the camera frame seen from straight above, framed on the people.
 
 The top view is a 3D view of ``world/camera/scene`` (camera metres: x right, y down, z forward) whose eye
-looks down the y axis, so it shows the X–Z plane — for feet on the ground, the ground plane seen from
-above (a linear map of it, so the ellipse of a ground covariance is the ellipse seen). It draws what the
+looks down the world's up where the camera is calibrated (the ground plane seen from above), else down
+the camera's y axis (the X–Z plane). It draws what the
 3D view holds (tracks, covariance ellipsoids, matches, trails, markers) and, for it alone, each
 prediction's metric gate and each detection's placed foot point with its noise. A 3D view and not a 2D
 one because Rerun's 2D ellipses cannot turn: drawn as outlines, the ellipses tripled a recording's size.
@@ -63,7 +63,6 @@ class Framing:
         x, y, z = self.centre
         d = self.extent + 2.0
         return (x, y - 0.8 * d, z - 1.1 * d), (x, y, z)
-
 
     def world_eye(self, centre: np.ndarray, forward: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """:meth:`scene_eye` in a z-up world: behind the people along the camera's optical axis on the ground

@@ -2,7 +2,7 @@
 
 Born (from which detection), confirmed, matched by which stage or coasting, found again, the events
 it was part of, and how it ended, each with its frames — so that "when did this one go wrong?" has
-an answer in one place. The "Why" view links every ``#id`` it names to its track's document.
+an answer in one place. The "Why" view links the first ``#id`` of each track it names to its document.
 """
 
 from __future__ import annotations
