@@ -266,12 +266,12 @@ def combined(result: BenchResult, variant: str, group: str) -> dict[str, float]:
     return result.combined.get(group, {}).get(variant, {})
 
 
-def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path) -> tuple[Path, Path]:
-    """``bench.md`` (per sequence, then each group combined by TrackEval) and ``bench.csv`` (both)."""
+def write_tables(result: BenchResult, variants: Sequence[Variant], out_dir: Path, stem: str = "bench") -> tuple[Path, Path]:
+    """``<stem>.md`` (per sequence, then each group combined by TrackEval) and ``<stem>.csv`` (both)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     seqs = sorted(result.groups, key=lambda s: (result.groups[s], s))
     labels = [v.label for v in variants]
-    csv_path, md_path = out_dir / "bench.csv", out_dir / "bench.md"
+    csv_path, md_path = out_dir / f"{stem}.csv", out_dir / f"{stem}.md"
     with open(csv_path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["sequence", "group", "tracker", *METRICS, "DetA", "AssA", "frames", "track_ms_per_frame", "detect_ms_per_frame", "depth_ms_per_frame"])

@@ -190,8 +190,8 @@ def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_
 
 
 def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path):
-    """SIGINT mid-sweep: exit 130, one line saying how far it got, and sweep.md / sweep.csv holding the runs
-    that finished (they came back one by one, not all at the end)."""
+    """SIGINT mid-sweep: exit 130, one line saying how far it got, sweep.interrupted.md / .csv holding the runs
+    that finished (they came back one by one, not all at the end), and the earlier sweep.md untouched."""
     import csv
     import signal
     import subprocess
@@ -202,6 +202,8 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path):
     values = ", ".join(str(k) for k in range(1, 13))
     grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\nmax_age = [{values}]\n')
     out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.md").write_text("an earlier sweep's table\n")  # an interrupted sweep leaves it as it was
     run = subprocess.Popen([sys.executable, "-m", "sort3d_viz", "sweep", str(grid), "--workers", "2", "-o", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     seen = ""
@@ -212,6 +214,7 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path):
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, seen + err
     assert "interrupted after" in err and "of 12 runs; the tables hold those" in err, err
-    rows = [r for r in csv.DictReader(open(out / "sweep.csv")) if not r["sequence"].endswith("combined")]
+    rows = [r for r in csv.DictReader(open(out / "sweep.interrupted.csv")) if not r["sequence"].endswith("combined")]
     assert 2 <= len(rows) < 12 and all(r["HOTA"] not in ("", "failed") for r in rows), rows
-    assert (out / "sweep.md").read_text().strip()
+    assert (out / "sweep.interrupted.md").read_text().strip()
+    assert (out / "sweep.md").read_text() == "an earlier sweep's table\n"

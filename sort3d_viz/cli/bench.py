@@ -51,8 +51,9 @@ def bench(
                            keep_on_interrupt=True)
     except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
         fail(str(exc))
-    md, csv_path = write_tables(result, variants, out)
-    png = radar_chart(result, variants, out / "radar.png")
+    part = ".interrupted" if result.interrupted else ""  # an interrupted bench keeps an earlier complete table
+    md, csv_path = write_tables(result, variants, out, f"bench{part}")
+    png = radar_chart(result, variants, out / f"radar{part}.png")
     if result.interrupted:  # Ctrl-C: the runs that finished are scored and kept
         runs = sum(len(v) for v in result.timings.values())
         typer.echo(f"\ninterrupted after {runs} of {len(srcs) * len(variants)} runs; the tables hold those: {md}, {csv_path}", err=True)

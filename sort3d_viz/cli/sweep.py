@@ -57,9 +57,8 @@ def sweep(
         result = run_sweep(g, out, workers, cluster, on_run=progressed, record=record)
     except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
         fail(str(exc))
-    md, csv_path = write_tables(result, g.variants, out)
-    md = md.rename(out / "sweep.md")
-    csv_path = csv_path.rename(out / "sweep.csv")
+    # an interrupted sweep keeps an earlier complete table: its own goes beside it
+    md, csv_path = write_tables(result, g.variants, out, "sweep.interrupted" if result.interrupted else "sweep")
     if result.interrupted:  # Ctrl-C: the runs that finished are scored and kept
         typer.echo(f"\ninterrupted after {done} of {total} runs; the tables hold those: {md}, {csv_path}", err=True)
         raise typer.Exit(130)
