@@ -198,7 +198,38 @@ def test_declared_sizes_beyond_the_limits_are_refused_in_one_line(tmp_path, key,
     ini.write_text("\n".join(f"{key}={value}" if line.startswith(f"{key}=") else line for line in ini.read_text().splitlines()) + "\n")
     r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
     assert r.exit_code != 0 and len(r.output.strip().splitlines()) == 1
-    assert "seqinfo.ini: frameRate must be positive, seqLength 1 to 10,000,000" in r.output
+    assert "seqinfo.ini: " in r.output and f"{key}={value}" in r.output  # the value that is off, named
+    assert "seqLength 1 to 10,000,000 and the image at most 32768 pixels a side" in r.output
+
+
+@pytest.mark.parametrize("row, says", [
+    ("3.5,-1,100,100,40,100,0.9,-1,-1,-1", "row 6's frame 3.5 is not a frame number"),  # was tracked as frame 3
+    ("1000000000,-1,100,100,40,100,0.9,-1,-1,-1", "row 6's frame 1e+09 is not a frame number"),
+    ("3,-1,1e308,1e308,1e308,1e308,0.9,-1,-1,-1", "row 6 holds a value beyond 1e+08"),  # x + w overflowed first
+    ("3,-1,-1e30,100,1e30,100,0.9,-1,-1,-1", "row 6 holds a value beyond 1e+08"),
+])
+@pytest.mark.parametrize("where", ["det", "gt"])
+def test_a_row_that_is_not_a_frame_or_a_box_is_refused_naming_it(tmp_path, row, says, where):
+    seq = _sequence(tmp_path / "seq", "s")
+    if where == "gt":
+        (seq / "gt").mkdir()
+        (seq / "gt" / "gt.txt").write_text((seq / "det" / "det.txt").read_text().replace(",0.9,", ",1,") + row + "\n")
+    else:
+        with open(seq / "det" / "det.txt", "a") as f:
+            f.write(row + "\n")
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()  # one line, no numpy warning before it
+    assert len(lines) == 1 and lines[0].startswith(f"error: {seq / where / (where + '.txt')}: ") and says in lines[0], lines
+    assert not (tmp_path / "r.rrd").exists()
+
+
+def test_a_results_lane_with_a_box_past_the_limit_is_refused_naming_its_line(tmp_path):
+    seq = _sequence(tmp_path / "seq", "s")
+    res = tmp_path / "res.txt"
+    res.write_text("1,1,100,100,40,100,1,-1,-1,-1\n2,1,1e300,100,1e300,100,1,-1,-1,-1\n")
+    r = runner.invoke(app, ["run", str(seq), "-t", f"results:{res}", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2 and f"{res}:2: a box beyond 1e+08 pixels" in r.output, r.output
 
 
 @pytest.mark.parametrize("delay", [0.2, 0.6])

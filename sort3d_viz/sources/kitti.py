@@ -18,7 +18,7 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo
 from ..errors import SequenceError
-from .text import read_text
+from .text import check_table, read_text
 from .motchallenge import read_poses, read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
@@ -84,6 +84,7 @@ class KittiSequence:
         if not det_file.exists():
             raise SequenceError(f"{det_file}: no 3D detections for sequence {self.seq}")
         dets = read_rows(det_file, 15)
+        check_table(det_file, dets, slice(2, 15), first_frame=0)
         dets[:, 6] = 1.0 / (1.0 + np.exp(-dets[:, 6]))
         self._dets = dets[(dets[:, 1] == 1) & (dets[:, 6] >= self.min_score)]
         label_file = self.root / "label_02" / f"{self.seq}.txt"

@@ -20,7 +20,11 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, FrameRows, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
-from .text import check_readable_file, read_text
+from .text import MAX_FRAMES, check_readable_file, check_table, read_text
+
+
+#: a documented limit: the largest image side a sequence may declare
+MAX_SIDE = 32768
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -100,8 +104,9 @@ def read_seqinfo(folder: Path) -> SequenceInfo | None:
         )
     except (KeyError, ValueError, configparser.Error) as exc:
         raise SequenceError(f"{ini}: malformed seqinfo ({exc})") from None
-    if not (math.isfinite(info.fps) and info.fps > 0) or not 1 <= info.length <= 10**7 or not (0 <= info.width <= 32768 and 0 <= info.height <= 32768):
-        raise SequenceError(f"{ini}: frameRate must be positive, seqLength 1 to 10,000,000 and the image at most 32768 pixels a side")
+    if not (math.isfinite(info.fps) and info.fps > 0) or not 1 <= info.length <= MAX_FRAMES or not (0 <= info.width <= MAX_SIDE and 0 <= info.height <= MAX_SIDE):
+        raise SequenceError(f"{ini}: frameRate={info.fps:g}, seqLength={info.length}, imWidth={info.width}, imHeight={info.height}: "
+                            f"frameRate must be positive, seqLength 1 to {MAX_FRAMES:,} and the image at most {MAX_SIDE} pixels a side")
     cam_file, cam_para = folder / "camera.json", folder / CAM_PARA
     if cam_file.exists():
         info = SequenceInfo(info.name, info.fps, info.width, info.height, info.length, camera_from_json(cam_file))
@@ -307,6 +312,7 @@ class MOTSequence:
             raise SequenceError(f"{self.folder}: neither det/det.txt nor img1/ frames (a MOTChallenge sequence needs one)")
         dets = read_rows(det_file, 7) if self.has_detections else np.empty((0, 10))
         if self.has_detections:
+            check_table(det_file, dets, slice(2, 6))
             bad = (dets[:, 4] <= 0) | (dets[:, 5] <= 0)
             if bad.any():
                 raise SequenceError(f"{det_file}: row {int(np.flatnonzero(bad)[0]) + 1} has zero or negative width/height")
@@ -329,6 +335,8 @@ class MOTSequence:
         self._dets = FrameRows(dets[dets[:, 6] >= min_score])
         gt_file = self.folder / "gt" / "gt.txt"
         self._gt = read_rows(gt_file, 7) if gt_file.exists() else None  # frame, id, box and the "consider" flag
+        if self._gt is not None:
+            check_table(gt_file, self._gt, slice(2, 6))
         if self._gt is not None and not len(self._gt):  # (an empty one used to fail on its first frame)
             raise SequenceError(f"{gt_file}: holds no rows (a sequence without ground truth has no gt/gt.txt)")
         self._gt_of = FrameRows(self._gt) if self._gt is not None else None

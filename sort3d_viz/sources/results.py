@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import SequenceError
 from .frames import FrameRows
+from .text import MAX_COORDINATE, check_readable_file
 
 #: how a bad row is described, per format
 _ROW = {
@@ -56,8 +57,12 @@ def read_results(path: Path, length: int, fmt: str = "mot", first_frame: int | N
     """
     path = Path(path)
     kitti = fmt == "kitti"
-    if not path.is_file():
+    if not path.exists():
         raise ResultsError(f"{path}: results file not found")
+    try:
+        check_readable_file(path)
+    except SequenceError as exc:
+        raise ResultsError(str(exc)) from None
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -93,6 +98,8 @@ def read_results(path: Path, length: int, fmt: str = "mot", first_frame: int | N
         else:
             x, y, w, h = values[2:6]
             box, score = [x, y, x + w, y + h], values[6] if len(values) > 6 else 1.0
+        if max(abs(v) for v in box) > MAX_COORDINATE:
+            raise ResultsError(f"{where}: a box beyond {MAX_COORDINATE:g} pixels: {line.strip()[:60]!r}")
         frames.append(int(frame))
         ids.append(int(track))
         boxes.append(box)
