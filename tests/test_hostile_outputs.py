@@ -87,6 +87,13 @@ def test_a_staged_file_never_follows_a_link_planted_at_its_name(tmp_path):
         held = StagedFile(tmp_path / "y.rrd")
         StagedFile(tmp_path / "y.rrd")
     held.finish()
+    # names planted after a live pid (1, and this process) or left by a run killed outright hold nothing:
+    (tmp_path / "z.partial.1-1.rrd").symlink_to(victim)
+    (tmp_path / f"z.partial.{os.getpid()}-999.rrd").write_bytes(b"left by a killed run")
+    again = StagedFile(tmp_path / "z.rrd")
+    again.temp.write_bytes(b"new")
+    again.finish()
+    assert (tmp_path / "z.rrd").read_bytes() == b"new" and victim.read_text() == "keep me"
 
 
 def test_a_second_run_on_the_same_outputs_is_refused_and_the_first_completes(tmp_path):
