@@ -147,6 +147,7 @@ def test_a_write_error_that_is_not_a_full_disk_ends_the_run_in_one_line(tmp_path
     assert r.returncode == 2, r.stderr[-2000:]
     ours = [line for line in r.stderr.splitlines() if line.startswith(("error:", "kept"))]
     assert ours[0].startswith(f"error: {tmp_path / 'x.rrd'}: cannot be written") and "x.failed.rrd" in ours[1]
+    assert "file size limit (ulimit -f) of 1.0 MB" in ours[0]  # the cause named, not just a stall
     kept = tmp_path / "x.failed.rrd"
     assert 0 < kept.stat().st_size <= limit and not (tmp_path / "x.rrd").exists()
     assert entity_paths(kept)  # readable up to where it stopped

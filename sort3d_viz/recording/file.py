@@ -10,6 +10,11 @@ import subprocess
 import sys
 import time
 import uuid
+
+try:
+    import resource
+except ImportError:  # (Windows has no ulimit)
+    resource = None  # type: ignore[assignment]
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +22,6 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..camera import PinholeCamera
 from ..sources.frames import SequenceInfo
 from ..outputs import OutputError, StagedFile
 from . import layout as L
@@ -74,6 +78,17 @@ COMPACT_TIMEOUT_S = 300.0  #: the longest a streamed recording's compaction may 
 _FLUSH_STEP_S = 2.0  #: a flush is waited for in steps this long, the disk looked at between them
 #: a flush whose file has not grown for this long has failed (a write error Rerun only logs: ``ulimit -f``, EIO)
 _FLUSH_STALL_S = 10.0
+
+
+_SIZE_LIMIT_REACHED = "it reached this process's file size limit (ulimit -f) of {:.1f} MB"
+
+
+def _file_size_limit() -> int | None:
+    """This process's largest file in bytes (``ulimit -f``), or None where there is none."""
+    if resource is None:
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    return None if soft == resource.RLIM_INFINITY else soft
 
 
 def _batching() -> rr.ChunkBatcherConfig:
@@ -183,6 +198,8 @@ class RecordingFile:
     def reserve(self, nbytes: int) -> None:
         """Raise OutputError, before they are sent, when ``nbytes`` more would not fit on the recording's disk:
         Rerun's writer fails on a full disk in a way its stream never recovers from (closing it waits forever)."""
+        if self.write_error is None and (limit := _file_size_limit()) is not None and self._written() + nbytes + _DISK_FULL > limit:
+            self.write_error = _SIZE_LIMIT_REACHED.format(limit / 1e6)
         if self.write_error is None:
             try:
                 free = shutil.disk_usage(self.staged.temp.parent).free
@@ -220,8 +237,10 @@ class RecordingFile:
                         size, moved = written, now
                     if now - moved < _FLUSH_STALL_S:
                         continue
-                    self.write_error = (f"nothing could be written for {_FLUSH_STALL_S:.0f} s (a file size limit, a failing "
-                                        "disk, or a viewer that does not take the data)")
+                    limit = _file_size_limit()
+                    self.write_error = (_SIZE_LIMIT_REACHED.format(limit / 1e6) if limit is not None and written + _DISK_FULL > limit else
+                                        f"nothing could be written for {_FLUSH_STALL_S:.0f} s (a failing disk, or a viewer that "
+                                        "does not take the data)")
                     _never_wait_for(self.rec)
                 return
             if self._disk_full():
