@@ -233,11 +233,11 @@ def _take(result: BenchResult, job: Job, done: JobResult, files: dict[str, dict[
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(done.results)  # a remote worker's file lives on its own machine
     result.timings.setdefault(done.label, {})[done.seq] = done.summary
-    if on_run:
-        on_run(done.label, done.seq, done.summary)  # type: ignore[arg-type]
     group = result.groups[done.seq]
     if group != "none":
         files.setdefault(group, {}).setdefault(done.label, {})[done.seq] = out
+    if on_run:  # told last: a Ctrl-C right after the count it prints still finds this run in the table
+        on_run(done.label, done.seq, done.summary)  # type: ignore[arg-type]
 
 
 def _score(result: BenchResult, files: dict[str, dict[str, dict[str, Path]]], lengths: dict[str, dict[str, int]],
