@@ -1,6 +1,7 @@
 """sort3d-viz: a depth-aware SORT tracker and a Rerun debugger for its association decisions."""
 
 import os
+import sys
 
 __version__ = "0.1.0"
 
@@ -13,6 +14,19 @@ os.environ.setdefault("MIMALLOC_PURGE_DELAY", "0")
 # line about the same thing. Set before OpenCV loads; OPENCV_LOG_LEVEL=INFO (or any value set) brings it back.
 os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own log: quiet
+
+
+def _working_folder_off_the_path() -> None:
+    """``python -m sort3d_viz ...`` puts the working folder first on the import path (Python's rule for ``-m``),
+    so a ``typing.py`` in a dataset folder would run as the command starts; the ``sort3d-viz`` command never
+    does that, and neither does ``python -m`` of this package: the folder is taken off while it is located."""
+    argv = getattr(sys, "orig_argv", [])
+    ran = argv[argv.index("-m") + 1] if "-m" in argv[:-1] else ""
+    if sys.argv[:1] == ["-m"] and ran.split(".")[0] == __name__ and sys.path and sys.path[0] in ("", os.getcwd()):
+        del sys.path[0]
+
+
+_working_folder_off_the_path()
 
 __all__ = ["OnlineTracker", "__version__", "show"]
 

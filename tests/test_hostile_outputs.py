@@ -120,19 +120,21 @@ def test_a_second_run_on_the_same_outputs_is_refused_and_the_first_completes(tmp
     assert not [p for p in tmp_path.iterdir() if ".partial." in p.name]
 
 
-def test_reading_a_recording_runs_no_code_from_the_working_folder(tmp_path):
+@pytest.mark.parametrize("how", ["command", "python -m"])
+def test_reading_a_recording_runs_no_code_from_the_working_folder(tmp_path, how):
     rec = tmp_path / "r.rrd"
     assert runner.invoke(app, ["run", "-t", "sort2d", "-o", str(rec), "--no-images", "--no-depth"]).exit_code == 0
     work = tmp_path / "work"
     work.mkdir()
     marker = tmp_path / "imported"
-    (work / "signal.py").write_text(f"open({str(marker)!r}, 'a').write('x')\nfrom importlib import import_module\n")
-    script = Path(sys.executable).parent / "sort3d-viz"  # as a user runs it (``python -m`` itself puts the folder first)
-    r = subprocess.run([str(script), "events", str(rec), "--kind", "id_switch"],
-                       cwd=work, capture_output=True, text=True, timeout=120)
+    for name in ("signal", "typing", "numpy"):  # (the forkserver's reader imported signal; -m's path typing, numpy)
+        (work / f"{name}.py").write_text(f"open({str(marker)!r}, 'a').write({name!r})\n")
+    script = Path(sys.executable).parent / "sort3d-viz"  # as a user runs it, or through -m, which puts the folder first
+    cmd = [str(script)] if how == "command" else [sys.executable, "-m", "sort3d_viz"]
+    r = subprocess.run(cmd + ["events", str(rec), "--kind", "id_switch"], cwd=work, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "id switch" in r.stdout
-    assert not marker.exists()
+    assert not marker.exists(), marker.read_text()
 
 
 def test_a_write_error_that_is_not_a_full_disk_ends_the_run_in_one_line(tmp_path):
