@@ -254,3 +254,26 @@ def test_ctrl_c_while_the_command_is_still_loading_is_one_line(tmp_path, delay):
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130 and "Traceback" not in err, err[-1500:]
+
+
+@pytest.mark.parametrize("text, says", [
+    ('{"fx": 0, "fy": 0, "cx": 320, "cy": 240}', "camera.json: no width, height, rotation_world_to_camera, centre_world"),
+    ("[1, 2, 3]", "camera.json: not a camera (a JSON object"),
+    ('{"fx": 0, "fy": 800, "cx": 320, "cy": 240, "width": 640, "height": 480, "rotation_world_to_camera": '
+     '[[1,0,0],[0,1,0],[0,0,1]], "centre_world": [0,0,2]}', "fx=0, fy=800, width=640, height=480: focal lengths must be positive"),
+    ('{"fx": 800, "fy": 800, "cx": 320, "cy": 240, "width": 640, "height": 480, "rotation_world_to_camera": '
+     '[[0,0,0],[0,0,0],[0,0,0]], "centre_world": [0,0,2]}', "rotation_world_to_camera must be a 3x3 rotation"),
+])
+def test_a_camera_file_that_is_no_camera_is_refused_saying_what_is_off(tmp_path, text, says):
+    seq = _sequence(tmp_path / "seq", "s")
+    (seq / "camera.json").write_text(text)
+    r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2 and len(r.output.strip().splitlines()) == 1 and says in r.output, r.output
+
+
+def test_a_depth_map_of_another_size_is_refused_naming_it(tmp_path):
+    seq = _sequence(tmp_path / "seq", "s")
+    (seq / "depth").mkdir()
+    np.save(seq / "depth" / "000001.npy", np.full((3, 3), 5.0, np.float32))  # placed every box off the map: "no depth"
+    r = runner.invoke(app, ["run", str(seq), "-t", "depth", "-o", str(tmp_path / "r.rrd")])
+    assert r.exit_code == 2 and f"{seq / 'depth' / '000001.npy'}: depth map is 3x3 but seqinfo.ini says 640x480 (frame 1)" in r.output

@@ -20,7 +20,7 @@ import numpy as np
 from ..camera import PinholeCamera
 from .frames import Frame, FrameRows, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
-from .text import MAX_FRAMES, check_readable_file, check_table, read_text
+from .text import MAX_COORDINATE, MAX_FRAMES, check_readable_file, check_table, read_text
 
 
 #: a documented limit: the largest image side a sequence may declare
@@ -197,14 +197,32 @@ def camera_to_json(cam: PinholeCamera) -> dict:
 
 
 def camera_from_json(path: Path) -> PinholeCamera:
+    """A sequence's ``camera.json``: intrinsics, image size, world-to-camera rotation and the camera's centre,
+    checked as ``cam_para.txt`` is (a rotation, positive focal lengths, a size within the limits)."""
     try:
-        d = json.loads(path.read_text())
-        return PinholeCamera(
-            d["fx"], d["fy"], d["cx"], d["cy"], int(d["width"]), int(d["height"]),
-            np.array(d["rotation_world_to_camera"], float), np.array(d["centre_world"], float),
-        )
-    except (KeyError, ValueError, TypeError) as exc:
+        d = json.loads(read_text(path))
+        if not isinstance(d, dict):
+            raise SequenceError(f"{path}: not a camera (a JSON object with fx, fy, cx, cy, width, height, "
+                                "rotation_world_to_camera, centre_world)")
+        missing = [k for k in ("fx", "fy", "cx", "cy", "width", "height", "rotation_world_to_camera", "centre_world") if k not in d]
+        if missing:
+            raise SequenceError(f"{path}: no {', '.join(missing)} (a camera needs fx, fy, cx, cy, width, height, "
+                                "rotation_world_to_camera, centre_world)")
+        R, centre = np.array(d["rotation_world_to_camera"], float), np.array(d["centre_world"], float)
+        fx, fy, cx, cy = (float(d[k]) for k in ("fx", "fy", "cx", "cy"))
+        width, height = int(d["width"]), int(d["height"])
+    except SequenceError:
+        raise
+    except (ValueError, TypeError) as exc:
         raise SequenceError(f"{path}: malformed camera file ({exc})") from None
+    if R.shape != (3, 3) or centre.shape != (3,) or not (np.isfinite(R).all() and np.isfinite(centre).all()) \
+            or abs(np.linalg.det(R) - 1.0) > 0.05:
+        raise SequenceError(f"{path}: rotation_world_to_camera must be a 3x3 rotation and centre_world 3 finite numbers")
+    if not (0 < fx < MAX_COORDINATE and 0 < fy < MAX_COORDINATE and abs(cx) < MAX_COORDINATE and abs(cy) < MAX_COORDINATE) \
+            or not (0 < width <= MAX_SIDE and 0 < height <= MAX_SIDE):
+        raise SequenceError(f"{path}: fx={fx:g}, fy={fy:g}, width={width}, height={height}: focal lengths must be positive "
+                            f"and the image 1 to {MAX_SIDE} pixels a side")
+    return PinholeCamera(fx, fy, cx, cy, width, height, R, centre)
 
 
 def as_written(boxes: np.ndarray) -> np.ndarray:
@@ -391,7 +409,7 @@ class MOTSequence:
             mm = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
             if mm is None or mm.dtype != np.uint16 or mm.ndim != 2:
                 raise SequenceError(f"{png}: not a single-channel 16-bit depth PNG in millimetres (frame {k})")
-            return mm.astype(np.float32) / 1000.0
+            return self._sized(png, mm, k).astype(np.float32) / 1000.0
         if npy.exists():
             try:
                 d = np.load(npy)
@@ -399,8 +417,15 @@ class MOTSequence:
                 raise SequenceError(f"{npy}: unreadable depth array ({exc}) (frame {k})") from None
             if d.ndim != 2:
                 raise SequenceError(f"{npy}: depth must be a 2D array in metres, got shape {d.shape} (frame {k})")
-            return d.astype(np.float32)
+            return self._sized(npy, d, k).astype(np.float32)
         return None
+
+    def _sized(self, path: Path, depth: np.ndarray, k: int) -> np.ndarray:
+        """``depth`` if it is the image's size (a smaller map would place every box off it, silently)."""
+        if self.info.width and depth.shape != (self.info.height, self.info.width):
+            raise SequenceError(f"{path}: depth map is {depth.shape[1]}x{depth.shape[0]} but seqinfo.ini says "
+                                f"{self.info.width}x{self.info.height} (frame {k})")
+        return depth
 
     def frames(self) -> Iterator[Frame]:
         for k in range(1, self.info.length + 1):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tracker.tracker import MAX_COORDINATE
+from tracker.tracker import MAX_COORDINATE  # noqa: F401  (the readers' limit too)
 
 from ..errors import SequenceError
 
