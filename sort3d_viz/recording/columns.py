@@ -90,6 +90,13 @@ class ColumnBuffer:
             if name == "blob":
                 e.blob_bytes += sum(map(len, values))
 
+    def send(self, path: str, archetype: Any, frames: np.ndarray, lengths: list[int], frame_only: bool = False, **components: Any) -> None:
+        """One entity's whole span at once (a track's history), as one chunk, now; ``frame_only``: on the frame
+        timeline alone (a plot read frame by frame, at 8 bytes a row less)."""
+        e = _Entity(archetype, frames=list(np.asarray(frames).tolist()), lengths=list(lengths),
+                    components={name: [values] for name, values in components.items()})
+        self._send(path, e, frame_only)
+
     def flush_due(self, frames: int, blob_bytes: int) -> bool:
         """Send the entities holding ``frames`` frames or ``blob_bytes`` of encoded images; True if any went."""
         due = [path for path, e in self._entities.items() if len(e.frames) >= frames or e.blob_bytes >= blob_bytes]
@@ -103,7 +110,7 @@ class ColumnBuffer:
             self._send(path, e)
         self._entities = {}
 
-    def _send(self, path: str, e: _Entity) -> None:
+    def _send(self, path: str, e: _Entity, frame_only: bool = False) -> None:
         if not e.frames:
             return
         if self.before_send is not None:
@@ -119,9 +126,12 @@ class ColumnBuffer:
                 # Byte strings (encoded images) become one binary list array.
                 cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
         frames = np.array(e.frames)
+        indexes = [rr.TimeColumn("frame", sequence=frames)]
+        if not frame_only:
+            indexes.append(rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps))
         self.rec.send_columns(
             path,
-            indexes=[rr.TimeColumn("frame", sequence=frames), rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps)],
+            indexes=indexes,
             columns=e.archetype.columns(**cols).partition(e.lengths),
         )
 

@@ -8,7 +8,10 @@ log sit beside ``world``.
 
 from __future__ import annotations
 
+import rerun as rr
 import rerun.blueprint as rrb
+
+from .track_stats import HISTORY_COLOURS, SERIES_NAMES, TRACK_STATS
 
 WORLD = "world"
 CAMERA = "world/camera"
@@ -133,6 +136,13 @@ def _plots(prefix: str = "") -> list[rrb.TimeSeriesView]:
     ]
 
 
+def _inspector(prefix: str = "", name: str = "Track inspector") -> rrb.TimeSeriesView:
+    """Every track's history (``track_stats/<id>``), its six series named and coloured once for all tracks: select
+    a track's line (or its entity in the streams) to read when it slowed, left its gate, coasted or grew uncertain."""
+    return rrb.TimeSeriesView(name=name, origin=lane_path(prefix, TRACK_STATS), plot_legend=rrb.PlotLegend("LeftTop"),
+                              defaults=[rr.SeriesLines(names=SERIES_NAMES, colors=HISTORY_COLOURS)])
+
+
 def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | None = None, depth_view: bool = True, fps: float = 30.0,
               eye: Eye | None = None, top_eye: TopEye | None = None) -> rrb.Blueprint:
     """Camera (and depth) on the left, 3D over the top view in the middle; on the right the cost matrix, the whole
@@ -155,6 +165,7 @@ def blueprint(tracker: str, z_up: bool = True, image_size: tuple[int, int] | Non
                 rrb.Tabs(
                     rrb.TextLogView(name="Events", origin=EVENTS, columns=_LOG_COLUMNS),
                     *_plots(),
+                    _inspector(),
                     rrb.TextLogView(name="Lifecycle", origin=LIFECYCLE, columns=_LOG_COLUMNS),
                 ),
                 row_shares=[4, 2, 3],
@@ -185,6 +196,7 @@ def comparison_blueprint(trackers: list[str], z_up: bool = True, image_size: tup
                     rrb.TextLogView(name=f"{t}: events", origin=lane_path(t, EVENTS), columns=_LOG_COLUMNS),
                     rrb.TextDocumentView(name=f"{t}: cost matrix", origin=lane_path(t, COST_TABLE)),
                     rrb.TextLogView(name=f"{t}: lifecycle", origin=lane_path(t, LIFECYCLE), columns=_LOG_COLUMNS),
+                    _inspector(t, f"{t}: track inspector"),
                 ),
                 row_shares=[3, 3, 2],
             )

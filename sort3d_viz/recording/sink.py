@@ -29,6 +29,7 @@ from .markers import label_positions, person_marks, why_markdown
 from .palette import track_colour
 from .top_view import field_of_view, view_depth
 from .track_life import TRACKS, TrackLives, link_tracks
+from .track_stats import HISTORY_STEPS, TRACK_STATS, TrackHistories
 from .trails import rows_of, trails
 
 
@@ -70,6 +71,7 @@ class RecordingSink(Sink):
         self._fov_logged = False
         self._framing_points: list[np.ndarray] = []  #: the people placed in the first frames, to frame the views on
         self.lives = TrackLives()  #: each track's life, written out as one document per track when the lane closes
+        self.histories = TrackHistories(self.info.fps)  #: each track's time series, sent when it ends
         self._depth_bytes = 0  # depth map bytes stored so far, and the size of the last one
         self._depth_last = 0
         self._frames_seen = 0
@@ -158,6 +160,8 @@ class RecordingSink(Sink):
         self._add(L.COST_TABLE, rr.TextDocument, 1, text=[cost_markdown(record)], media_type=["text/markdown"])
         self._log_lifecycle(record)
         self.lives.add(record)
+        for ended in self.histories.add(record):
+            self._send_history(*ended)
         self._log_events(frame, descriptors, record)
         self._log_top_view(record)  # after the events: the gates of the tracks in them are drawn
         stats = {
@@ -430,8 +434,17 @@ class RecordingSink(Sink):
             self._log_at(e.frame, L.EVENTS, rr.TextLog(text, level="WARN"))
             self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
+    def _send_history(self, tid: int, frames: np.ndarray, rows: np.ndarray) -> None:
+        """A track's whole history, one chunk, under ``track_stats/<id>`` on the frame timeline (the inspector view
+        names its series), each value kept to ``HISTORY_STEPS``."""
+        if len(frames):
+            rows = np.round(rows * HISTORY_STEPS) / HISTORY_STEPS
+            self.cols.send(self._p(f"{TRACK_STATS}/{tid}"), rr.Scalars, frames, [rows.shape[1]] * len(frames), frame_only=True, scalars=rows.ravel())
+
     def finish(self) -> None:
         """The run is complete: send what is buffered and check it was written (raises OutputError on a full disk)."""
+        for open_track in self.histories.rest():
+            self._send_history(*open_track)
         self.cols.flush()
         if self.options.interpolate and self._reported:
             self._log_filled()
@@ -462,6 +475,8 @@ class RecordingSink(Sink):
 
     def close(self, outcome: str = "done") -> None:
         with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so
+            for open_track in self.histories.rest():  # (a run cut short: the tracks alive at its end)
+                self._send_history(*open_track)
             self.cols.flush()
         if self.file.write_error is None:  # ... and it is sent nothing more
             self._log_run_facts()  # the final count

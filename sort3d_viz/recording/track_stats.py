@@ -1,0 +1,142 @@
+"""Each track's history as time series, for the track inspector: speed, how far into its gate its match
+fell, the matched detection's score, depth, how uncertain its position is, and whether it coasted.
+
+Gathered from the tracker's records frame by frame and sent once per track, when it ends (or the lane
+closes): one chunk per track for its whole life, where series sent every batch would cost a chunk per
+track per batch (a tenth of PETS09's recording, as the tracks' documents once did).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tracker import StepRecord
+
+#: where the histories live (under the lane's folder in comparison runs): ``track_stats/<id>``
+TRACK_STATS = "track_stats"
+
+
+#: the plotted series of one track, in its rows' order (positions in metres where the tracker places people in
+#: metres, else in pixels); named in the blueprint's inspector view, which saves a static chunk per track
+SERIES_NAMES = ["speed (m/s; px/s in 2D)", "gate d² of the match (1 = its edge)", "detection score", "depth (m)",
+                "position σ (m; px in 2D)", "coasting (1 = unmatched)"]
+
+
+#: one colour per series, the same for every track (speed, gate, score, depth, σ, coasting)
+HISTORY_COLOURS = [(80, 170, 255), (255, 90, 90), (240, 200, 60), (150, 110, 255), (90, 220, 160), (170, 170, 170)]
+
+
+#: each series is kept to a binary fraction of its unit (1/32 m/s, 1/64 of the gate, 1/256 of a score, 1/32 m,
+#: 1/64 m of σ), far finer than it is read: a float with its low mantissa bits zero compresses to a third less
+HISTORY_STEPS = np.array([32.0, 64.0, 256.0, 32.0, 64.0, 1.0])
+
+
+@dataclass
+class _History:
+    frames: list[int] = field(default_factory=list)
+    rows: list[np.ndarray] = field(default_factory=list)
+    last: tuple[int, np.ndarray] | None = None  #: (frame, position) of the latest frame, for its speed
+    reported: bool = False  #: ever reported (a tentative track that never was has its life document only)
+
+
+class TrackHistories:
+    """Per-track figures of every frame a track was predicted; ``ended()`` hands over those of finished tracks."""
+
+    def __init__(self, fps: float) -> None:
+        self.fps = fps if fps > 0 else 30.0
+        self.metric: bool | None = None  #: whether positions are in metres (known from the first record)
+        self._open: dict[int, _History] = {}
+
+    def add(self, record: StepRecord) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """One frame's figures for each predicted track; returns ``(id, frames, rows)`` of the tracks that ended here."""
+        ids = record.predicted_ids
+        if len(ids):
+            if self.metric is None:  # (decided on the first frame with tracks: before it a tracker may say nothing)
+                self.metric = record.predicted_points is not None
+            reported = np.isin(ids, record.output_ids).tolist()
+            for tid, row, pos, out in zip(ids.tolist(), self._rows(record), self._positions(record, self.metric), reported):
+                h = self._open.setdefault(tid, _History())
+                h.reported |= out
+                if h.last is not None and np.isfinite(pos).all():
+                    row[0] = float(np.linalg.norm(pos - h.last[1])) * self.fps / max(record.frame - h.last[0], 1)
+                if np.isfinite(pos).all():
+                    h.last = (record.frame, pos)
+                h.frames.append(record.frame)
+                h.rows.append(row)
+        return self._take([d.track_id for d in record.deaths])
+
+    def rest(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """The tracks still open (the run ended, or was cut short)."""
+        return self._take(list(self._open))
+
+    def _take(self, ids: list[int]) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """``(id, frames, rows)`` of each of ``ids`` that was ever reported; all of them are forgotten."""
+        out = []
+        for tid in ids:
+            h = self._open.pop(tid, None)
+            if h is not None and h.reported:
+                out.append((tid, np.array(h.frames, np.int64), np.array(h.rows, float).reshape(-1, 6)))
+        return out
+
+    @staticmethod
+    def _positions(record: StepRecord, metric: bool) -> np.ndarray:
+        """Where each predicted track stands after this frame: its reported point (or box centre), else its prediction."""
+        ids = record.predicted_ids
+        if metric and record.predicted_points is None:
+            return np.full((len(ids), 3), np.nan)
+        if metric:
+            pos = record.predicted_points.copy()
+            if record.output_points is not None and len(record.output_ids):
+                at = _index_of(ids, record.output_ids)
+                pos[at >= 0] = record.output_points[at[at >= 0]]
+            return pos
+        pos = (record.predicted_boxes[:, [0, 1]] + record.predicted_boxes[:, [3, 4]]) / 2
+        if len(record.output_ids):
+            at = _index_of(ids, record.output_ids)
+            ob = record.output_boxes[at[at >= 0]]
+            pos[at >= 0] = (ob[:, [0, 1]] + ob[:, [3, 4]]) / 2
+        return pos
+
+    @staticmethod
+    def _rows(record: StepRecord) -> np.ndarray:
+        """``(N, 6)`` rows: speed (filled in by ``add``), gate d², score, depth, position σ, coasting."""
+        ids, n = record.predicted_ids, len(record.predicted_ids)
+        rows = np.full((n, 6), np.nan)
+        matched = _index_of(ids, record.matched_track_ids)  # predicted row -> its match (or -1)
+        rows[:, 5] = (matched < 0).astype(float)
+        if len(record.output_ids) and len(record.output_scores) == len(record.output_ids):
+            at = _index_of(ids, record.output_ids)
+            on = (at >= 0) & (matched >= 0)  # reported and matched: the score of the detection it took
+            rows[on, 2] = record.output_scores[at[on]]
+        depth = (record.predicted_boxes[:, 2] + record.predicted_boxes[:, 5]) / 2
+        rows[:, 3] = depth
+        if record.predicted_point_covariances is not None:
+            rows[:, 4] = np.sqrt(np.linalg.eigvalsh(record.predicted_point_covariances)[:, -1].clip(0))
+        elif n:
+            ax = list(record.position_axes[:2])
+            rows[:, 4] = np.sqrt(np.linalg.eigvalsh(record.predicted_covariances[:, ax][:, :, ax])[:, -1].clip(0))
+        gates, dets, pred = record.gate_covariances, record.detection_points, record.predicted_points
+        if gates is not None and dets is not None and pred is not None and len(record.matched_track_ids):
+            r = np.flatnonzero(matched >= 0)
+            d = record.matched_det_indices[matched[r]]
+            G = gates[r][:, [0, 2]][:, :, [0, 2]]  # seen from above: camera X and Z
+            delta = (dets[d] - pred[r])[:, [0, 2]]
+            good = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(delta).all(axis=1) & (np.linalg.det(G) > 0)
+            if good.any():
+                m = np.einsum("ni,nij,nj->n", delta[good], np.linalg.inv(G[good]), delta[good])
+                rows[r[good], 1] = m
+        return rows
+
+
+def _index_of(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """For each of ``ids``, its position in ``wanted`` (-1 where absent)."""
+    out = np.full(len(ids), -1, np.int64)
+    if len(wanted) and len(ids):
+        order = np.argsort(wanted, kind="stable")
+        pos = np.searchsorted(wanted[order], ids)
+        pos = np.clip(pos, 0, len(wanted) - 1)
+        hit = wanted[order][pos] == ids
+        out[hit] = order[pos[hit]]
+    return out
