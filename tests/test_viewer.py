@@ -27,7 +27,8 @@ def test_views_open_without_reports(viewer, tmp_path, trackers):
     assert png[:4] == b"\x89PNG" and len(png) > 50_000
     state = viewer.get_state()
     names = {v.name for v in state.views}
-    expected = {"Camera", "Depth (m)", "3D (depth)", "Cost matrix", "Tracks", "Events", "Lifecycle"} if trackers == "depth" else {"Summary", "sort2d: camera", "depth: 3D"}
+    expected = ({"Camera", "Depth (m)", "3D (depth)", "Top view (m)", "Cost matrix", "Tracks", "Track inspector", "Events", "Lifecycle"}
+                if trackers == "depth" else {"Summary", "sort2d: camera", "depth: 3D", "depth: top view (m)", "sort2d: track inspector"})
     assert expected <= names
     problems = [(v.name, r) for v in state.views for r in v.reports]
     assert problems == []
