@@ -19,7 +19,7 @@ from sort3d_viz.recording import layout as L
 
 runner = CliRunner()
 
-HOSTILE = ["../../../../escaped", "/tmp/sort3d-abs-escape", "a/../../b", "..", ".hidden", "x\\..\\y"]
+HOSTILE = ["../../../../escaped", "/tmp/sort3d-abs-escape", "a/../../b", "..", ".hidden", "x\\..\\y", "nul\0/../name"]
 
 
 def _sequence(folder: Path, name: str) -> Path:
