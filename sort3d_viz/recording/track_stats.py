@@ -114,7 +114,8 @@ class TrackHistories:
         rows[:, 3] = depth
         if record.predicted_point_covariances is not None:
             rows[:, 4] = np.sqrt(np.linalg.eigvalsh(record.predicted_point_covariances)[:, -1].clip(0))
-        elif n:
+        elif n and len(record.position_axes) >= 2 and record.predicted_covariances.shape[1:] and \
+                max(record.position_axes[:2]) < record.predicted_covariances.shape[-1]:  # (a peer's record may hold none)
             ax = list(record.position_axes[:2])
             rows[:, 4] = np.sqrt(np.linalg.eigvalsh(record.predicted_covariances[:, ax][:, :, ax])[:, -1].clip(0))
         gates, dets, pred = record.gate_covariances, record.detection_points, record.predicted_points
