@@ -60,8 +60,11 @@ def _rows(path: Path, entity: str, components: tuple[str, ...]) -> dict[int, dic
     return out
 
 
-def _frame_rate(path: Path, entity: str) -> float | None:
-    """Frames per second from the recording's ``time`` timeline beside ``frame``."""
+def _frame_rate(path: Path, entity: str, lane: str) -> float | None:
+    """Frames per second: the lane's run facts say it; recordings written before they did had a ``time`` timeline."""
+    fps = lane_facts(path).get(lane, {}).get("fps")
+    if fps:
+        return float(fps)
     entity = "/" + entity
     for chunk in RrdReader(path).stream().filter(content=entity):
         b = chunk.to_record_batch()
@@ -141,7 +144,7 @@ def read_clip(path: Path, lane: str | None = None, frames: tuple[int, int] | Non
         images = {f: bytes(v["EncodedImage:blob"].values[0].values.to_numpy(zero_copy_only=False))  # type: ignore[attr-defined]
                   for f, v in _rows(path, L.RGB, ("EncodedImage:blob",)).items() if first <= f <= last and "EncodedImage:blob" in v}
         events = [e for e in event_rows(path) if e.get("tracker", lane) in (lane, None) and e["kind"] in _MARKERS and e.get("u") is not None]
-        return ClipData(lane, _image_size(path), _frame_rate(path, entity), first, last, tracks, images, events)
+        return ClipData(lane, _image_size(path), _frame_rate(path, entity, lane), first, last, tracks, images, events)
     except ExportError as exc:
         return str(exc)
 

@@ -83,8 +83,8 @@ def recording_id(path: Path) -> str:
 
 
 def lane_facts(path: Path) -> dict[str, dict[str, Any]]:
-    """``{tracker: {"frames_with_truth": n, "first_frame": f, "sequence": name}}`` for every lane of a recording
-    (``sequence`` only in recordings written since it was added)."""
+    """``{tracker: {"frames_with_truth": n, "first_frame": f, "sequence": name, "fps": r}}`` for every lane of a
+    recording (``sequence`` and ``fps`` only in recordings written since they were added)."""
     facts: dict[str, dict[str, Any]] = {}
     for chunk in RrdReader(Path(path)).stream():
         if not chunk.entity_path.endswith("/events/run"):
@@ -92,10 +92,11 @@ def lane_facts(path: Path) -> dict[str, dict[str, Any]]:
         batch = chunk.to_record_batch()
         if "tracker" not in batch.schema.names:
             continue
-        cols = {n: batch.column(n).to_pylist() for n in batch.schema.names if n in ("tracker", "frames_with_truth", "first_frame", "sequence")}
+        cols = {n: batch.column(n).to_pylist() for n in batch.schema.names if n in ("tracker", "frames_with_truth", "first_frame", "sequence", "fps")}
         first = lambda v: v[0] if isinstance(v, list) else v  # noqa: E731
+        kind = {"sequence": str, "fps": float}
         for k in range(batch.num_rows):
-            facts[first(cols["tracker"][k])] = {n: (str if n == "sequence" else int)(first(v[k]))
+            facts[first(cols["tracker"][k])] = {n: kind.get(n, int)(first(v[k]))
                                                 for n, v in cols.items() if n != "tracker" and v[k] is not None}
     return facts
 

@@ -80,7 +80,7 @@ class RecordingSink(Sink):
         self._markers_shown = False
         self._last_why = ""  #: the "Why" text last stored
         self._reported: list[np.ndarray] = []  #: with ``options.interpolate``: each frame's reported rows (frame, id, x, y, w, h)
-        self.cols = ColumnBuffer(self.rec, self.info.first_frame, self.info.fps, before_send=target.reserve)
+        self.cols = ColumnBuffer(self.rec, before_send=target.reserve)
         self._log_static()
 
     def start(self, analysis: EventDetector) -> None:
@@ -94,9 +94,8 @@ class RecordingSink(Sink):
         self.rec.log(self._p(path), *args, **kwargs)
 
     def _log_at(self, frame: int, path: str, *args: Any) -> None:
-        """Log one row directly at ``frame`` (on both timelines)."""
+        """Log one row directly at ``frame``."""
         self.rec.set_time("frame", sequence=frame)
-        self.rec.set_time("time", duration=(frame - self.info.first_frame) / self.info.fps)
         self.log(path, *args)
 
     def _log_static(self) -> None:
@@ -435,11 +434,11 @@ class RecordingSink(Sink):
             self._log_at(e.frame, L.EVENT_COMPARE, rr.AnyValues(kind="switch_avoided_by_other", gt_id=e.gt_id, track=e.track, old_track=e.old_track, other_gt=-1, cause=f"avoided by {', '.join(others)}", tracker=self.tracker))
 
     def _send_history(self, tid: int, frames: np.ndarray, rows: np.ndarray) -> None:
-        """A track's whole history, one chunk, under ``track_stats/<id>`` on the frame timeline (the inspector view
-        names its series), each value kept to ``HISTORY_STEPS``."""
+        """A track's whole history, one chunk, under ``track_stats/<id>`` (the inspector view names its series),
+        each value kept to ``HISTORY_STEPS``."""
         if len(frames):
             rows = np.round(rows * HISTORY_STEPS) / HISTORY_STEPS
-            self.cols.send(self._p(f"{TRACK_STATS}/{tid}"), rr.Scalars, frames, [rows.shape[1]] * len(frames), frame_only=True, scalars=rows.ravel())
+            self.cols.send(self._p(f"{TRACK_STATS}/{tid}"), rr.Scalars, frames, [rows.shape[1]] * len(frames), scalars=rows.ravel())
 
     def finish(self) -> None:
         """The run is complete: send what is buffered and check it was written (raises OutputError on a full disk)."""
@@ -463,7 +462,7 @@ class RecordingSink(Sink):
 
     def _log_run_facts(self) -> None:
         self.log(L.RUN_FACTS, rr.AnyValues(tracker=self.tracker, frames_with_truth=self.analysis.frames_with_truth,
-                                           first_frame=self.info.first_frame, sequence=self.info.name), static=True)
+                                           first_frame=self.info.first_frame, sequence=self.info.name, fps=float(self.info.fps)), static=True)
 
     def _log_run_facts_early(self) -> None:
         """The lane's facts go in at its first frame (and again once ground truth first shows), updated at the end:
