@@ -103,3 +103,17 @@ def test_the_blueprint_has_the_inspector_naming_the_series(depth_run):
                     for column in chunk.to_record_batch().columns if "timestamp" not in str(column.type))
     assert "'Track inspector'" in text and f"'{TRACK_STATS}'" in text  # the view, on the histories
     assert SERIES_NAMES[1] in text  # its series named once, as the view's defaults
+
+
+def test_speeds_are_over_the_ground_when_the_camera_moves(tmp_path, shared):
+    """KITTI 0013's car drives past people (ego poses): camera-relative speeds would be the car's, several m/s."""
+    det = shared("data", "KITTI", "tracking", "training", "det_pointrcnn_Pedestrian", "0013.txt")
+    out = tmp_path / "k.rrd"
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+
+    assert CliRunner().invoke(app, ["run", str(det), "-o", str(out)]).exit_code == 0
+    hist = _histories(out)
+    speeds = [v[0] for rows in hist.values() for f, v in sorted(rows.items())[3:] if v[5] == 0 and np.isfinite(v[0])]
+    assert len(speeds) > 30 and 0.2 < float(np.median(speeds)) < 2.5, np.median(speeds)

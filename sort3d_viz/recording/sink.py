@@ -159,7 +159,7 @@ class RecordingSink(Sink):
         self._add(L.COST_TABLE, rr.TextDocument, 1, text=[cost_markdown(record)], media_type=["text/markdown"])
         self._log_lifecycle(record)
         self.lives.add(record)
-        for ended in self.histories.add(record):
+        for ended in self.histories.add(record, self._pose):
             self._send_history(*ended)
         self._log_events(frame, descriptors, record)
         self._log_top_view(record)  # after the events: the gates of the tracks in them are drawn

@@ -29,7 +29,7 @@ HISTORY_COLOURS = [(80, 170, 255), (255, 90, 90), (240, 200, 60), (150, 110, 255
 
 
 #: each series is kept to a binary fraction of its unit (1/32 m/s, 1/64 of the gate, 1/256 of a score, 1/32 m,
-#: 1/64 m of σ), far finer than it is read: a float with its low mantissa bits zero compresses to a third less
+#: 1/64 m of σ), far finer than it is read: floats with their low mantissa bits zero took 30 % less of PETS09's file
 HISTORY_STEPS = np.array([32.0, 64.0, 256.0, 32.0, 64.0, 1.0])
 
 
@@ -42,26 +42,34 @@ class _History:
 
 
 class TrackHistories:
-    """Per-track figures of every frame a track was predicted; ``ended()`` hands over those of finished tracks."""
+    """Per-track figures of every frame a track was predicted; ``add`` hands over those of the tracks that ended."""
 
     def __init__(self, fps: float) -> None:
         self.fps = fps if fps > 0 else 30.0
         self.metric: bool | None = None  #: whether positions are in metres (known from the first record)
         self._open: dict[int, _History] = {}
 
-    def add(self, record: StepRecord) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """One frame's figures for each predicted track; returns ``(id, frames, rows)`` of the tracks that ended here."""
+    def add(self, record: StepRecord, camera_to_world: np.ndarray | None = None) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """One frame's figures for each predicted track; returns ``(id, frames, rows)`` of the tracks that ended here.
+        With the moving camera's pose, speeds are over the ground, not relative to the camera."""
         ids = record.predicted_ids
         if len(ids):
             if self.metric is None:  # (decided on the first frame with tracks: before it a tracker may say nothing)
                 self.metric = record.predicted_points is not None
             reported = np.isin(ids, record.output_ids).tolist()
-            for tid, row, pos, out in zip(ids.tolist(), self._rows(record), self._positions(record, self.metric), reported):
-                h = self._open.setdefault(tid, _History())
+            rows = self._rows(record)
+            histories = [self._open.setdefault(tid, _History()) for tid in ids.tolist()]
+            positions = self._positions(record, self.metric)
+            if camera_to_world is not None and self.metric:
+                positions = positions @ camera_to_world[:3, :3].T + camera_to_world[:3, 3]
+            placed = np.isfinite(positions).all(axis=1)
+            last = [h.last for h in histories]
+            before = np.array([np.nan if p is None else p[0] for p in last])
+            went = np.array([positions[k] * np.nan if p is None else p[1] for k, p in enumerate(last)]).reshape(positions.shape)
+            rows[:, 0] = np.linalg.norm(positions - went, axis=1) * self.fps / np.maximum(record.frame - before, 1)  # (NaN: first seen)
+            for h, row, pos, ok, out in zip(histories, rows, positions, placed.tolist(), reported):
                 h.reported |= out
-                if h.last is not None and np.isfinite(pos).all():
-                    row[0] = float(np.linalg.norm(pos - h.last[1])) * self.fps / max(record.frame - h.last[0], 1)
-                if np.isfinite(pos).all():
+                if ok:
                     h.last = (record.frame, pos)
                 h.frames.append(record.frame)
                 h.rows.append(row)
