@@ -117,3 +117,24 @@ def test_speeds_are_over_the_ground_when_the_camera_moves(tmp_path, shared):
     hist = _histories(out)
     speeds = [v[0] for rows in hist.values() for f, v in sorted(rows.items())[3:] if v[5] == 0 and np.isfinite(v[0])]
     assert len(speeds) > 30 and 0.2 < float(np.median(speeds)) < 2.5, np.median(speeds)
+
+
+def test_an_empty_or_unplaced_gate_gives_no_figure_and_no_warning(depth_run):
+    """A gate of NaNs (a track not placed yet) once printed numpy's 'invalid value' warning in every run."""
+    import dataclasses
+    import warnings
+
+    from sort3d_viz.recording.track_stats import TrackHistories
+
+    _, records, fps = depth_run
+    h = TrackHistories(fps)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for f in sorted(records):
+            r = records[f]
+            if r.gate_covariances is not None and len(r.predicted_ids):
+                gates = r.gate_covariances.copy()
+                gates[0] = np.nan
+                r = dataclasses.replace(r, gate_covariances=gates)
+            h.add(r)
+    assert h.rest()

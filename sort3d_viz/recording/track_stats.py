@@ -132,7 +132,8 @@ class TrackHistories:
             d = record.matched_det_indices[matched[r]]
             G = gates[r][:, [0, 2]][:, :, [0, 2]]  # seen from above: camera X and Z
             delta = (dets[d] - pred[r])[:, [0, 2]]
-            good = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(delta).all(axis=1) & (np.linalg.det(G) > 0)
+            good = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(delta).all(axis=1)
+            good[good] = np.linalg.det(G[good]) > 0  # (an empty gate has none)
             if good.any():
                 m = np.einsum("ni,nij,nj->n", delta[good], np.linalg.inv(G[good]), delta[good])
                 rows[r[good], 1] = m
