@@ -277,3 +277,29 @@ def test_a_depth_map_of_another_size_is_refused_naming_it(tmp_path):
     np.save(seq / "depth" / "000001.npy", np.full((3, 3), 5.0, np.float32))  # placed every box off the map: "no depth"
     r = runner.invoke(app, ["run", str(seq), "-t", "depth", "-o", str(tmp_path / "r.rrd")])
     assert r.exit_code == 2 and f"{seq / 'depth' / '000001.npy'}: depth map is 3x3 but seqinfo.ini says 640x480 (frame 1)" in r.output
+
+
+def test_an_interrupt_inside_a_library_initialisation_is_one_line(monkeypatch, capsys):
+    """A Ctrl-C inside a C extension's initialisation surfaces as its ImportError ("initialization failed"): 1 run in
+    about 30 printed that traceback; it is the interrupt it was."""
+    import builtins
+    import signal
+
+    from sort3d_viz import entry
+
+    real = builtins.__import__
+
+    def interrupted_import(name, globals=None, locals=None, fromlist=(), level=0):
+        if name == "cli" and level == 1:
+            try:
+                signal.getsignal(signal.SIGINT)(signal.SIGINT, None)  # the handler main() installed, as the signal would
+            except KeyboardInterrupt:
+                raise ImportError("initialization failed") from None
+        return real(name, globals, locals, fromlist, level)
+
+    monkeypatch.setattr(builtins, "__import__", interrupted_import)
+    monkeypatch.setattr(entry, "_interrupted", False)
+    with pytest.raises(SystemExit) as stop:
+        entry.main()
+    assert stop.value.code == 130 and capsys.readouterr().err.strip() == "interrupted"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
