@@ -4,6 +4,7 @@ failures and interrupts handled as in a single run."""
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -61,7 +62,9 @@ def test_side_by_side_gives_the_same_results_tables_and_recordings(three, tmp_pa
         rec, res = tmp_path / f"rec{jobs}", tmp_path / f"res{jobs}"
         r = runner.invoke(app, ["run", str(three), "-t", "sort2d,depth", "--jobs", jobs, "-o", str(rec), "--results", str(res)])
         assert r.exit_code == 0, r.output
-        outputs[jobs] = (r.stdout.replace(str(rec), "REC").replace(str(res), "RES"), rec, res)
+        # (a recording's size is not the same to the byte run to run: Rerun batches its direct rows by time)
+        printed = re.sub(r"\(\d+\.\d MB\)", "(N MB)", r.stdout.replace(str(rec), "REC").replace(str(res), "RES"))
+        outputs[jobs] = (printed, rec, res)
     (out1, rec1, res1), (out2, rec2, res2) = outputs["1"], outputs["2"]
     assert out1 == out2 and out1.count("ID switches") == 3  # the same tables, in the sources' order
     names = sorted(p.name for p in res1.iterdir())
