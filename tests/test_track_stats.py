@@ -35,7 +35,7 @@ def sort2d_run(tmp_path_factory):
 
 
 def _histories(path) -> dict[int, dict[int, np.ndarray]]:
-    """track id -> frame -> its six values, as the recording holds them."""
+    """track id -> frame -> its values (one per series), as the recording holds them."""
     ids = sorted(int(p.rsplit("/", 1)[1]) for p in entity_paths(path) if p.startswith(f"/{TRACK_STATS}/"))
     return {t: {f: np.asarray(v, float) for f, v in component_by_frame(path, f"{TRACK_STATS}/{t}", "Scalars:scalars").items()} for t in ids}
 
@@ -138,3 +138,19 @@ def test_an_empty_or_unplaced_gate_gives_no_figure_and_no_warning(depth_run):
                 r = dataclasses.replace(r, gate_covariances=gates)
             h.add(r)
     assert h.rest()
+
+
+def test_the_manoeuvre_probability_is_the_trackers_own_mode_probability(depth_run, sort2d_run):
+    """The depth tracker's motion modes (steady, manoeuvring): each track's predicted probability of the second."""
+    path, records, _ = depth_run
+    checked = 0
+    for tid, rows in _histories(path).items():
+        for f, v in rows.items():
+            r = records[f]
+            assert r.mode_names == ("steady", "manoeuvring")
+            k = int(np.flatnonzero(r.predicted_ids == tid)[0])
+            assert v[6] == pytest.approx(r.predicted_mode_probabilities[k, 1], abs=0.5 / HISTORY_STEPS[6])
+            checked += 1
+    assert checked > 100
+    values = np.array([v for rows in _histories(sort2d_run[0]).values() for v in rows.values()])
+    assert np.isnan(values[:, 6]).all()  # one motion model: no such series

@@ -95,6 +95,9 @@ class StepRecord:
     #: ellipsoid holds the detections (with the noise they would have at the prediction) that pass it (NaN: not
     #: located, or an empty gate)
     gate_covariances: np.ndarray | None = None
+    #: (N, r) each predicted track's probability of each motion mode (IMM), named by ``mode_names``; None: one mode
+    predicted_mode_probabilities: np.ndarray | None = None
+    mode_names: tuple[str, ...] = ()
 
     def detection_of(self, track_id: int) -> int | None:
         """The detection a reported track was matched to or born from this frame (None: coasting or not reported)."""

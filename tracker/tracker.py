@@ -45,7 +45,7 @@ def loop_record(
     out_scores: np.ndarray, alive_ids: np.ndarray, reupdated_ids: np.ndarray | None = None,
     located: tuple[np.ndarray, np.ndarray] | None = None, out_located: tuple[np.ndarray, np.ndarray] | None = None,
     diagnostics: dict[str, float] | None = None, det_located: tuple[np.ndarray, np.ndarray] | None = None,
-    gates: np.ndarray | None = None,
+    gates: np.ndarray | None = None, modes: tuple[np.ndarray, tuple[str, ...]] | None = None,
 ) -> StepRecord:
     """The one way a step's decisions become its record (the shared loop's and a fused step's): matched
     ``rows`` of the prediction and detection ``cols``, the ``born`` detections (the last of the ``n_tracks``
@@ -67,6 +67,7 @@ def loop_record(
         diagnostics=diagnostics or {}, alive_ids=alive_ids,
         detection_points=None if det_located is None else det_located[0],
         detection_point_covariances=None if det_located is None else det_located[1], gate_covariances=gates,
+        predicted_mode_probabilities=None if modes is None else modes[0], mode_names=() if modes is None else modes[1],
     )
 
 
@@ -220,6 +221,8 @@ class Tracker:
             ]
             self._keep(~invalid)
             pred_boxes = pred_boxes[~invalid]
+        mode_prior = ((self.modes.prior.copy(), self.modes.modes.names)
+                      if self.modes is not None and len(self.modes.prior) == len(c.ids) else None)
         pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
                          self.last_dets[:, :6].copy(), self.memory.copy(), self.last_dets[:, 6].copy())
         located = model.camera_points(pred.x, pred.P, view)
@@ -296,7 +299,7 @@ class Tracker:
             n_dets=len(dets), is_missed=is_missed, new_ids=new_ids, born=born, confirmations=confirmations, deaths=deaths,
             n_tracks=n_tracks, order=order, out_ids=out_ids, out_boxes=out_boxes, out_scores=out_scores, alive_ids=c.ids.copy(),
             reupdated_ids=pred.ids[reupdated], located=located, out_located=out_located, diagnostics=assoc.diagnostics,
-            det_located=det_located, gates=gates,
+            det_located=det_located, gates=gates, modes=mode_prior,
         )
 
     @property

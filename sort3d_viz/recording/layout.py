@@ -137,7 +137,7 @@ def _plots(prefix: str = "") -> list[rrb.TimeSeriesView]:
 
 
 def _inspector(prefix: str = "", name: str = "Track inspector") -> rrb.TimeSeriesView:
-    """Every track's history (``track_stats/<id>``), its six series named and coloured once for all tracks: select
+    """Every track's history (``track_stats/<id>``), its series named and coloured once for all tracks: select
     a track's line (or its entity in the streams) to read when it slowed, left its gate, coasted or grew uncertain."""
     return rrb.TimeSeriesView(name=name, origin=lane_path(prefix, TRACK_STATS), plot_legend=rrb.PlotLegend("LeftTop"),
                               defaults=[rr.SeriesLines(names=SERIES_NAMES, colors=HISTORY_COLOURS)])

@@ -1,5 +1,6 @@
 """Each track's history as time series, for the track inspector: speed, how far into its gate its match
-fell, the matched detection's score, depth, how uncertain its position is, and whether it coasted.
+fell, the matched detection's score, depth, how uncertain its position is, whether it coasted, and (with
+motion modes) how likely it was manoeuvring — the per-track side of the tracker's adaptive motion noise.
 
 Gathered from the tracker's records frame by frame and sent once per track, when it ends (or the lane
 closes): one chunk per track for its whole life, where series sent every batch would cost a chunk per
@@ -21,16 +22,17 @@ TRACK_STATS = "track_stats"
 #: the plotted series of one track, in its rows' order (positions in metres where the tracker places people in
 #: metres, else in pixels); named in the blueprint's inspector view, which saves a static chunk per track
 SERIES_NAMES = ["speed (m/s; px/s in 2D)", "gate d² of the match (1 = its edge)", "detection score", "depth (m)",
-                "position σ (m; px in 2D)", "coasting (1 = unmatched)"]
+                "position σ (m; px in 2D)", "coasting (1 = unmatched)", "manoeuvre probability (motion modes)"]
 
 
-#: one colour per series, the same for every track (speed, gate, score, depth, σ, coasting)
-HISTORY_COLOURS = [(80, 170, 255), (255, 90, 90), (240, 200, 60), (150, 110, 255), (90, 220, 160), (170, 170, 170)]
+#: one colour per series, the same for every track (speed, gate, score, depth, σ, coasting, manoeuvre)
+HISTORY_COLOURS = [(80, 170, 255), (255, 90, 90), (240, 200, 60), (150, 110, 255), (90, 220, 160), (170, 170, 170), (255, 140, 220)]
 
 
 #: each series is kept to a binary fraction of its unit (1/32 m/s, 1/64 of the gate, 1/256 of a score, 1/32 m,
-#: 1/64 m of σ), far finer than it is read: floats with their low mantissa bits zero took 30 % less of PETS09's file
-HISTORY_STEPS = np.array([32.0, 64.0, 256.0, 32.0, 64.0, 1.0])
+#: 1/64 m of σ, 1/256 of a probability), far finer than it is read: floats with their low mantissa bits zero took
+#: 30 % less of PETS09's file
+HISTORY_STEPS = np.array([32.0, 64.0, 256.0, 32.0, 64.0, 1.0, 256.0])
 
 
 @dataclass
@@ -85,7 +87,7 @@ class TrackHistories:
         for tid in ids:
             h = self._open.pop(tid, None)
             if h is not None and h.reported:
-                out.append((tid, np.array(h.frames, np.int64), np.array(h.rows, float).reshape(-1, 6)))
+                out.append((tid, np.array(h.frames, np.int64), np.array(h.rows, float).reshape(-1, len(SERIES_NAMES))))
         return out
 
     @staticmethod
@@ -109,9 +111,12 @@ class TrackHistories:
 
     @staticmethod
     def _rows(record: StepRecord) -> np.ndarray:
-        """``(N, 6)`` rows: speed (filled in by ``add``), gate d², score, depth, position σ, coasting."""
+        """``(N, 7)`` rows: speed (filled in by ``add``), gate d², score, depth, position σ, coasting, manoeuvre probability."""
         ids, n = record.predicted_ids, len(record.predicted_ids)
-        rows = np.full((n, 6), np.nan)
+        rows = np.full((n, len(SERIES_NAMES)), np.nan)
+        modes = record.predicted_mode_probabilities
+        if modes is not None and modes.shape[0] == n and modes.shape[1] > 1:
+            rows[:, 6] = modes[:, -1]  # the noisiest mode's (``NoiseModes.two``: steady, manoeuvring)
         matched = _index_of(ids, record.matched_track_ids)  # predicted row -> its match (or -1)
         rows[:, 5] = (matched < 0).astype(float)
         if len(record.output_ids) and len(record.output_scores) == len(record.output_ids):
