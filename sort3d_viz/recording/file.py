@@ -10,11 +10,6 @@ import subprocess
 import sys
 import time
 import uuid
-
-try:
-    import resource
-except ImportError:  # (Windows has no ulimit)
-    resource = None  # type: ignore[assignment]
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +23,11 @@ from . import layout as L
 from .framing import cut_to_whole_messages
 from .palette import track_colour
 from .top_view import Framing
+
+try:
+    import resource
+except ImportError:  # (Windows has no ulimit)
+    resource = None  # type: ignore[assignment]
 
 
 @dataclass(frozen=True)

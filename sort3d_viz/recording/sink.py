@@ -31,7 +31,7 @@ from .media_layer import MediaLayer
 from .palette import track_colour
 from .top_view_layer import TopViewLayer
 from .track_life import TRACKS, TrackLives
-from .track_stats import HISTORY_STEPS, TRACK_STATS, TrackHistories
+from .track_stats import TRACK_STATS, TrackHistories
 from .trails import rows_of, trails
 
 
@@ -54,7 +54,6 @@ class RecordingSink(Sink):
         self.lane = tracker if target.compare else ""
         self.info, self.options, self.camera = target.info, target.options, target.camera
         self.out = LaneLog(target, self.lane)
-        self.cols = self.out.cols
         self.lives = TrackLives()  #: each track's life, written out as one document per track when the lane closes
         self.histories = TrackHistories(self.info.fps)  #: each track's time series, sent when it ends
         self.media = MediaLayer(self.out)
@@ -147,9 +146,9 @@ class RecordingSink(Sink):
             self._add(f"{L.STATS}/{name}", rr.Scalars, 1, scalars=np.array([float(value)]))
         opt = self.options
         if opt.live_url:  # live: every frame
-            self.cols.flush()
+            self.out.cols.flush()
         else:
-            self.cols.flush_due(opt.series_batch, opt.batch_bytes)
+            self.out.cols.flush_due(opt.series_batch, opt.batch_bytes)
         self._unchecked += 1
         if self._unchecked >= _CHECK_EVERY or opt.live_url:
             self._unchecked = 0
@@ -299,17 +298,15 @@ class RecordingSink(Sink):
         self.events.mark_avoided(switches)
 
     def _send_history(self, tid: int, frames: np.ndarray, rows: np.ndarray) -> None:
-        """A track's whole history, one chunk, under ``track_stats/<id>`` (the inspector view names its series),
-        each value kept to ``HISTORY_STEPS``."""
+        """A track's whole history, one chunk, under ``track_stats/<id>`` (the inspector view names its series)."""
         if len(frames):
-            rows = np.round(rows * HISTORY_STEPS) / HISTORY_STEPS
-            self.cols.send(self.out.path(f"{TRACK_STATS}/{tid}"), rr.Scalars, frames, [rows.shape[1]] * len(frames), scalars=rows.ravel())
+            self.out.cols.send(self.out.path(f"{TRACK_STATS}/{tid}"), rr.Scalars, frames, [rows.shape[1]] * len(frames), scalars=rows.ravel())
 
     def finish(self) -> None:
         """The run is complete: send what is buffered and check it was written (raises OutputError on a full disk)."""
         for open_track in self.histories.rest():
             self._send_history(*open_track)
-        self.cols.flush()
+        self.out.cols.flush()
         if self.options.interpolate and self._reported:
             self._log_filled()
         self.file.check_written()
@@ -329,7 +326,7 @@ class RecordingSink(Sink):
         with contextlib.suppress(OutputError):  # a file that can no longer be written (a full disk): its write_error says so
             for open_track in self.histories.rest():  # (a run cut short: the tracks alive at its end)
                 self._send_history(*open_track)
-            self.cols.flush()
+            self.out.cols.flush()
         if self.file.write_error is None:  # ... and it is sent nothing more
             self.events.log_run_facts()  # the final count
             self.top_view.close(self.media.pose)

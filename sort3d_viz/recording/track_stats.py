@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracker import StepRecord
+from tracker.costs import mahalanobis_logdet
 
 #: where the histories live (under the lane's folder in comparison runs): ``track_stats/<id>``
 TRACK_STATS = "track_stats"
@@ -82,12 +83,14 @@ class TrackHistories:
         return self._take(list(self._open))
 
     def _take(self, ids: list[int]) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """``(id, frames, rows)`` of each of ``ids`` that was ever reported; all of them are forgotten."""
+        """``(id, frames, rows)`` of each of ``ids`` that was ever reported, each value kept to ``HISTORY_STEPS``; all of
+        them are forgotten."""
         out = []
         for tid in ids:
             h = self._open.pop(tid, None)
             if h is not None and h.reported:
-                out.append((tid, np.array(h.frames, np.int64), np.array(h.rows, float).reshape(-1, len(SERIES_NAMES))))
+                rows = np.array(h.rows, float).reshape(-1, len(SERIES_NAMES))
+                out.append((tid, np.array(h.frames, np.int64), np.round(rows * HISTORY_STEPS) / HISTORY_STEPS))
         return out
 
     @staticmethod
@@ -139,9 +142,7 @@ class TrackHistories:
             delta = (dets[d] - pred[r])[:, [0, 2]]
             good = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(delta).all(axis=1)
             good[good] = np.linalg.det(G[good]) > 0  # (an empty gate has none)
-            if good.any():
-                m = np.einsum("ni,nij,nj->n", delta[good], np.linalg.inv(G[good]), delta[good])
-                rows[r[good], 1] = m
+            rows[r[good], 1] = mahalanobis_logdet(delta[good], G[good])[0]
         return rows
 
 

@@ -25,6 +25,13 @@ from .text import MAX_COORDINATE, MAX_FRAMES, check_readable_file, check_table, 
 
 #: a documented limit: the largest image side a sequence may declare
 MAX_SIDE = 32768
+#: what a ``camera.json`` holds
+CAMERA_KEYS = ("fx", "fy", "cx", "cy", "width", "height", "rotation_world_to_camera", "centre_world")
+
+
+def is_rotation(R: np.ndarray) -> bool:
+    """Whether ``R`` is a finite 3x3 matrix with determinant 1 (to 5 %, as calibration files write it)."""
+    return R.shape == (3, 3) and bool(np.isfinite(R).all()) and abs(np.linalg.det(R) - 1.0) <= 0.05
 
 
 def read_rows(path: Path, min_columns: int) -> np.ndarray:
@@ -83,7 +90,7 @@ def read_poses(path: Path) -> np.ndarray:
             raise SequenceError(f"{path}:{lineno}: a pose line needs 12 finite numbers, found {len(values)}")
         T = np.eye(4)
         T[:3] = np.reshape(values, (3, 4))
-        if abs(np.linalg.det(T[:3, :3]) - 1.0) > 0.05:
+        if not is_rotation(T[:3, :3]):
             raise SequenceError(f"{path}:{lineno}: the rotation part is not a rotation")
         poses.append(T)
     return np.array(poses).reshape(-1, 4, 4)
@@ -154,7 +161,7 @@ def camera_from_cam_para(path: Path, width: int, height: int) -> PinholeCamera:
     if missing:
         raise SequenceError(f"{path}: no {', '.join(missing)} block")
     R, K = np.array(blocks["RotationMatrices"]), np.array(blocks["IntrinsicMatrix"])
-    if abs(np.linalg.det(R) - 1.0) > 0.05 or K[0, 0] <= 0 or K[1, 1] <= 0:
+    if not is_rotation(R) or K[0, 0] <= 0 or K[1, 1] <= 0:
         raise SequenceError(f"{path}: RotationMatrices is not a rotation or IntrinsicMatrix has no positive focal length")
     if not (width and height):
         width, height = int(round(2 * K[0, 2])), int(round(2 * K[1, 2]))
@@ -202,12 +209,10 @@ def camera_from_json(path: Path) -> PinholeCamera:
     try:
         d = json.loads(read_text(path))
         if not isinstance(d, dict):
-            raise SequenceError(f"{path}: not a camera (a JSON object with fx, fy, cx, cy, width, height, "
-                                "rotation_world_to_camera, centre_world)")
-        missing = [k for k in ("fx", "fy", "cx", "cy", "width", "height", "rotation_world_to_camera", "centre_world") if k not in d]
+            raise SequenceError(f"{path}: not a camera (a JSON object with {', '.join(CAMERA_KEYS)})")
+        missing = [k for k in CAMERA_KEYS if k not in d]
         if missing:
-            raise SequenceError(f"{path}: no {', '.join(missing)} (a camera needs fx, fy, cx, cy, width, height, "
-                                "rotation_world_to_camera, centre_world)")
+            raise SequenceError(f"{path}: no {', '.join(missing)} (a camera needs {', '.join(CAMERA_KEYS)})")
         R, centre = np.array(d["rotation_world_to_camera"], float), np.array(d["centre_world"], float)
         fx, fy, cx, cy = (float(d[k]) for k in ("fx", "fy", "cx", "cy"))
         width, height = int(d["width"]), int(d["height"])
@@ -215,8 +220,7 @@ def camera_from_json(path: Path) -> PinholeCamera:
         raise
     except (ValueError, TypeError) as exc:
         raise SequenceError(f"{path}: malformed camera file ({exc})") from None
-    if R.shape != (3, 3) or centre.shape != (3,) or not (np.isfinite(R).all() and np.isfinite(centre).all()) \
-            or abs(np.linalg.det(R) - 1.0) > 0.05:
+    if not is_rotation(R) or centre.shape != (3,) or not np.isfinite(centre).all():
         raise SequenceError(f"{path}: rotation_world_to_camera must be a 3x3 rotation and centre_world 3 finite numbers")
     if not (0 < fx < MAX_COORDINATE and 0 < fy < MAX_COORDINATE and abs(cx) < MAX_COORDINATE and abs(cy) < MAX_COORDINATE) \
             or not (0 < width <= MAX_SIDE and 0 < height <= MAX_SIDE):
