@@ -289,7 +289,7 @@ def test_the_size_before_sending_counts_what_the_columns_carry(tmp_path):
     sizes: list[int] = []
     rec = rr.RecordingStream("size-test")
     rec.save(str(tmp_path / "s.rrd"))
-    buf = ColumnBuffer(rec, before_send=sizes.append)
+    buf = ColumnBuffer(rec, first_frame=1, fps=10.0, before_send=sizes.append)
     buf.add(1, "a", rr.Boxes2D, 2, centers=np.zeros((2, 2)), half_sizes=np.ones((2, 2)), labels=["d0 0.91", "d1 0.5"])
     buf.add(2, "a", rr.Boxes2D, 1, centers=np.zeros((1, 2)), half_sizes=np.ones((1, 2)), labels=["d0 1.00"])
     buf.add(1, "s", rr.Scalars, 1, scalars=[3.0])

@@ -70,10 +70,10 @@ class _Entity:
 class ColumnBuffer:
     """Rows of ``archetype`` components per entity and frame, flushed with ``send_columns``."""
 
-    def __init__(self, rec: rr.RecordingStream, before_send: Callable[[int], None] | None = None) -> None:
+    def __init__(self, rec: rr.RecordingStream, first_frame: int, fps: float, before_send: Callable[[int], None] | None = None) -> None:
         """``before_send(nbytes)`` is called with (about) the bytes of each entity's columns before they go
         out, and may raise to stop them (the recording's disk is full)."""
-        self.rec = rec
+        self.rec, self.first_frame, self.fps = rec, first_frame, fps
         self.before_send = before_send
         self._entities: dict[str, _Entity] = {}
 
@@ -91,10 +91,11 @@ class ColumnBuffer:
                 e.blob_bytes += sum(map(len, values))
 
     def send(self, path: str, archetype: Any, frames: np.ndarray, lengths: list[int], **components: Any) -> None:
-        """One entity's whole span at once (a track's history), as one chunk, now."""
+        """One entity's whole span at once (a track's history), as one chunk, now, on the frame timeline alone
+        (a plot read frame by frame, at 8 bytes a row less)."""
         e = _Entity(archetype, frames=list(np.asarray(frames).tolist()), lengths=list(lengths),
                     components={name: [values] for name, values in components.items()})
-        self._send(path, e)
+        self._send(path, e, frame_only=True)
 
     def flush_due(self, frames: int, blob_bytes: int) -> bool:
         """Send the entities holding ``frames`` frames or ``blob_bytes`` of encoded images; True if any went."""
@@ -109,7 +110,7 @@ class ColumnBuffer:
             self._send(path, e)
         self._entities = {}
 
-    def _send(self, path: str, e: _Entity) -> None:
+    def _send(self, path: str, e: _Entity, frame_only: bool = False) -> None:
         if not e.frames:
             return
         if self.before_send is not None:
@@ -124,9 +125,13 @@ class ColumnBuffer:
                 flat = [v for chunk in chunks for v in chunk]
                 # Byte strings (encoded images) become one binary list array.
                 cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
+        frames = np.array(e.frames)
+        indexes = [rr.TimeColumn("frame", sequence=frames)]
+        if not frame_only:
+            indexes.append(rr.TimeColumn("time", duration=(frames - self.first_frame) / self.fps))
         self.rec.send_columns(
             path,
-            indexes=[rr.TimeColumn("frame", sequence=np.array(e.frames))],
+            indexes=indexes,
             columns=e.archetype.columns(**cols).partition(e.lengths),
         )
 

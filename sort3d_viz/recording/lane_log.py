@@ -17,7 +17,7 @@ class LaneLog:
 
     def __init__(self, file: RecordingFile, lane: str) -> None:
         self.file, self.rec, self.lane = file, file.rec, lane
-        self.cols = ColumnBuffer(self.rec, before_send=file.reserve)
+        self.cols = ColumnBuffer(self.rec, file.info.first_frame, file.info.fps, before_send=file.reserve)
         self.frame = file.info.first_frame  #: the frame being logged
 
     def path(self, path: str) -> str:
@@ -29,8 +29,9 @@ class LaneLog:
         self.rec.log(self.path(path), *args, **kwargs)
 
     def log_at(self, frame: int, path: str, *args: Any) -> None:
-        """Log one row directly at ``frame``."""
+        """Log one row directly at ``frame`` (on both timelines)."""
         self.rec.set_time("frame", sequence=frame)
+        self.rec.set_time("time", duration=(frame - self.file.info.first_frame) / self.file.info.fps)
         self.log(path, *args)
 
     def add(self, path: str, archetype: Any, n: int, **components: Any) -> None:

@@ -68,9 +68,9 @@ SERIES_COLOURS = {
 #: marker colours, most telling event first (that order names a person's marker when several are on screen)
 MARKER_COLOURS = {k: SERIES_COLOURS[k] for k in ("id_switch", "lost", "recovered", "occlusion")}
 
-#: Events log columns: the frame and the whole line (entity path and level hidden).
+#: Events log columns: the frame and the whole line (entity path, level and the time column hidden).
 _LOG_COLUMNS = rrb.archetypes.TextLogColumns(
-    timeline_columns=[rrb.encodings.TimelineColumn("frame")],
+    timeline_columns=[rrb.encodings.TimelineColumn("frame"), rrb.encodings.TimelineColumn("time", visible=False)],
     text_log_columns=[rrb.encodings.TextLogColumn("Body")],
 )
 
