@@ -9,6 +9,7 @@ from rerun.chunk import RrdReader
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.recording import layout as L
+from sort3d_viz.recording.columns import METRE_STEP, PIXEL_STEP
 from sort3d_viz.recording.geometry import ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
 from sort3d_viz.sources.synthetic import SyntheticSource
@@ -51,8 +52,11 @@ def test_ellipsoids_match_the_covariance_of_that_frame(crossing_run):
         c = rec.predicted_points[located]
         h, _ = ellipsoid_axes(rec.predicted_point_covariances[located], 0.95)
         assert classes[k] == rec.predicted_ids[located].tolist()
-        np.testing.assert_allclose(np.array(halves[k]), h, rtol=1e-5)
-        np.testing.assert_allclose(np.array(centres[k]), c, rtol=1e-5, atol=1e-5)
+        # drawn on the file's millimetre grid (and nowhere off it)
+        np.testing.assert_allclose(np.array(halves[k]), h, rtol=1e-6, atol=METRE_STEP / 2 + 1e-6)
+        np.testing.assert_allclose(np.array(centres[k]), c, rtol=1e-6, atol=METRE_STEP / 2 + 1e-6)
+        on_grid = np.array(centres[k]) / METRE_STEP
+        np.testing.assert_array_equal(on_grid, np.round(on_grid))
         checked += len(rec.predicted_ids)
     assert checked >= 3
 
@@ -203,7 +207,7 @@ def test_trails_follow_each_live_track_over_the_last_frames_and_leave_with_it(cr
         got = {t: np.array(pts) for t, pts in zip(classes.get(k, []), strips.get(k, []))}
         assert set(got) == set(expected), f"frame {k}"
         for t, pts in expected.items():
-            np.testing.assert_allclose(got[t], np.array(pts), atol=1e-3)
+            np.testing.assert_allclose(got[t], np.array(pts), atol=PIXEL_STEP / 2 + 1e-3)  # (the file's eighth-pixel grid)
             checked += 1
     assert checked > 50
 

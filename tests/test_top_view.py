@@ -10,6 +10,7 @@ import pytest
 from sort3d_viz import OnlineTracker
 from sort3d_viz.camera import PinholeCamera
 from sort3d_viz.recording import layout as L
+from sort3d_viz.recording.columns import METRE_STEP
 from sort3d_viz.recording.readback import component_by_frame, entity_paths
 from sort3d_viz.recording.top_view import Framing, field_of_view
 from sort3d_viz.sources import open_sources
@@ -77,6 +78,9 @@ def test_field_of_view_follows_the_image_edges():
         assert corner[2] == 20.0 and cam.fx * corner[0] / corner[2] + cam.cx == pytest.approx(u)
 
 
+STEP = METRE_STEP / 2 + 1e-5  #: how near the file's points lie to the tracker's (its millimetre grid, in float32)
+
+
 def test_recording_draws_the_tracker_positions_from_above(shared, tmp_path):
     seq = shared("data", "MOT17", "yolox", "MOT17-09")
     rrd = tmp_path / "top.rrd"
@@ -90,16 +94,16 @@ def test_recording_draws_the_tracker_positions_from_above(shared, tmp_path):
     checked = 0
     for _, r in records[5:]:
         placed = np.isfinite(r.detection_points).all(axis=1)
-        np.testing.assert_allclose(np.asarray(feet[r.frame], float).reshape(-1, 3), r.detection_points[placed], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(feet[r.frame], float).reshape(-1, 3), r.detection_points[placed], rtol=1e-6, atol=STEP)
         # the gates drawn are those of the tracks left unmatched or found by a recovery stage (there is no ground
         # truth here, so no events to add theirs), around their predictions
         at_once = [k for k, st in enumerate(r.stages) if st.name in ("confirmed", "tentative")]
         late = ~np.isin(r.predicted_ids, r.matched_track_ids[np.isin(r.matched_stage, at_once)])
         gated = late & np.isfinite(r.gate_covariances).all(axis=(1, 2)) & np.isfinite(r.predicted_points).all(axis=1)
-        np.testing.assert_allclose(np.asarray(gates.get(r.frame, []), float).reshape(-1, 3), r.predicted_points[gated], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(gates.get(r.frame, []), float).reshape(-1, 3), r.predicted_points[gated], rtol=1e-6, atol=STEP)
         left = r.unmatched_det_indices[placed[r.unmatched_det_indices]]
         left = left[np.isin(left, np.concatenate([st.det_indices for st in r.stages]))]  # those some stage weighed
-        np.testing.assert_allclose(np.asarray(noise.get(r.frame, []), float).reshape(-1, 3), r.detection_points[left], rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(noise.get(r.frame, []), float).reshape(-1, 3), r.detection_points[left], rtol=1e-6, atol=STEP)
         checked += int(gated.sum() > 0)
     assert checked > 5
 

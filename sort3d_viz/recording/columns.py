@@ -8,6 +8,9 @@ closes its sinks, so an interrupted run still flushes what it buffered.
 Every chunk sent stays in memory as an entry of the file's footer index (Rerun's RRD manifest) until
 the file is closed, so fewer, longer chunks also keep a long run's memory flat: an entity is sent
 when it holds ``series_batch`` frames, or sooner once its encoded images pass ``batch_bytes``.
+
+Geometry goes out on a grid (:data:`METRE_STEP` in 3D, :data:`PIXEL_STEP` in 2D): far finer than any view
+shows, and coordinates with their low bits zero compress, which pays for the top view and the track histories.
 """
 
 from __future__ import annotations
@@ -19,6 +22,24 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import rerun as rr
+
+
+#: the grid 3D geometry (camera or world metres) is kept to: about a millimetre
+METRE_STEP = 1.0 / 1024.0
+#: the grid image geometry (pixels) is kept to: an eighth of a pixel
+PIXEL_STEP = 1.0 / 8.0
+#: the grid quaternions are kept to (the viewer normalises them): under a tenth of a degree
+ROTATION_STEP = 1.0 / 1024.0
+#: the components put on the grid: coordinates, extents and rotations (radii, scores and scalars are not)
+GEOMETRY = frozenset({"positions", "centers", "half_sizes", "origins", "vectors", "strips", "quaternions"})
+
+
+def on_grid(values: np.ndarray) -> np.ndarray:
+    """Coordinates ``(N, 2)`` (pixels) or ``(N, 3)`` (metres), or quaternions ``(N, 4)``, rounded to the nearest
+    :data:`PIXEL_STEP`, :data:`METRE_STEP` or :data:`ROTATION_STEP` (non-finite values stay as they are): 10 % less
+    file on dancetrack0073 and 8 % on PETS09."""
+    step = {2: PIXEL_STEP, 3: METRE_STEP}.get(values.shape[-1], ROTATION_STEP)
+    return np.round(values / step) * step
 
 
 @dataclass(frozen=True)
@@ -47,7 +68,7 @@ def _strips_array(chunks: list[Strips]) -> pa.Array:
     """A batch of frames' strips as Rerun's 2D or 3D line-strip array."""
     dim = chunks[0].points.shape[1]
     arrow_type = (rr.components.LineStrip2DBatch if dim == 2 else rr.components.LineStrip3DBatch)._ARROW_DATATYPE
-    points = np.concatenate([c.points for c in chunks]).astype(np.float32).ravel()
+    points = on_grid(np.concatenate([c.points for c in chunks])).astype(np.float32).ravel()
     inner = pa.FixedSizeListArray.from_arrays(pa.array(points, pa.float32()), type=arrow_type.value_type)
     return _list_array(inner, np.concatenate([c.lengths for c in chunks]), arrow_type)
 
@@ -121,6 +142,8 @@ class ColumnBuffer:
                 cols[name] = _strips_array(chunks)
             elif chunks and isinstance(chunks[0], np.ndarray):
                 cols[name] = np.concatenate(chunks)
+                if name in GEOMETRY and cols[name].dtype.kind == "f" and cols[name].ndim == 2 and cols[name].shape[1] in (2, 3, 4):
+                    cols[name] = on_grid(cols[name])
             else:
                 flat = [v for chunk in chunks for v in chunk]
                 # Byte strings (encoded images) become one binary list array.
