@@ -7,7 +7,7 @@ a different track than the last one it was matched to. A fragmentation is a trac
 a person after their first (TrackEval's ``Frag``): a person is "previously tracked" only when
 matched in the last frame that had both people and tracks. Frames without people or without
 tracks leave that state alone, as TrackEval's loop does. Tracks are matched as the results file
-writes them (``motchallenge.as_written``), so the counts equal ``sort3d-viz eval`` on that file.
+writes them (``sources.results.as_written``), so the counts equal ``sort3d-viz eval`` on that file.
 Parity is tested against TrackEval.
 """
 

@@ -18,7 +18,7 @@ from tracker.costs import iou_2d
 
 from .clear_mot import IdentityMatcher, distractor_tracks
 from .sources.frames import Frame
-from .sources.motchallenge import as_written
+from .sources.results import as_written
 
 EVENT_KINDS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion", "switch_avoided_by_other")
 #: a person overlapping another by this much of the smaller box counts as occluded

@@ -25,7 +25,7 @@ from .results_writer import ResultsWriter
 from .recording import RecordingFile, RecordingOptions, RecordingSink
 from .runner import SourcePlan, lane_tracker, plan_source
 from .sources.frames import Frame, Offers, SequenceInfo
-from .sources.motchallenge import camera_from_cam_para, camera_from_json, read_image_motion
+from .sources.calibration import camera_from_cam_para, camera_from_json, read_image_motion
 
 #: ``update``'s return columns
 TRACK_COLUMNS = ("x1", "y1", "x2", "y2", "track_id", "score")

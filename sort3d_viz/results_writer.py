@@ -18,7 +18,7 @@ from .outputs import OutputError, StagedFile
 from .sink import Sink
 from .sources.frames import Frame
 from .sources.kitti import kitti_result_rows
-from .sources.motchallenge import result_rows
+from .sources.results import result_rows
 
 
 @dataclass

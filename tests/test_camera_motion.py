@@ -10,7 +10,8 @@ from sort3d_viz.camera_motion import ImageMotionEstimator
 from sort3d_viz.cli import app
 from sort3d_viz.sources.kitti import KittiSequence
 from sort3d_viz.errors import SequenceError
-from sort3d_viz.sources.motchallenge import MOTSequence, camera_from_cam_para, read_image_motion, read_poses, write_sequence
+from sort3d_viz.sources.calibration import camera_from_cam_para, read_image_motion, read_poses
+from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.runner import plan
 from sort3d_viz.sources.synthetic import SyntheticSource

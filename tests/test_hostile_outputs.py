@@ -166,7 +166,7 @@ def test_an_output_name_ending_in_a_slash_is_a_folder_even_for_one_sequence(tmp_
 @pytest.mark.parametrize("row", ["5 0 0 0 0 0 0", "5 1e300 0 0 0 1e300 0", "5 1 0 1e9 0 1 0"])
 def test_a_degenerate_image_motion_row_is_refused_naming_its_line(tmp_path, row):
     from sort3d_viz.errors import SequenceError
-    from sort3d_viz.sources.motchallenge import read_image_motion
+    from sort3d_viz.sources.calibration import read_image_motion
 
     gmc = tmp_path / "gmc.txt"
     gmc.write_text("4 1 0 2.5 0 1 -1\n" + row + "\n")

@@ -13,7 +13,8 @@ from sort3d_viz import OnlineTracker
 from sort3d_viz.cli import app
 from sort3d_viz.recording.readback import component_by_frame, entity_paths
 from sort3d_viz.sources import open_sources
-from sort3d_viz.sources.motchallenge import read_rows, result_rows
+from sort3d_viz.sources.motchallenge import read_rows
+from sort3d_viz.sources.results import result_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -64,6 +64,16 @@ def test_no_import_cycles():
         raise AssertionError(f"import cycle: {' -> '.join(exc.args[1])}") from None
 
 
+#: the most lines a source file may have: past it, a module is doing more than one job
+MAX_LINES = 400
+
+
+def test_no_source_file_is_over_the_line_limit():
+    modules = _modules()
+    long = {name: n for name, path in modules.items() if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
+    assert not long, f"split these (over {MAX_LINES} lines): {long}"
+
+
 def test_the_tracker_package_knows_nothing_of_the_rest():
     modules = _modules()
     for name, path in modules.items():

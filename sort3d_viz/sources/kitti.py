@@ -19,7 +19,8 @@ from ..camera import PinholeCamera
 from .frames import Frame, GroundTruth, Offers, SequenceInfo
 from ..errors import SequenceError
 from .text import check_table, read_text
-from .motchallenge import read_poses, read_rows
+from .calibration import read_poses
+from .motchallenge import read_rows
 
 DETECTIONS_DIR = "det_pointrcnn_Pedestrian"
 POSES_DIR = "ego_poses_orbslam3"

@@ -2,7 +2,8 @@
 
 One reader serves both ``eval`` (which checks a file before TrackEval sees it) and the results lane
 (``sort3d_viz.replay``), so a file either lane or scorer accepts is read the same way. Every
-problem is a ``ResultsError`` naming the file and line.
+problem is a ``ResultsError`` naming the file and line. The rows are written here too (``result_rows``),
+with the rounding ``as_written`` mirrors, so what a run writes and what is read back are one format.
 """
 
 from __future__ import annotations
@@ -20,6 +21,23 @@ _ROW = {
     "mot": "MOTChallenge row (frame,id,x,y,w,h,score,...)",
     "kitti": "KITTI tracking row (frame id type truncated occluded alpha x1 y1 x2 y2 h w l x y z ry)",
 }
+
+
+def as_written(boxes: np.ndarray) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` boxes as a results file gives them back: x, y, w, h rounded to 2 decimals."""
+    b = np.asarray(boxes, float).reshape(-1, 4)
+    cols = (b[:, 0], b[:, 1], b[:, 2] - b[:, 0], b[:, 3] - b[:, 1])
+    x, y, w, h = (np.array([float(f"{v:.2f}") for v in c.tolist()]) for c in cols)  # the file's own rounding
+    return np.column_stack([x, y, x + w, y + h]).reshape(-1, 4)
+
+
+def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray | None = None) -> list[str]:
+    """MOTChallenge result lines for one frame's ``[x1, y1, x2, y2]`` boxes."""
+    lines = []
+    for k, (i, b) in enumerate(zip(ids, boxes)):
+        conf = 1.0 if scores is None else float(scores[k])
+        lines.append(f"{frame},{int(i)},{b[0]:.2f},{b[1]:.2f},{b[2] - b[0]:.2f},{b[3] - b[1]:.2f},{conf:.3f},-1,-1,-1")
+    return lines
 
 
 class ResultsError(SequenceError):

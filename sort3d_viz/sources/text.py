@@ -16,6 +16,8 @@ from ..errors import SequenceError
 MAX_TEXT_BYTES = 1 << 30
 #: a documented limit: the most frames a sequence may have (boxes hold at most the tracker's MAX_COORDINATE)
 MAX_FRAMES = 10**7
+#: a documented limit: the largest image side a sequence or camera may declare
+MAX_SIDE = 32768
 
 
 def check_readable_file(path: Path) -> None:
