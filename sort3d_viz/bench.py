@@ -21,6 +21,7 @@ import numpy as np
 
 from tracker import TRACKERS
 
+from .errors import UserError
 from .evaluation import benchmark_kind, score_sequences
 from .sources.frames import Source
 from .sources.kitti import KittiSequence
@@ -95,7 +96,7 @@ def prepare(sources: Sequence[Source], workdir: Path) -> list[Source]:
         elif isinstance(s, (MOTSequence, KittiSequence)):
             out.append(s)
         else:
-            raise ValueError(f"{s.info.name}: scoring needs ground truth, and a video, image folder or camera has none "
+            raise UserError(f"{s.info.name}: scoring needs ground truth, and a video, image folder or camera has none "
                              "(track it with sort3d-viz run; score sequences with gt/gt.txt)")
     return out
 
@@ -173,7 +174,7 @@ def jobs_for(
     keys = [f"{group_of(s).replace(' ', '_')}/{n}" if names.count(n) > 1 else n for s, n in zip(prepared, names)]
     for k in {k for k in keys if keys.count(k) > 1}:
         where = [str(getattr(s, "folder", None) or s.root) for s, key in zip(prepared, keys) if key == k]
-        raise ValueError(f"two sequences named {k.split('/')[-1]} in one group cannot be told apart: {' and '.join(where)}")
+        raise UserError(f"two sequences named {k.split('/')[-1]} in one group cannot be told apart: {' and '.join(where)}")
     jobs = []
     for src, name, key in zip(prepared, names, keys):
         kind, path, seq = ("kitti", str(src.root), src.seq) if isinstance(src, KittiSequence) else ("mot", str(src.folder), "")

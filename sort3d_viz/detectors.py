@@ -12,6 +12,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 import onnxruntime as ort
+from .errors import UserError
 
 #: The person detector shipped in the package (produced by tools/convert_nanodet.py).
 NANODET_PATH = Path(str(files("sort3d_viz") / "models" / "nanodet.onnx"))
@@ -21,7 +22,7 @@ NANODET_PATH = Path(str(files("sort3d_viz") / "models" / "nanodet.onnx"))
 MAX_INPUT_SIDE = 4096
 
 
-class DetectorError(ValueError):
+class DetectorError(UserError):
     """A model file that cannot serve as a person detector (the message names the file)."""
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import UserError
 from .sources.frames import Source
 from .sources.results import ResultsError, read_results
 
@@ -207,7 +208,7 @@ def score_sequences(kind: str, folders: dict[str, Path], lens: dict[str, int], p
     if kind == "KITTI":
         roots = {folders[s] for s in lens}
         if len(roots) != 1:
-            raise ValueError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
+            raise UserError(f"KITTI sequences from several roots cannot be combined: {', '.join(map(str, sorted(roots)))}")
         return evaluate_kitti(roots.pop(), lens, per_variant)
     with _one_root({s: folders[s] for s in lens}) as root:
         return evaluate(root, lens, per_variant, benchmark=kind)

@@ -15,6 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .errors import UserError
 from .recording import layout as L
 from .recording.palette import track_colour
 from .recording.readback import RrdReader, event_rows, lane_facts
@@ -27,7 +28,7 @@ _MARKERS = {k: tuple(reversed(c)) for k, c in L.MARKER_COLOURS.items()}
 _LABEL = {"id_switch": "ID switch", "lost": "lost", "recovered": "recovered", "occlusion": "occluded"}
 
 
-class ExportError(ValueError):
+class ExportError(UserError):
     """A recording or frame range that cannot be exported (the message names the file)."""
 
 

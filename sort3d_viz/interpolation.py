@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from .errors import UserError
 
 Interpolation = Literal["linear", "gaussian"]
 INTERPOLATIONS: tuple[str, ...] = ("linear", "gaussian")
@@ -33,7 +34,7 @@ def interpolate_rows(rows: np.ndarray, max_gap: int, kind: Interpolation = "line
     and a boolean mask of the rows that were filled. A filled row copies the earlier row's other columns
     (score included): it is where the track would have been, not a detection."""
     if kind not in INTERPOLATIONS:
-        raise ValueError(f"unknown interpolation {kind!r}; choose from {', '.join(INTERPOLATIONS)}")
+        raise InterpolationError(f"unknown interpolation {kind!r}; choose from {', '.join(INTERPOLATIONS)}")
     rows = np.asarray(rows, float)
     if rows.size == 0:
         return rows.reshape(0, max(rows.shape[-1] if rows.ndim == 2 else 10, 6)), np.zeros(0, bool)
@@ -65,7 +66,7 @@ def interpolate_rows(rows: np.ndarray, max_gap: int, kind: Interpolation = "line
     return result[order], mask[order]
 
 
-class InterpolationError(ValueError):
+class InterpolationError(UserError):
     """An interpolation that cannot run here (its library is not installed)."""
 
 

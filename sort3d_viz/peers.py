@@ -18,6 +18,7 @@ from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 from tracker.record import reported_record
 from tracker.view import View
+from .errors import UserError
 
 #: lane name -> roboflow class name
 PEERS = {"rf-sort": "SORTTracker", "rf-bytetrack": "ByteTrackTracker", "rf-ocsort": "OCSORTTracker", "rf-botsort": "BoTSORTTracker"}
@@ -25,7 +26,7 @@ PEERS = {"rf-sort": "SORTTracker", "rf-bytetrack": "ByteTrackTracker", "rf-ocsor
 PEER_ALIASES = {"bytetrack": "rf-bytetrack", "ocsort": "rf-ocsort", "botsort": "rf-botsort"}
 
 
-class PeerError(ValueError):
+class PeerError(UserError):
     """A peer tracker that cannot run here (the extra is not installed)."""
 
 

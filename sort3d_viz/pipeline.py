@@ -14,14 +14,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tracker import Tracker
 from tracker.view import View
 
+from .errors import UserError
 from .camera_motion import ImageMotionEstimator
 from .depth import DepthEstimate, DepthSource, MapDepth, NoDepth
 from .descriptors import build_descriptors
 from .events import EventDetector
 from .detectors import Detector
+from .lane_tracker import LaneTracker
+from .replay import ResultsLane
 from .sink import Sink
 from .sources.frames import Frame, SequenceInfo, Source
 
@@ -63,7 +65,7 @@ class RunSummary:
 MAX_DETECTIONS_PER_FRAME = 10_000
 
 
-class DetectionError(ValueError):
+class DetectionError(UserError):
     """A frame that the detector cannot run on (the message names the frame)."""
 
 
@@ -72,17 +74,17 @@ class Lane:
     """One tracker and the sinks that receive its decisions; several lanes share one pass over a source.
 
     The tracker is ours, a peer (``peers.PeerTracker``) or a results file (``replay.ResultsLane``):
-    anything with a ``name`` and our ``step``.
+    a ``LaneTracker``, with a ``name`` and our ``step``.
     """
 
-    tracker: Tracker
+    tracker: LaneTracker
     sinks: Sequence[Sink] = ()
     name: str | None = None  #: what the lane is called (default: the tracker's name)
 
 
 def run_tracker(
     source: Source,
-    tracker: Tracker,
+    tracker: LaneTracker,
     sinks: Sequence[Sink] = (),
     depth: DepthSource | None = None,
     detector: Detector | None = None,
@@ -224,8 +226,8 @@ def run_lanes(
     front = FrontEnd(source, depth, detector, estimate_motion, progress)
     overlap = (detector is not None or source.offers.images) if overlap is None else overlap
     # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
-    # numbers (a results lane says so with ``reports_file_boxes``) is matched as written.
-    analyses = [EventDetector(exact_boxes=getattr(lane.tracker, "reports_file_boxes", False)) for lane in lanes]
+    # numbers (a results lane) is matched as written.
+    analyses = [EventDetector(exact_boxes=isinstance(lane.tracker, ResultsLane)) for lane in lanes]
     for lane, analysis in zip(lanes, analyses):
         for sink in lane.sinks:
             sink.start(analysis)

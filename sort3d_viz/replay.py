@@ -60,12 +60,10 @@ def lane_label(spec: str) -> str:
 class ResultsLane:
     """A results file behind our ``step``: each frame's rows come back as the record's output.
 
-    Everything is read off the file, frame by frame in order: an id's first row is its birth, the
+    Its boxes are the file's own numbers, so the pipeline has events match them as they are (see
+    ``EventDetector``). Everything is read off the file, frame by frame in order: an id's first row is its birth, the
     frame after its last row its end, and the ids whose rows span the frame are alive.
     """
-
-    #: boxes are the file's own numbers: events match them as they are (see ``EventDetector``)
-    reports_file_boxes = True
 
     def __init__(self, name: str, results: TrackResults, first_frame: int = 1) -> None:
         self.name = name

@@ -10,20 +10,23 @@ tracker from that plan (``lane_tracker``), the same for ``run``, ``bench`` and `
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from tracker import TRACKERS, Tracker, make_tracker
+from tracker import TRACKERS, make_tracker
 
+from .errors import UserError
 from .depth import DepthSource, make_depth_source
 from .descriptors import DescriptorConfig
 from .detectors import Detector, make_detector
+from .lane_tracker import LaneTracker
 from .sources.frames import Source
 from .peers import PEERS, PeerTracker, peer_name
 from .replay import ResultsLane, is_results_lane
 
 
-class PlanError(ValueError):
+class PlanError(UserError):
     """A combination that cannot run (e.g. public detections on a plain video)."""
 
 
@@ -48,7 +51,7 @@ class SourcePlan:
 class RunPlan(SourcePlan):
     """A source plan with one lane's tracker (what ``plan`` returns)."""
 
-    tracker: Tracker | PeerTracker | ResultsLane | None = None
+    tracker: LaneTracker | None = None
 
 
 def auto_depth(source: Source) -> str:
@@ -84,29 +87,56 @@ def plan_source(
     return SourcePlan(source, det, detector, make_depth_source(depth, source.info, descriptor_config), depth, offers.results_format)
 
 
-def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> Tracker | PeerTracker | ResultsLane:
-    """One lane's tracker for a planned source: the user's settings, plus what the sequence and its depth imply;
-    ``results:PATH`` replays that file's rows for the source."""
-    if is_results_lane(tracker):
-        if overrides:
-            raise PlanError(f"{tracker}: a results file is replayed as written; --set applies to our trackers only")
-        return ResultsLane.open(tracker, sp.source.info, sp.results_format, getattr(sp.source, "seq", None))
-    if peer_name(tracker) is not None:
-        if overrides:
-            raise PlanError(f"{tracker} runs with its own defaults; --set applies to our trackers only")
-        return PeerTracker(tracker, sp.source.info.fps)
-    config_fields = {f.name for f in dataclasses.fields(TRACKERS[tracker].config)}
+@dataclass(frozen=True)
+class LaneKind:
+    """One kind of lane a ``-t`` name can ask for: which names it claims and how it builds the lane's tracker."""
+
+    name: str
+    claims: Callable[[str], bool]
+    build: Callable[[SourcePlan, str, dict[str, Any]], LaneTracker]
+
+
+def _results_lane(sp: SourcePlan, spec: str, overrides: dict[str, Any]) -> LaneTracker:
+    if overrides:
+        raise PlanError(f"{spec}: a results file is replayed as written; --set applies to our trackers only")
+    return ResultsLane.open(spec, sp.source.info, sp.results_format, getattr(sp.source, "seq", None))
+
+
+def _peer_lane(sp: SourcePlan, name: str, overrides: dict[str, Any]) -> LaneTracker:
+    if overrides:
+        raise PlanError(f"{name} runs with its own defaults; --set applies to our trackers only")
+    return PeerTracker(name, sp.source.info.fps)
+
+
+def _our_lane(sp: SourcePlan, name: str, overrides: dict[str, Any]) -> LaneTracker:
+    """Ours: the user's settings, plus what the sequence and its depth imply unless the user said otherwise."""
+    config_fields = {f.name for f in dataclasses.fields(TRACKERS[name].config)}
     overrides = dict(overrides)
     if sp.depth_name == "none" and "use_depth" in config_fields:
         overrides["use_depth"] = False  # the 2D twin: same motion in the image, same lifecycle
-    # What the sequence and its depth source say, unless the user said otherwise.
     implied = {"depth_noise_relative": sp.depth.noise_relative, "position": sp.depth.position, "frame_rate": sp.source.info.fps}
     if sp.depth_name == "none":
         del implied["depth_noise_relative"], implied["position"]
     for key, value in implied.items():
         if key in config_fields and key not in overrides:
             overrides[key] = value
-    return make_tracker(tracker, **overrides)
+    return make_tracker(name, **overrides)
+
+
+#: the kinds of lane, asked in order: a results file (``results:PATH``), a peer, one of ours
+LANE_KINDS = (
+    LaneKind("results", is_results_lane, _results_lane),
+    LaneKind("peer", lambda name: peer_name(name) is not None, _peer_lane),
+    LaneKind("ours", lambda name: name in TRACKERS, _our_lane),
+)
+
+
+def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> LaneTracker:
+    """One lane's tracker for a planned source, built by the first of ``LANE_KINDS`` that claims its name."""
+    kind = next((k for k in LANE_KINDS if k.claims(tracker)), None)
+    if kind is None:
+        raise PlanError(f"unknown tracker {tracker!r}; choose from {', '.join(lane_names())} or results:PATH")
+    return kind.build(sp, tracker, overrides)
 
 
 def plan(

@@ -33,7 +33,7 @@ from typing import Any
 from tracker import TRACKERS
 
 from .bench import BenchResult, Job, JobResult, Variant, job_key, run_bench
-from .errors import SequenceError
+from .errors import SequenceError, UserError
 from .sources import open_sources
 
 
@@ -43,7 +43,7 @@ NO_WORKERS_S = 60.0
 MAX_SETTINGS = 10_000
 
 
-class SweepError(ValueError):
+class SweepError(UserError):
     """A grid file that cannot be swept (the message names the file and the key)."""
 
 

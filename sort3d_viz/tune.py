@@ -24,6 +24,7 @@ from typing import Any
 
 from tracker import TRACKERS
 
+from .errors import UserError
 from .bench import BenchResult, Job, JobResult, Variant, prepare, run_bench
 from .sources.frames import Source
 
@@ -42,7 +43,7 @@ OBJECTIVES = ("HOTA", "IDF1", "MOTA", "AssA")
 STUDY_NAME = "sort3d-tune"
 
 
-class TuneError(ValueError):
+class TuneError(UserError):
     """A tune that cannot run as asked (the message says which option)."""
 
 

@@ -161,3 +161,21 @@ def test_python_dash_m_runs_the_same_command():
 
     r = subprocess.run([sys.executable, "-m", "sort3d_viz", "--version"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == f"sort3d-viz {__version__}"
+
+
+def test_a_bug_keeps_its_traceback_and_a_user_mistake_does_not(tmp_path, monkeypatch):
+    """Only the user's mistakes (``UserError``, the tracker's ``TrackerInputError``) print as ``error:`` with exit 2:
+    a plain ValueError from inside the run is a bug and must surface as one, not as a one-line message."""
+    from sort3d_viz.recording import RecordingSink
+
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--set", "iou_threshold=2",
+                            "-o", str(tmp_path / "a.rrd")])
+    assert r.exit_code == 2 and "error: setting iou_threshold=2" in r.output, r.output
+
+    def broken(self, *args, **kwargs):
+        raise ValueError("operands could not be broadcast together")
+
+    monkeypatch.setattr(RecordingSink, "on_frame", broken)  # a bug in the middle of the run
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "-o", str(tmp_path / "b.rrd")])
+    assert isinstance(r.exception, ValueError) and "operands" in str(r.exception)
+    assert "error: operands" not in r.output

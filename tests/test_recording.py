@@ -305,10 +305,12 @@ def test_the_size_before_sending_counts_what_the_columns_carry(tmp_path):
     assert sizes == [arrays + len("d0 0.91") + len("d1 0.5") + len("d0 1.00") + 64 * 2, 8 + 64, 3 * 2 * 8 + 4 + 64, 1000 + len("image/jpeg") + 64]
 
 
-def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path):
+@pytest.mark.parametrize("depth", ["auto", "model"])
+def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path, depth):
     """Without a calibration the tracker places depth with the same nominal camera the recording draws with
     (issue 27.1: it used f = 1000 about the image corner, the recording f = width about the centre, so a
-    track's ellipsoid sat metres beside its box). Each drawn ellipsoid lies on its predicted box's ray."""
+    track's ellipsoid sat metres beside its box). Each drawn ellipsoid lies on its predicted box's ray, with
+    the sequence's depth maps and with a depth model's (whose camera comes from the ground-plane fit)."""
     from typer.testing import CliRunner
 
     from sort3d_viz.cli import app
@@ -318,7 +320,13 @@ def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path):
     write_sequence(SyntheticSource("crossing"), seq)
     (seq / "camera.json").unlink()  # depth maps, no calibration
     rrd = tmp_path / "r.rrd"
-    r = CliRunner().invoke(app, ["run", str(seq), "-o", str(rrd), "--no-images"])
+    args = ["--depth", "auto"]
+    if depth == "model":
+        pytest.importorskip("onnx", reason="building test graphs needs the onnx package")
+        from .onnx_graphs import row_ramp
+
+        args = ["--depth", f"model:{row_ramp(tmp_path / 'ramp.onnx')}"]
+    r = CliRunner().invoke(app, ["run", str(seq), "-o", str(rrd), "--no-images", *args])
     assert r.exit_code == 0, r.output
     centres = component_by_frame(rrd, L.COVARIANCE_3D, "Ellipsoids3D:centers")
     ids = component_by_frame(rrd, L.COVARIANCE_3D, "Ellipsoids3D:class_ids")

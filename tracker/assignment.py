@@ -33,6 +33,7 @@ def _empty() -> np.ndarray:
     return np.empty(0, dtype=np.intp)
 
 
+from .errors import TrackerInputError
 from .costs import SPARSE_PAIRS  # above this many pairs, assignment works on the candidate (or allowed) pairs only
 
 try:  # the optional solver the original SORT prefers; same rule: use it when it is installed
@@ -51,7 +52,7 @@ def sort_solver_pairs(cost: np.ndarray, solver: str | None = None) -> tuple[np.n
     """
     if (solver or SORT_SOLVER) == "lap":
         if _lap is None:
-            raise ValueError("the lap solver needs the lap package (pip install lap)")
+            raise TrackerInputError("the lap solver needs the lap package (pip install lap)")
         _, col_of_row, _ = _lap.lapjv(np.ascontiguousarray(cost, dtype=np.float64), extend_cost=True)
         rows = np.flatnonzero(col_of_row >= 0)
         return rows, col_of_row[rows].astype(np.intp)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
+from .errors import TrackerInputError
 
 Position = Literal["ground", "camera"]
 ReportBox = Literal["filtered", "detection"]
@@ -113,16 +114,16 @@ class DepthConfig:
 
     def __post_init__(self) -> None:
         if self.position not in ("ground", "camera"):
-            raise ValueError(f"position must be 'ground' or 'camera', got {self.position!r}")
+            raise TrackerInputError(f"position must be 'ground' or 'camera', got {self.position!r}")
         if self.report_box not in ("filtered", "detection"):
-            raise ValueError(f"report_box must be 'filtered' or 'detection', got {self.report_box!r}")
+            raise TrackerInputError(f"report_box must be 'filtered' or 'detection', got {self.report_box!r}")
         if not self.low_score <= self.high_score <= self.birth_score:
-            raise ValueError("scores must satisfy low_score <= high_score <= birth_score")
+            raise TrackerInputError("scores must satisfy low_score <= high_score <= birth_score")
         if self.frame_rate <= 0:
-            raise ValueError("frame_rate must be positive")
+            raise TrackerInputError("frame_rate must be positive")
         if self.max_age is not None and self.max_age < 1:
-            raise ValueError("max_age must be at least 1 frame")
+            raise TrackerInputError("max_age must be at least 1 frame")
         if self.acceleration_std <= 0 or (self.manoeuvre_acceleration_std is not None and self.manoeuvre_acceleration_std <= 0):
-            raise ValueError("accelerations must be positive")
+            raise TrackerInputError("accelerations must be positive")
         if min(self.manoeuvre_onset_rate, self.manoeuvre_end_rate) < 0 or not 0.0 <= self.manoeuvre_initial <= 1.0:
-            raise ValueError("manoeuvre rates must be >= 0 and manoeuvre_initial within [0, 1]")
+            raise TrackerInputError("manoeuvre rates must be >= 0 and manoeuvre_initial within [0, 1]")

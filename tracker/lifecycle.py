@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from .errors import TrackerInputError
 
 ReportRule = Literal["sort", "confirmed"]
 
@@ -39,25 +40,38 @@ class LifecycleConfig:
 
     def __post_init__(self) -> None:
         if self.max_age < 0 or self.min_hits < 0:
-            raise ValueError("max_age and min_hits must be >= 0")
+            raise TrackerInputError("max_age and min_hits must be >= 0")
         if self.report_rule not in ("sort", "confirmed"):
-            raise ValueError(f"unknown report_rule {self.report_rule!r}")
+            raise TrackerInputError(f"unknown report_rule {self.report_rule!r}")
+
+
+#: the per-track counts, one int64 array each (``ids`` first), and the per-track flags, one bool array each
+COUNTS = ("ids", "age", "hits", "hit_streak", "time_since_update", "open_misses", "hidden_run")
+FLAGS = ("confirmed", "doubt", "reported_once")
 
 
 class Counters:
-    """Per-track lifecycle counters stored as parallel arrays, in track (creation) order."""
+    """Per-track lifecycle counters stored as parallel arrays, in track (creation) order: the ``COUNTS``
+    (``open_misses``: unmatched frames not explained by an occluder; ``hidden_run``: unmatched frames in a row
+    spent behind a nearer track) and the ``FLAGS`` (``confirmed``: reached ``min_hits`` at least once;
+    ``doubt``: found again in a contested match, not yet matched often enough since)."""
+
+    ids: np.ndarray
+    age: np.ndarray
+    hits: np.ndarray
+    hit_streak: np.ndarray
+    time_since_update: np.ndarray
+    open_misses: np.ndarray
+    hidden_run: np.ndarray
+    confirmed: np.ndarray
+    doubt: np.ndarray
+    reported_once: np.ndarray
 
     def __init__(self) -> None:
-        self.ids = np.empty(0, dtype=np.int64)
-        self.age = np.empty(0, dtype=np.int64)
-        self.hits = np.empty(0, dtype=np.int64)
-        self.hit_streak = np.empty(0, dtype=np.int64)
-        self.time_since_update = np.empty(0, dtype=np.int64)
-        self.open_misses = np.empty(0, dtype=np.int64)  #: unmatched frames not explained by an occluder
-        self.hidden_run = np.empty(0, dtype=np.int64)  #: unmatched frames in a row spent behind a nearer track
-        self.confirmed = np.empty(0, dtype=bool)  #: reached ``min_hits`` at least once
-        self.doubt = np.empty(0, dtype=bool)  #: found again in a contested match, not yet matched often enough since
-        self.reported_once = np.empty(0, dtype=bool)
+        for name in COUNTS:
+            setattr(self, name, np.empty(0, dtype=np.int64))
+        for name in FLAGS:
+            setattr(self, name, np.empty(0, dtype=bool))
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -79,21 +93,16 @@ class Counters:
         self.hit_streak[rows] += 1
 
     def add(self, new_ids: np.ndarray) -> None:
+        """New tracks at the end: their ids, every count 0 and every flag off."""
         k = len(new_ids)
-        self.doubt = np.concatenate([self.doubt, np.zeros(k, dtype=bool)])
-        zeros = np.zeros(k, dtype=np.int64)
         self.ids = np.concatenate([self.ids, new_ids.astype(np.int64)])
-        self.age = np.concatenate([self.age, zeros])
-        self.hits = np.concatenate([self.hits, zeros])
-        self.hit_streak = np.concatenate([self.hit_streak, zeros])
-        self.time_since_update = np.concatenate([self.time_since_update, zeros])
-        self.open_misses = np.concatenate([self.open_misses, zeros])
-        self.hidden_run = np.concatenate([self.hidden_run, zeros])
-        self.confirmed = np.concatenate([self.confirmed, np.zeros(k, dtype=bool)])
-        self.reported_once = np.concatenate([self.reported_once, np.zeros(k, dtype=bool)])
+        for name in COUNTS[1:]:
+            setattr(self, name, np.concatenate([getattr(self, name), np.zeros(k, dtype=np.int64)]))
+        for name in FLAGS:
+            setattr(self, name, np.concatenate([getattr(self, name), np.zeros(k, dtype=bool)]))
 
     def keep(self, mask: np.ndarray) -> None:
-        for name in ("ids", "age", "hits", "hit_streak", "time_since_update", "open_misses", "hidden_run", "confirmed", "reported_once", "doubt"):
+        for name in COUNTS + FLAGS:
             setattr(self, name, getattr(self, name)[mask])
 
     def on_miss(self, rows: np.ndarray, occluded: np.ndarray) -> None:

@@ -7,6 +7,7 @@ import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from .errors import TrackerInputError
 from .depth import DepthConfig, DepthModel
 from .seed3d import Euclid3DConfig, Euclid3DModel, IoU3DConfig, IoU3DModel
 from .sort2d import Sort2DConfig, Sort2DModel
@@ -34,14 +35,14 @@ DEFAULT_TRACKER = "depth"
 
 
 def make_config(name: str, **overrides: Any) -> Any:
-    """The config of tracker ``name`` with the given fields changed; unknown names raise ValueError."""
+    """The config of tracker ``name`` with the given fields changed; unknown names raise TrackerInputError."""
     if name not in TRACKERS:
-        raise ValueError(f"unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
+        raise TrackerInputError(f"unknown tracker {name!r}; choose from {', '.join(TRACKERS)}")
     config_cls = TRACKERS[name].config
     fields = {f.name for f in dataclasses.fields(config_cls)}
     unknown = set(overrides) - fields
     if unknown:
-        raise ValueError(f"tracker {name!r} has no setting {', '.join(sorted(unknown))}; it has {', '.join(sorted(fields))}")
+        raise TrackerInputError(f"tracker {name!r} has no setting {', '.join(sorted(unknown))}; it has {', '.join(sorted(fields))}")
     config = config_cls(**overrides)
     check_settings(config)
     return config
@@ -61,13 +62,13 @@ def check_settings(config: Any) -> None:
         if v is None or isinstance(v, (bool, str)) or not isinstance(v, (int, float)):
             continue
         if not math.isfinite(v):
-            raise ValueError(f"setting {f.name}={v}: must be a finite number")
+            raise TrackerInputError(f"setting {f.name}={v}: must be a finite number")
         if f.name.endswith(_SHARE_SUFFIXES) and not 0.0 <= v <= 1.0:
-            raise ValueError(f"setting {f.name}={v:g}: must lie in [0, 1] (an overlap, a score or a share)")
+            raise TrackerInputError(f"setting {f.name}={v:g}: must lie in [0, 1] (an overlap, a score or a share)")
         if f.name in _POSITIVE and v <= 0:
-            raise ValueError(f"setting {f.name}={v:g}: must be above 0")
+            raise TrackerInputError(f"setting {f.name}={v:g}: must be above 0")
         if v < 0:
-            raise ValueError(f"setting {f.name}={v:g}: must not be negative")
+            raise TrackerInputError(f"setting {f.name}={v:g}: must not be negative")
 
 
 def make_tracker(name: str, kalman_filter: KalmanFilter | None = None, **overrides: Any) -> Tracker:

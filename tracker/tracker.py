@@ -7,10 +7,11 @@ Each ``step`` returns a ``StepRecord``.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
+from .errors import TrackerInputError
 from .boxes import IMAGE_BOX
 from . import imm, kalman
 from .lifecycle import Counters, LifecycleConfig
@@ -74,6 +75,10 @@ def loop_record(
 class TrackModel(Protocol):
     """What a tracker variant supplies to the shared loop."""
 
+    #: the variant's settings (a dataclass); ``type(model)(model.config)`` builds the same model afresh
+    config: Any
+    #: whether a track found again after a gap is re-updated through it (OC-SORT's observation-centric re-update)
+    reupdate_after_gap: bool
     motion: MotionModel
     lifecycle: LifecycleConfig
     uses_depth: bool
@@ -134,9 +139,7 @@ class Tracker:
         The model is rebuilt from its config too, so adaptive state (the depth tracker's noise
         scale) starts afresh: after ``reset`` the tracker gives what a new one would.
         """
-        config = getattr(self.model, "config", None)
-        if config is not None:
-            self.model = type(self.model)(config)
+        self.model = type(self.model)(self.model.config)
         self._clear()
 
     def _clear(self) -> None:
@@ -166,7 +169,7 @@ class Tracker:
         if dets.size == 0:
             return np.empty((0, 7))
         if dets.ndim != 2 or dets.shape[1] != 7:
-            raise ValueError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
+            raise TrackerInputError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
         lo, hi = dets[:, 0:2], dets[:, 3:5]
         # The good path in a few reductions: NaN fails every comparison, and a box with hi > lo lies within
         # the bound when its largest hi and smallest lo do; the checks below find the row only when not.
@@ -178,17 +181,17 @@ class Tracker:
         largest = size.max()  # NaN and inf make the largest non-finite
         if not np.isfinite(largest):
             bad = ~np.isfinite(size).all(axis=1)
-            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
+            raise TrackerInputError(f"frame {frame}: detection row {int(np.flatnonzero(bad)[0])} has a non-finite box or depth")
         if largest > MAX_COORDINATE:
             far = (size > MAX_COORDINATE).any(axis=1)
-            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(far)[0])} lies beyond {MAX_COORDINATE:g} (pixels or metres): not a box in an image")
+            raise TrackerInputError(f"frame {frame}: detection row {int(np.flatnonzero(far)[0])} lies beyond {MAX_COORDINATE:g} (pixels or metres): not a box in an image")
         if self.model.uses_depth and ((dets[:, 2] + dets[:, 5]) <= 0).any():
             behind = (dets[:, 2] + dets[:, 5]) <= 0
-            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(behind)[0])} has depth {dets[behind][0, 2]:g}..{dets[behind][0, 5]:g}: "
+            raise TrackerInputError(f"frame {frame}: detection row {int(np.flatnonzero(behind)[0])} has depth {dets[behind][0, 2]:g}..{dets[behind][0, 5]:g}: "
                              "depth is metres in front of the camera (give NaN depth and --depth none, or use_depth=False, for 2D boxes)")
         if (dets[:, 3:5] <= dets[:, 0:2]).any():
             degenerate = (dets[:, 3] <= dets[:, 0]) | (dets[:, 4] <= dets[:, 1])
-            raise ValueError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
+            raise TrackerInputError(f"frame {frame}: detection row {int(np.flatnonzero(degenerate)[0])} has zero width or height")
         return dets
 
     def step(self, dets: np.ndarray, frame: int | None = None, view: View | None = None) -> StepRecord:
@@ -305,7 +308,7 @@ class Tracker:
     @property
     def reupdates(self) -> bool:
         """Whether tracks found again after a gap are re-updated through it (OC-SORT); the model says."""
-        return bool(getattr(self.model, "reupdate_after_gap", False))
+        return bool(self.model.reupdate_after_gap)
 
     def _compensate(self, view: View) -> None:
         """Carry the predictions along with the camera, and the stored last observations too (in one call),

@@ -6,11 +6,9 @@ from pathlib import Path
 
 import typer
 
-from ..depth import DepthError
-from ..detectors import DetectorError
-from ..errors import SequenceError
-from ..peers import PEERS, PeerError
-from ..runner import PlanError, lane_names
+from ..errors import USER_ERRORS, SequenceError
+from ..peers import PEERS
+from ..runner import lane_names
 from ..sources import open_sources
 from ..sources.synthetic import SCENARIOS
 from .common import check_writable, app, fail
@@ -49,7 +47,7 @@ def bench(
     try:
         result = run_bench(srcs, variants, out, detector, on_run=lambda v, s, r: typer.echo(f"  {s} / {v}: {r.frames} frames", err=True),
                            keep_on_interrupt=True)
-    except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+    except USER_ERRORS as exc:
         fail(str(exc))
     part = ".interrupted" if result.interrupted else ""  # an interrupted bench keeps an earlier complete table
     md, csv_path = write_tables(result, variants, out, f"bench{part}")

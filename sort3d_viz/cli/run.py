@@ -16,22 +16,21 @@ import typer
 
 from tracker import DEFAULT_TRACKER, TRACKERS
 
-from ..depth import DepthError
 from ..descriptors import DescriptorConfig
-from ..detectors import DetectorError
-from ..errors import SequenceError
-from ..outputs import OutputError, safe_component
+from ..errors import USER_ERRORS, SequenceError
+from ..outputs import OutputError
 from ..interpolation import InterpolationError, check_available, max_gap_frames
-from ..pipeline import AHEAD_STAGES, SHARED_STAGES, DetectionError, Lane, run_lanes
+from ..pipeline import AHEAD_STAGES, SHARED_STAGES, Lane, run_lanes
 from ..results_writer import ResultsWriter
 from ..recording import RecordingFile, RecordingOptions, RecordingSink
-from ..peers import PEERS, PeerError, peer_name
-from ..replay import is_results_lane, lane_label
+from ..peers import PEERS, peer_name
+from ..replay import is_results_lane
 from ..viewer import ViewerError, spawn_viewer, viewer_problem
-from ..runner import PlanError, SourcePlan, lane_names, lane_tracker, plan_source
+from ..runner import SourcePlan, lane_names, lane_tracker, plan_source
+from ..run_naming import lane_labels, output_clash, results_stem, run_name
 from ..run_report import avoided, run_scores, summary_json, summary_table, tracking_warnings
 from ..run_scores import RunScoring
-from ..sources import DEFAULT_SOURCE, open_sources, source_slug
+from ..sources import DEFAULT_SOURCE, open_sources
 from ..sources.synthetic import SCENARIOS
 from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, stop_on_signal, app, fail
 from .side_by_side import run_side_by_side, side_by_side
@@ -147,7 +146,7 @@ def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> 
     try:  # detector and depth once per source, a tracker per lane
         sp = plan_source(src, rq.detector, rq.depth, rq.min_score, DescriptorConfig(statistic=rq.depth_statistic))  # type: ignore[arg-type]
         trackers = {rq.labels[t]: lane_tracker(sp, t, rq.per_tracker[t]) for t in rq.names}
-    except (PlanError, PeerError, SequenceError, DetectorError, DepthError, ValueError) as exc:
+    except USER_ERRORS as exc:
         fail(str(exc))
     for note in getattr(src, "notes", ()):
         typer.echo(f"note: {note}", err=True)
@@ -156,34 +155,6 @@ def track_source(src: Any, rq: RunRequest, progress: Callable | None = None) -> 
     spent = _run_one(sp, trackers, rec_path, rq.results, rq.many, rq.options, rq.realtime, progress, rq.as_json)
     if rq.timings:
         typer.echo(spent)
-
-
-def lane_labels(specs: list[str]) -> dict[str, str]:
-    """The name each lane shows: a tracker's own, a results file's tracker folder or stem (made unique)."""
-    out = {t: t for t in specs if not is_results_lane(t)}  # trackers keep their own names
-    for t in specs:
-        if is_results_lane(t):
-            label = lane_label(t)
-            base = label = f"{label}-results" if label in out.values() or label in lane_names() else label
-            n = 2
-            while label in out.values():
-                label, n = f"{base}-{n}", n + 1
-            out[t] = label
-    return {t: out[t] for t in specs}
-
-
-def run_name(src: Any, trackers: list[str], detector: str, depth: str, settings: list[str], seed: int) -> str:
-    """The default file stem of a run: source, trackers, and detector, depth and settings when not the defaults.
-
-    Runs that differ in any of them get different files; the same run again replaces its own.
-    """
-    parts = [source_slug(src) + (f"-seed{seed}" if src.info.name.startswith("synthetic-") and seed else ""), "+".join(trackers)]
-    if detector != "auto":
-        parts.append("det_" + (Path(detector).stem if detector.endswith(".onnx") else detector))
-    if depth != "auto":
-        parts.append("depth_" + (Path(depth.partition(":")[2]).stem if depth.startswith("model:") else depth))
-    parts += [item.replace("=", "") for item in sorted(settings)]
-    return safe_component("-".join(parts))
 
 
 def _output_path(given: str | None) -> Path | None:
@@ -196,27 +167,6 @@ def _output_path(given: str | None) -> Path | None:
         except OSError as exc:
             fail(f"{given}: cannot make this folder ({exc.strerror or exc})")
     return Path(given)
-
-
-def results_stem(src: Any) -> str:
-    """The results file's name for a source (before ``.txt``): its sequence name, made one safe file name."""
-    return safe_component(src.info.name if src.offers.results_format == "mot" else getattr(src, "seq", src.info.name))
-
-
-def output_clash(sources: list[Any], stems: list[str]) -> str | None:
-    """A line naming two sources whose outputs would land on one file (names equal but for case count too:
-    they are one file on a case-insensitive disk), or None."""
-    seen: dict[str, Any] = {}
-    for src, stem in zip(sources, stems):
-        other = seen.setdefault(stem.lower(), src)
-        if other is not src:
-            return (f"{_where(other)} and {_where(src)} would both be written as {stem!r}: "
-                    "track them in separate runs or give them different names (seqinfo.ini's name=)")
-    return None
-
-
-def _where(src: Any) -> str:
-    return str(getattr(src, "folder", None) or getattr(src, "root", None) or src.info.name)
 
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
@@ -277,7 +227,7 @@ def _track_and_report(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, 
             t_run = time.perf_counter()
             summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
             t_done = time.perf_counter()
-    except (SequenceError, DetectorError, DepthError, DetectionError, ValueError, OutputError) as exc:
+    except (*USER_ERRORS, OutputError) as exc:
         recording.release("failed")
         typer.echo(f"error: {exc}", err=True)
         kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers.values()])

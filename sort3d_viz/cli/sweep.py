@@ -6,10 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ..depth import DepthError
-from ..detectors import DetectorError
-from ..errors import SequenceError
-from ..runner import PlanError
+from ..errors import USER_ERRORS, SequenceError
 from ..sources import open_sources
 from .common import check_writable, app, fail
 
@@ -55,7 +52,7 @@ def sweep(
 
     try:
         result = run_sweep(g, out, workers, cluster, on_run=progressed, record=record)
-    except (SweepError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
+    except (*USER_ERRORS, OSError) as exc:
         fail(str(exc))
     # an interrupted sweep keeps an earlier complete table: its own goes beside it
     md, csv_path = write_tables(result, g.variants, out, "sweep.interrupted" if result.interrupted else "sweep")

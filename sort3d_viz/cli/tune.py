@@ -8,10 +8,7 @@ from pathlib import Path
 
 import typer
 
-from ..depth import DepthError
-from ..detectors import DetectorError
-from ..errors import SequenceError
-from ..runner import PlanError
+from ..errors import USER_ERRORS, SequenceError
 from ..sources import open_sources
 from .common import app, check_writable, fail
 
@@ -68,7 +65,7 @@ def tune(
         tuner.run(trials, progressed)
         bar.close()
         result = tuner.result(check_on)
-    except (TuneError, PlanError, SequenceError, DetectorError, DepthError, ValueError, OSError) as exc:
+    except (*USER_ERRORS, OSError) as exc:
         bar.close()
         fail(str(exc))
     text, warnings = report(result, tracker, objective, depth)

@@ -9,11 +9,12 @@ import numpy as np
 
 from tracker.view import CameraPose, GroundPlane
 
+from ..errors import UserError
 from ..camera import PinholeCamera
 from ..sources.frames import Frame
 
 
-class DepthError(ValueError):
+class DepthError(UserError):
     """Depth that cannot be had or used; the message names the frame or file."""
 
 

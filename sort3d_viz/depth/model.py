@@ -150,7 +150,7 @@ class ModelDepth:
                 )
 
     def _camera(self, frame: Frame):
-        """The calibrated camera, else the one the reference's ground-plane fit implies (None until it is ready)."""
-        ref = self.reference
-        cam = ref.camera if ref.camera is not None else ref.fit.camera(frame.image.shape[1], frame.image.shape[0])
-        return camera_pose(cam, frame)
+        """The sequence's camera, calibrated or nominal (``SequenceInfo.placing_camera``), as for depth maps: the
+        camera the recording draws with. (It was the ground-plane fit's, and nothing until the fit was ready: the
+        tracker then fell back on its own f = 1000 camera, and each track's ellipsoid sat beside its box.)"""
+        return camera_pose(self.reference.info.placing_camera(), frame)

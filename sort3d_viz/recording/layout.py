@@ -11,6 +11,7 @@ from __future__ import annotations
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..events import EVENT_KINDS
 from .track_stats import HISTORY_COLOURS, SERIES_NAMES, TRACK_STATS
 
 WORLD = "world"
@@ -55,7 +56,7 @@ EVENT_NOW = "why"  #: Markdown: the events whose markers are on screen, each wit
 RUN_FACTS = f"{EVENTS}/run"  #: static per lane: the tracker's name and how many frames had ground truth
 SUMMARY = "summary"
 STAT_NAMES = ("tracks_alive", "detections", "matches", "births", "deaths")
-EVENT_COUNTERS = ("id_switch", "fragmentation", "lost", "recovered", "occlusion")
+EVENT_COUNTERS = tuple(k for k in EVENT_KINDS if k != "switch_avoided_by_other")  #: counted frame by frame (a lane's own)
 EVENT_STATS = "event_counts"  #: the running event counters live here, beside ``STATS``
 
 #: One colour per plotted series, far apart in hue; the event colours match their markers.

@@ -13,6 +13,7 @@ from typing import Any, TypeVar
 
 from rerun.chunk import RrdReader as _RrdReader
 
+from ..errors import UserError
 from .framing import readable
 
 
@@ -78,7 +79,7 @@ def recording_id(path: Path) -> str:
     """The recording id of a ``.rrd`` (files sharing it are merged when the viewer opens them together)."""
     stores = [s for s in RrdReader(Path(path)).recordings() if s.kind == "recording"]
     if not stores:
-        raise ValueError(f"{path}: holds no recording")
+        raise DamagedRecording(f"{path}: holds no recording")
     return stores[0].recording_id
 
 
@@ -106,7 +107,7 @@ def events_and_lanes(path: Path) -> tuple[list[dict[str, Any]], dict[str, dict[s
     return event_rows(path), lane_facts(path)
 
 
-class DamagedRecording(ValueError):
+class DamagedRecording(UserError):
     """A file that Rerun's reader cannot read: it raised, or it crashed the process reading it (the message names the file)."""
 
 

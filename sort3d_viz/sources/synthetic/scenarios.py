@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...camera import PinholeCamera
+from ...errors import SequenceError
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,7 @@ DEFAULT_SCENARIO = "crossing"
 
 
 def scenario(name: str, seed: int = 0) -> Scenario:
-    """A scenario by name; unknown names raise ValueError listing the known ones."""
+    """A scenario by name; unknown names raise SequenceError listing the known ones."""
     if name not in SCENARIOS:
-        raise ValueError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
+        raise SequenceError(f"unknown scenario {name!r}; choose from {', '.join(SCENARIOS)}")
     return SCENARIOS[name](seed=seed)
