@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import json
 import os
 import time
@@ -19,17 +17,15 @@ from tracker import DEFAULT_TRACKER, TRACKERS
 from ..descriptors import DescriptorConfig
 from ..errors import USER_ERRORS, SequenceError
 from ..outputs import OutputError
-from ..interpolation import InterpolationError, check_available, max_gap_frames
-from ..pipeline import AHEAD_STAGES, SHARED_STAGES, Lane, run_lanes
-from ..results_writer import ResultsWriter
-from ..recording import RecordingFile, RecordingOptions, RecordingSink
+from ..interpolation import InterpolationError, check_available
+from ..pipeline import AHEAD_STAGES, SHARED_STAGES
+from ..recording import RecordingOptions
 from ..peers import PEERS, peer_name
 from ..replay import is_results_lane
 from ..viewer import ViewerError, spawn_viewer, viewer_problem
 from ..runner import SourcePlan, lane_names, lane_tracker, plan_source
 from ..run_naming import lane_labels, output_clash, results_stem, run_name
-from ..run_report import avoided, run_scores, summary_json, summary_table, tracking_warnings
-from ..run_scores import RunScoring
+from ..run_service import RunFailed, RunInterrupted, track_to_files
 from ..sources import DEFAULT_SOURCE, open_sources
 from ..sources.synthetic import SCENARIOS
 from .common import RECORDINGS_DIR, progress_bar, settings_for, sigterm_as_interrupt, stop_on_signal, app, fail
@@ -171,100 +167,40 @@ def _output_path(given: str | None) -> Path | None:
 
 def _run_one(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, results: Path | None, many: bool, options: RecordingOptions,
              realtime: bool = False, progress: Callable | None = None, as_json: bool = False) -> str:
-    """One planned source through every lane into one recording (and results files); outputs land only when
-    complete. ``progress`` wraps the frames (default: a progress bar). Returns where the time went (``--timings``)."""
-    src, names = sp.source, list(trackers)
-    writers: dict[str, ResultsWriter] = {}  # the user's results files (--results)
-    scoring = RunScoring.for_source(src)  # ground truth to score against: each lane's rows go to a file TrackEval reads
-    scored: dict[str, ResultsWriter] = {}  # ... a file of the scoring's own where the user asked for none
-    gap = max_gap_frames(src.info.fps)
+    """One planned source through every lane (``run_service.track_to_files``), its table and files printed, a
+    failure said in a line or two with where the tracked frames were kept. Returns where the time went."""
+    src, label = sp.source, "+".join(trackers)
+    stopping = stop_on_signal() if src.offers.live else None  # a camera or stream ends when the user stops it
+
+    def feed(stop: Any) -> Callable:
+        return progress or progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
+
     try:
-        for t in names:
-            if results is not None:
-                seq_name = results_stem(src)
-                name = f"{seq_name}.txt" if len(names) == 1 else f"{seq_name}-{t}.txt"
-                res_path = results / name if (many or len(names) > 1 or results.is_dir()) else results
-                writers[t] = ResultsWriter(res_path, sp.results_format, src.info.camera, options.interpolate, gap)
-            elif scoring is not None:
-                scoring.results_path(t).parent.mkdir(parents=True, exist_ok=True)
-                scored[t] = ResultsWriter(scoring.results_path(t), sp.results_format, src.info.camera, options.interpolate, gap)
-        if options.interpolate:
-            options = dataclasses.replace(options, max_gap=gap)
-        recording = RecordingFile(rec_path, src.info, names, options, depth_maps=sp.shows_depth_maps)
-    except OutputError as exc:
-        for w in [*writers.values(), *scored.values()]:
-            w.close("failed")
-            w.staged.final.unlink(missing_ok=True)  # type: ignore[union-attr]  # nothing was written
-        if scoring is not None:
-            scoring.cleanup()
+        done = track_to_files(sp, trackers, rec_path, results, many, options, feed, stopping)
+    except OutputError as exc:  # an output that cannot be written: nothing was tracked
         fail(str(exc))
-    try:
-        return _track_and_report(sp, trackers, rec_path, recording, writers, scored, scoring, options, realtime, progress, as_json)
-    finally:
-        if scoring is not None:
-            scoring.cleanup()
-
-
-def _track_and_report(sp: SourcePlan, trackers: dict[str, Any], rec_path: Path, recording: RecordingFile, writers: dict[str, ResultsWriter],
-                      scored: dict[str, ResultsWriter], scoring: RunScoring | None, options: RecordingOptions, realtime: bool,
-                      progress: Callable | None, as_json: bool) -> str:
-    """The run itself, then its table (with TrackEval's scores when there is ground truth) and where its files are."""
-    src, names = sp.source, list(trackers)
-    recording.hold()
-    lanes, sinks_of = [], {}
-    for k, t in enumerate(names):
-        sink = RecordingSink(recording, tracker=t)
-        sinks_of[t] = sink
-        extra = [w for w in (writers.get(t), scored.get(t)) if w is not None]
-        if k == 0 and scoring is not None and scoring.truth is not None:
-            extra.append(scoring.truth)  # a synthetic scene's ground truth, gathered once
-        lanes.append(Lane(trackers[t], [sink, *extra], name=t))
-    label = "+".join(names)
-    stopping = stop_on_signal() if src.offers.live else contextlib.nullcontext(None)
-    try:
-        with stopping as stop:  # a camera or stream ends when the user stops it: Ctrl-C completes the outputs
-            feed = progress or progress_bar(f"{src.info.name} / {label}", src.info.length, src.info.fps if realtime else None, stop)
-            t_run = time.perf_counter()
-            summaries = run_lanes(src, lanes, sp.depth, sp.detector, progress=feed)
-            t_done = time.perf_counter()
-    except (*USER_ERRORS, OutputError) as exc:
-        recording.release("failed")
+    except RunFailed as exc:
         typer.echo(f"error: {exc}", err=True)
-        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers.values()])
-        typer.echo(f"kept what was tracked before the error in {kept}; {rec_path} is untouched", err=True)
+        what = "what was tracked before the error" if exc.tracked else "what was written"
+        typer.echo(f"kept {what} in {', '.join(map(str, exc.kept))}; {exc.target} is untouched", err=True)
         raise typer.Exit(2)
-    except KeyboardInterrupt:
-        recording.release("interrupted")
-        kept = ", ".join(str(x) for x in [recording.final_path] + [w.staged.final for w in writers.values()])
-        typer.echo(f"\ninterrupted; the frames tracked so far are in {kept}; {rec_path} is untouched", err=True)
+    except RunInterrupted as exc:
+        typer.echo(f"\ninterrupted; the frames tracked so far are in {', '.join(map(str, exc.kept))}; {exc.target} is untouched", err=True)
         raise typer.Exit(130)
-    scores, score_note = run_scores(scoring, {t: w.path for t, w in {**scored, **writers}.items()})
-    table = summary_table(sp, summaries, scores)
-    if len(summaries) > 1:  # the comparison's table and the switches one lane avoided go into the recording too
-        for t, marks in avoided(summaries).items():
-            sinks_of[t].mark_avoided(marks)
-        recording.log_summary(table)
-    recording.release()
-    t_end = time.perf_counter()
-    if recording.write_error is not None:  # the last frames could not be written (a full disk)
-        typer.echo(f"error: {rec_path}: cannot be written ({recording.write_error})", err=True)
-        typer.echo(f"kept what was written in {recording.final_path}; {rec_path} is untouched", err=True)
-        raise typer.Exit(2)
-    again = " (replaced the earlier one)" if recording.staged.replaced else ""
+    again = " (replaced the earlier one)" if done.replaced else ""
     lines = [f"recording: {rec_path} ({rec_path.stat().st_size / 1e6:.1f} MB){again}; open it with: sort3d-viz view {rec_path}"]
-    lines += [f"results: {w.path}" + (" (replaced the earlier one)" if w.staged.replaced else "") for w in writers.values()]
-    notes = ([score_note] if score_note else []) + tracking_warnings(summaries)
+    lines += [f"results: {path}" + (" (replaced the earlier one)" if replaced else "") for path, replaced in done.results]
     if as_json:  # the summary alone on stdout, one object per source; what a person reads goes to stderr
-        typer.echo(json.dumps(summary_json(sp, summaries, scores, rec_path, {t: w.path for t, w in writers.items()})))
-        for line in notes + lines:
+        typer.echo(json.dumps(done.json))
+        for line in done.notes + lines:
             typer.echo(line, err=True)
     else:
-        typer.echo(table)
-        for line in notes:
+        typer.echo(done.table)
+        for line in done.notes:
             typer.echo(line, err=True)
         for line in lines:
             typer.echo(line)
-    return _timings(summaries, t_done - t_run, t_end - t_done)
+    return _timings(done.summaries, done.pipeline_s, done.finish_s)
 
 
 def _timings(summaries: list, pipeline_s: float, finish_s: float) -> str:
