@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tracker.view import CameraPose, GroundPlane
+from tracker.view import CameraPose, GroundPlane, back_project
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class PinholeCamera:
     width: int
     height: int
     #: world -> camera rotation (rows: camera right, down, forward expressed in world axes)
-    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    rotation_world_to_camera: np.ndarray = field(default_factory=lambda: np.eye(3))
     #: camera centre in world coordinates
     centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
@@ -46,7 +46,7 @@ class PinholeCamera:
         down = np.cross(forward, right)
         return cls(
             fx=focal, fy=focal, cx=width / 2.0, cy=height / 2.0, width=width, height=height,
-            rotation=np.stack([right, down, forward]), centre=np.array([0.0, 0.0, height_m]),
+            rotation_world_to_camera=np.stack([right, down, forward]), centre=np.array([0.0, 0.0, height_m]),
         )
 
     @property
@@ -54,10 +54,10 @@ class PinholeCamera:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     def world_to_camera(self, points: np.ndarray) -> np.ndarray:
-        return (np.asarray(points, float) - self.centre) @ self.rotation.T
+        return (np.asarray(points, float) - self.centre) @ self.rotation_world_to_camera.T
 
     def camera_to_world(self, points: np.ndarray) -> np.ndarray:
-        return np.asarray(points, float) @ self.rotation + self.centre
+        return np.asarray(points, float) @ self.rotation_world_to_camera + self.centre
 
     def project(self, points_cam: np.ndarray) -> np.ndarray:
         """Camera-frame points ``(N, 3)`` -> pixels ``(N, 2)``."""
@@ -65,30 +65,24 @@ class PinholeCamera:
         return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], axis=1)
 
     def backproject(self, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """Pixels with depth -> camera-frame points ``(N, 3)``."""
-        u, v, depth = (np.asarray(a, float) for a in (u, v, depth))
-        return np.stack([(u - self.cx) * depth / self.fx, (v - self.cy) * depth / self.fy, depth], axis=-1)
+        """Pixels with depth -> camera-frame points ``(N, 3)`` (the tracker's ``back_project``)."""
+        u, v, depth = (np.asarray(a, float).reshape(-1) for a in (u, v, depth))
+        return back_project(self.K, u, v, depth)[0]
 
     def backproject_jacobian(self, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """d(X, Y, Z)/d(u, v, depth) at each point, ``(N, 3, 3)``: maps pixel/depth covariances to metres."""
-        n = len(u)
-        J = np.zeros((n, 3, 3))
-        J[:, 0, 0] = depth / self.fx
-        J[:, 0, 2] = (u - self.cx) / self.fx
-        J[:, 1, 1] = depth / self.fy
-        J[:, 1, 2] = (v - self.cy) / self.fy
-        J[:, 2, 2] = 1.0
-        return J
+        u, v, depth = (np.asarray(a, float).reshape(-1) for a in (u, v, depth))
+        return back_project(self.K, u, v, depth)[1]
 
     def pixel_rays_world(self, us: np.ndarray, vs: np.ndarray) -> np.ndarray:
         """World-frame ray directions (unnormalised, camera-z component 1) through pixels."""
         d_cam = np.stack([(us - self.cx) / self.fx, (vs - self.cy) / self.fy, np.ones_like(us, dtype=float)], axis=-1)
-        return d_cam @ self.rotation
+        return d_cam @ self.rotation_world_to_camera
 
     @property
     def world_to_camera_matrix(self) -> np.ndarray:
         """3x4 ``[R | t]`` taking world points to camera points."""
-        return np.hstack([self.rotation, (-self.rotation @ self.centre)[:, None]])
+        return np.hstack([self.rotation_world_to_camera, (-self.rotation_world_to_camera @ self.centre)[:, None]])
 
     def ground_plane(self) -> GroundPlane:
         """The tracker's view of this camera's ground plane (world ``z = 0``)."""
@@ -99,7 +93,7 @@ class PinholeCamera:
         if camera_to_world is None:
             return self
         T = np.asarray(camera_to_world, float)
-        return PinholeCamera(self.fx, self.fy, self.cx, self.cy, self.width, self.height, rotation=T[:3, :3].T.copy(), centre=T[:3, 3].copy())
+        return PinholeCamera(self.fx, self.fy, self.cx, self.cy, self.width, self.height, rotation_world_to_camera=T[:3, :3].T.copy(), centre=T[:3, 3].copy())
 
     def pose(self, camera_to_world: np.ndarray | None = None) -> CameraPose:
         """The tracker's view of this camera; ``camera_to_world`` places it in a world that stays put (default: its own frame)."""
@@ -111,5 +105,5 @@ class PinholeCamera:
         R = np.asarray(R, float)
         return cls(
             fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]), width=width, height=height,
-            rotation=R, centre=-R.T @ np.asarray(t, float).reshape(3),
+            rotation_world_to_camera=R, centre=-R.T @ np.asarray(t, float).reshape(3),
         )

@@ -122,6 +122,23 @@ def _pixels(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return p[:, :2] / p[:, 2:3], p[:, 2]
 
 
+def back_project(K: np.ndarray, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera-frame points ``(M, 3)`` of pixels ``(u, v)`` at ``depth`` along the optical axis, and the Jacobian
+    d(X, Y, Z)/d(u, v, depth) ``(M, 3, 3)`` that carries pixel and depth noise into metres: the one
+    back-projection, the tracker's and the recording's."""
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    x = (u - cx) / fx
+    y = (v - cy) / fy
+    cam = np.stack([x * depth, y * depth, depth], axis=1)
+    J = np.zeros((len(u), 3, 3))
+    J[:, 0, 0] = depth / fx
+    J[:, 0, 2] = x
+    J[:, 1, 1] = depth / fy
+    J[:, 1, 2] = y
+    J[:, 2, 2] = 1.0
+    return cam, J
+
+
 @dataclass(frozen=True)
 class CameraPose:
     """A calibrated pinhole camera and where it stands: pixels with depth <-> world metres.
@@ -142,6 +159,8 @@ class CameraPose:
 
     @property
     def rotation(self) -> np.ndarray:
+        """Camera to world (columns: the camera's right, down and forward in world axes); ``PinholeCamera``
+        holds the inverse, world to camera, as ``rotation_world_to_camera``."""
         return self.camera_to_world[:3, :3]
 
     @property
@@ -152,16 +171,7 @@ class CameraPose:
         self, u: np.ndarray, v: np.ndarray, depth: np.ndarray, var_u: np.ndarray, var_v: np.ndarray, var_depth: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World points ``(M, 3)`` of pixels at depths, their covariances ``(M, 3, 3)`` and which are valid (depth > 0)."""
-        fx, fy, cx, cy = self.K[0, 0], self.K[1, 1], self.K[0, 2], self.K[1, 2]
-        x = (u - cx) / fx
-        y = (v - cy) / fy
-        cam = np.stack([x * depth, y * depth, depth], axis=1)
-        J = np.zeros((len(u), 3, 3))
-        J[:, 0, 0] = depth / fx
-        J[:, 0, 2] = x
-        J[:, 1, 1] = depth / fy
-        J[:, 1, 2] = y
-        J[:, 2, 2] = 1.0
+        cam, J = back_project(self.K, u, v, depth)
         J = self.rotation[None] @ J
         D = np.zeros((len(u), 3, 3))
         D[:, 0, 0], D[:, 1, 1], D[:, 2, 2] = var_u, var_v, var_depth

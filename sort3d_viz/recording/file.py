@@ -119,7 +119,7 @@ class RecordingFile:
         self.path = self.staged.target
         self.info, self.options, self.trackers = info, options, trackers
         self.camera = info.placing_camera()
-        self.posed = info.camera is not None and not np.allclose(self.camera.rotation, np.eye(3))
+        self.posed = info.camera is not None and not np.allclose(self.camera.rotation_world_to_camera, np.eye(3))
         self.compare = len(trackers) > 1
         self.rec = rr.RecordingStream("sort3d-viz", recording_id=str(uuid.uuid4()), batcher_config=_batching())
         self._depth_view = depth_maps and options.log_depth
@@ -153,7 +153,7 @@ class RecordingFile:
         self.framed = True
         if self.posed:  # the views are in the z-up world: the eyes go behind and above the people as the camera sees them
             R, camera = ((camera_to_world[:3, :3], camera_to_world[:3, 3]) if camera_to_world is not None
-                         else (self.camera.rotation.T, self.camera.centre))  # camera to world: rotation and centre
+                         else (self.camera.rotation_world_to_camera.T, self.camera.centre))  # camera to world: rotation and centre
             eye = people.world_eye(R @ np.array(people.centre) + camera, R[:, 2])
             top_eye = scene.world_top_eye(R @ np.array(scene.centre) + camera, R[:, 2])
         else:

@@ -80,7 +80,7 @@ class RecordingSink(Sink):
         if self.shares:
             self.log(L.WORLD, rr.ViewCoordinates.RFU if self.file.posed else rr.ViewCoordinates.RDF, static=True)
             if not self.info.camera_moves:  # a moving camera's pose is logged every frame instead
-                self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation.T), static=True)
+                self.log(L.CAMERA, rr.Transform3D(translation=cam.centre, mat3x3=cam.rotation_world_to_camera.T), static=True)
             self.log(L.IMAGE, rr.Pinhole(image_from_camera=cam.K, resolution=[cam.width, cam.height], image_plane_distance=1.5), static=True)
             self.log(L.DEPTH, rr.EncodedDepthImage.from_fields(meter=1000.0, colormap="turbo"), static=True)
         for root, names in ((L.STATS, L.STAT_NAMES), (L.EVENT_STATS, L.EVENT_COUNTERS)):

@@ -89,7 +89,7 @@ def read_image_motion(path: Path, length: int) -> dict[int, np.ndarray]:
 def camera_to_json(cam: PinholeCamera) -> dict:
     return {
         "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "width": cam.width, "height": cam.height,
-        "rotation_world_to_camera": cam.rotation.tolist(), "centre_world": cam.centre.tolist(),
+        "rotation_world_to_camera": cam.rotation_world_to_camera.tolist(), "centre_world": cam.centre.tolist(),
     }
 
 

@@ -88,5 +88,5 @@ class SyntheticSource:
             return None
         cam = self.scenario.camera_at(frame)
         T = np.eye(4)
-        T[:3, :3], T[:3, 3] = cam.rotation.T, cam.centre
+        T[:3, :3], T[:3, 3] = cam.rotation_world_to_camera.T, cam.centre
         return T

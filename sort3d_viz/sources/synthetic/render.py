@@ -38,7 +38,7 @@ class Renderer:
 
     def _look(self, cam) -> None:
         """Point the renderer through ``cam`` (rays and background are recomputed only when the pose changes)."""
-        pose = (cam.rotation.tobytes(), cam.centre.tobytes())
+        pose = (cam.rotation_world_to_camera.tobytes(), cam.centre.tobytes())
         if pose == self._pose:
             return
         self._pose, self.camera = pose, cam

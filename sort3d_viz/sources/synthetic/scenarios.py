@@ -94,13 +94,13 @@ class Scenario:
         a = np.radians(self.pan.yaw_deg(frame))
         turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])  # about world z
         cam = self.camera
-        return PinholeCamera(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, rotation=cam.rotation @ turn.T, centre=cam.centre)
+        return PinholeCamera(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, rotation_world_to_camera=cam.rotation_world_to_camera @ turn.T, centre=cam.centre)
 
     def image_motion(self, frame: int) -> np.ndarray:
         """The exact homography (3x3) carrying frame ``frame - 1``'s pixels into ``frame``'s."""
         before, now = self.camera_at(frame - 1), self.camera_at(frame)
         K = now.K
-        return K @ now.rotation @ before.rotation.T @ np.linalg.inv(K)
+        return K @ now.rotation_world_to_camera @ before.rotation_world_to_camera.T @ np.linalg.inv(K)
 
 
 _PALETTE = [
