@@ -74,6 +74,33 @@ def test_no_source_file_is_over_the_line_limit():
     assert not long, f"split these (over {MAX_LINES} lines): {long}"
 
 
+#: the layers a run goes down, lowest first (a module not named here is the library's middle: the pipeline, the
+#: recording, events, scoring); no module imports one of a layer above its own
+LAYERS = (
+    ("tracker",),
+    ("sort3d_viz.errors", "sort3d_viz.camera"),
+    ("sort3d_viz.sources",),
+    ("sort3d_viz.depth", "sort3d_viz.detectors", "sort3d_viz.descriptors", "sort3d_viz.camera_motion"),
+    (),  # the rest of sort3d_viz
+    ("sort3d_viz.cli", "sort3d_viz.entry", "sort3d_viz.__main__"),
+    ("benchmarks",),
+)
+
+
+def _layer(name: str) -> int:
+    for k, prefixes in enumerate(LAYERS):
+        if any(name == p or name.startswith(p + ".") for p in prefixes):
+            return k
+    return LAYERS.index(())
+
+
+def test_a_run_goes_down_the_layers_and_never_back_up():
+    modules = _modules()
+    up = [(name, dep) for name, path in modules.items() for dep in _imports(name, path, modules) if _layer(dep) > _layer(name)]
+    assert not up, f"imports from a higher layer: {up}"
+    assert _layer("sort3d_viz.sources.motchallenge") < _layer("sort3d_viz.runner") < _layer("sort3d_viz.cli.run")
+
+
 def test_the_tracker_package_knows_nothing_of_the_rest():
     modules = _modules()
     for name, path in modules.items():

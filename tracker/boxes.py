@@ -9,6 +9,12 @@ IMAGE_BOX = np.array([0, 1, 3, 4])
 IMAGE_BOX.flags.writeable = False
 
 
+def image_centres(boxes: np.ndarray) -> np.ndarray:
+    """The image centres ``(N, 2)`` of descriptor boxes ``[x1, y1, z1, x2, y2, z2, ...]``."""
+    b = boxes[:, IMAGE_BOX]
+    return (b[:, :2] + b[:, 2:]) / 2.0
+
+
 def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
     """``[x1, y1, x2, y2]`` -> ``[u, v, s, r]`` exactly as SORT's ``convert_bbox_to_z``."""
     w = boxes[:, 2] - boxes[:, 0]

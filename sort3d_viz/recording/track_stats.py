@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracker import StepRecord
+from tracker.boxes import image_centres
 from tracker.costs import mahalanobis_logdet
 
 #: where the histories live (under the lane's folder in comparison runs): ``track_stats/<id>``
@@ -105,11 +106,10 @@ class TrackHistories:
                 at = _index_of(ids, record.output_ids)
                 pos[at >= 0] = record.output_points[at[at >= 0]]
             return pos
-        pos = (record.predicted_boxes[:, [0, 1]] + record.predicted_boxes[:, [3, 4]]) / 2
+        pos = image_centres(record.predicted_boxes)
         if len(record.output_ids):
             at = _index_of(ids, record.output_ids)
-            ob = record.output_boxes[at[at >= 0]]
-            pos[at >= 0] = (ob[:, [0, 1]] + ob[:, [3, 4]]) / 2
+            pos[at >= 0] = image_centres(record.output_boxes[at[at >= 0]])
         return pos
 
     @staticmethod
