@@ -12,6 +12,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 import onnxruntime as ort
+
 from .errors import UserError
 
 #: The person detector shipped in the package (produced by tools/convert_nanodet.py).

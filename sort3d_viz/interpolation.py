@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+
 from .errors import UserError
 
 Interpolation = Literal["linear", "gaussian"]

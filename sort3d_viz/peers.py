@@ -18,6 +18,7 @@ from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 from tracker.record import reported_record
 from tracker.view import View
+
 from .errors import UserError
 
 #: lane name -> roboflow class name

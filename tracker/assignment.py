@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .errors import TrackerInputError
+
 #: Cost given to pairs outside the gate so the solver never prefers them.
 _FORBIDDEN = 1e9
 
@@ -33,7 +35,6 @@ def _empty() -> np.ndarray:
     return np.empty(0, dtype=np.intp)
 
 
-from .errors import TrackerInputError
 from .costs import SPARSE_PAIRS  # above this many pairs, assignment works on the candidate (or allowed) pairs only
 
 try:  # the optional solver the original SORT prefers; same rule: use it when it is installed

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+
 from .errors import TrackerInputError
 
 ReportRule = Literal["sort", "confirmed"]
