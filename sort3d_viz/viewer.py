@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import http.server
 import os
+import shutil
 import socket
 import subprocess
 import sys
+import threading
 import time
+from pathlib import Path
 from urllib.parse import quote, urlparse
 
 
@@ -17,14 +21,47 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def web_viewer_link(web_port: int, grpc_port: int, first_frame: int = 1) -> str:
-    """The page that loads the recording served on ``grpc_port``, on the ``frame`` timeline at ``first_frame``.
+def web_viewer_link(web_port: int, files: list[str], first_frame: int = 1) -> str:
+    """The page that loads the recordings at the ``files`` addresses, on the ``frame`` timeline at ``first_frame``.
 
-    The bare web-viewer address opens Rerun's welcome page; the recording comes only through the
-    ``url`` parameter naming the gRPC proxy, and ``#when=`` sets the time cursor.
+    The bare web-viewer address opens Rerun's welcome page; each recording comes through a ``url``
+    parameter, and ``#when=`` sets the time cursor. The files are fetched over HTTP and read in their own
+    order (blueprint, then frame 1 onwards): through the gRPC proxy the server sent its chunks in its own
+    order, and a cursor asked for at frame 1 landed on the first frame it had seen (6 or 11, now and then).
     """
-    source = f"{proxy_url(grpc_port)}#when=frame@{first_frame}"
-    return f"http://127.0.0.1:{web_port}/?url={quote(source, safe='')}"
+    return f"http://127.0.0.1:{web_port}/?" + "&".join(f"url={quote(f'{f}#when=frame@{first_frame}', safe='')}" for f in files)
+
+
+class FileServer:
+    """The given files over HTTP on localhost (``/0.rrd``, ``/1.rrd``, ...), readable by a page on another port."""
+
+    def __init__(self, paths: list[Path], port: int = 0) -> None:
+        served = {f"/{k}.rrd": Path(p) for k, p in enumerate(paths)}
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_GET(self) -> None:  # noqa: N802  (the name http.server calls)
+                path = served.get(self.path.split("?", 1)[0])
+                if path is None:
+                    self.send_error(404)
+                    return
+                with path.open("rb") as f:
+                    self.send_response(200)
+                    self.send_header("Content-Type", "application/octet-stream")
+                    self.send_header("Content-Length", str(os.fstat(f.fileno()).st_size))
+                    self.send_header("Access-Control-Allow-Origin", "*")  # the viewer's page is on another port
+                    self.end_headers()
+                    shutil.copyfileobj(f, self.wfile)
+
+            def log_message(self, *args: object) -> None:  # quiet: the command prints only the link
+                pass
+
+        self._server = http.server.ThreadingHTTPServer(("127.0.0.1", port), Handler)
+        self.urls = [f"http://127.0.0.1:{self._server.server_address[1]}{name}" for name in served]
+        threading.Thread(target=self._server.serve_forever, daemon=True).start()
+
+    def close(self) -> None:
+        self._server.shutdown()
+        self._server.server_close()
 
 
 def proxy_url(port: int) -> str:

@@ -28,7 +28,7 @@ def view(
     a recording id, such as a run and its diff layer, open as one)."""
     from ..recording.framing import readable
     from ..recording.readback import DamagedRecording, lane_facts, read_isolated
-    from ..viewer import free_port, web_viewer_link
+    from ..viewer import FileServer, free_port, web_viewer_link
 
     facts: dict = {}
     for recording in recordings:
@@ -43,7 +43,8 @@ def view(
     for r, s in zip(recordings, shown):
         if s != r:
             typer.echo(f"{r} was cut off mid-write (a killed run?); showing its whole messages", err=True)
-    cmd = [sys.executable, "-m", "rerun", *map(str, shown), "--bind", "127.0.0.1"]  # nothing listens beyond this machine
+    # nothing listens beyond this machine; the web viewer fetches the files from this command instead (FileServer)
+    cmd = [sys.executable, "-m", "rerun", *([] if web else map(str, shown)), "--bind", "127.0.0.1"]
     if not web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         fail("no display to open the viewer on: add --web and open the printed link in a browser (ssh -L for a remote machine)")
     if web:
@@ -51,6 +52,7 @@ def view(
             fail(f"--port {port}: something already listens there; give another port, or 0 for a free one")
         web_port, grpc_port = port or free_port(), free_port()
         cmd += ["--serve-web", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+        files = FileServer(shown)
     else:
         cmd += ["--port", str(free_port())]
     # Its own process group, so that stopping this command stops the viewer binary it starts as well.
@@ -63,7 +65,7 @@ def view(
                     typer.echo(f"error: the web viewer did not start on port {web_port}", err=True)
                     code = 1
                     raise KeyboardInterrupt
-                typer.echo(f"open {web_viewer_link(web_port, grpc_port, first)}")
+                typer.echo(f"open {web_viewer_link(web_port, files.urls, first)}")
                 typer.echo("(add &renderer=webgl to the link if the page stays blank without a GPU; Ctrl-C to stop)")
             code = viewer.wait()
     except KeyboardInterrupt:
@@ -72,6 +74,8 @@ def view(
         with contextlib.suppress(ProcessLookupError):
             os.killpg(viewer.pid, signal.SIGTERM)  # no server left behind
         viewer.wait()
+        if web:
+            files.close()
     raise typer.Exit(code)
 
 
