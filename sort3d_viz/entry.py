@@ -32,6 +32,8 @@ def main() -> None:
         finally:
             if previous is signal.default_int_handler:
                 signal.signal(signal.SIGINT, previous)
+        if _interrupted:  # a library took the Ctrl-C for a failed optional import and carried on: it was still a Ctrl-C
+            raise KeyboardInterrupt
         app()
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)

@@ -297,9 +297,39 @@ def test_an_interrupt_inside_a_library_initialisation_is_one_line(monkeypatch, c
                 raise ImportError("initialization failed") from None
         return real(name, globals, locals, fromlist, level)
 
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("SIGINT is ignored here (a shell's & started the tests)")
     monkeypatch.setattr(builtins, "__import__", interrupted_import)
     monkeypatch.setattr(entry, "_interrupted", False)
     with pytest.raises(SystemExit) as stop:
         entry.main()
     assert stop.value.code == 130 and capsys.readouterr().err.strip() == "interrupted"
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+
+
+def test_an_interrupt_an_optional_import_swallowed_still_ends_the_command(monkeypatch, capsys):
+    """A Ctrl-C inside an optional library's initialisation surfaces as its ImportError, which the guard around
+    the optional import takes for "not installed" and goes on (CI: the run completed with exit 0). It was a Ctrl-C."""
+    import builtins
+    import signal
+
+    from sort3d_viz import entry
+
+    real = builtins.__import__
+
+    def swallowed(name, globals=None, locals=None, fromlist=(), level=0):
+        if name == "cli" and level == 1:
+            try:  # what `try: import lap ... except ImportError: lap = None` does with it
+                signal.getsignal(signal.SIGINT)(signal.SIGINT, None)
+            except KeyboardInterrupt:
+                pass
+        return real(name, globals, locals, fromlist, level)
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("SIGINT is ignored here (a shell's & started the tests)")
+    monkeypatch.setattr(builtins, "__import__", swallowed)
+    monkeypatch.setattr(entry, "_interrupted", False)
+    monkeypatch.setattr(sys, "argv", ["sort3d-viz", "trackers"])
+    with pytest.raises(SystemExit) as stop:
+        entry.main()
+    assert stop.value.code == 130 and capsys.readouterr().err.strip() == "interrupted"
