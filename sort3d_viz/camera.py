@@ -69,11 +69,6 @@ class PinholeCamera:
         u, v, depth = (np.asarray(a, float).reshape(-1) for a in (u, v, depth))
         return back_project(self.K, u, v, depth)[0]
 
-    def backproject_jacobian(self, u: np.ndarray, v: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """d(X, Y, Z)/d(u, v, depth) at each point, ``(N, 3, 3)``: maps pixel/depth covariances to metres."""
-        u, v, depth = (np.asarray(a, float).reshape(-1) for a in (u, v, depth))
-        return back_project(self.K, u, v, depth)[1]
-
     def pixel_rays_world(self, us: np.ndarray, vs: np.ndarray) -> np.ndarray:
         """World-frame ray directions (unnormalised, camera-z component 1) through pixels."""
         d_cam = np.stack([(us - self.cx) / self.fx, (vs - self.cy) / self.fy, np.ones_like(us, dtype=float)], axis=-1)

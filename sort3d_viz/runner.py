@@ -131,11 +131,21 @@ LANE_KINDS = (
 )
 
 
+def lane_kind(name: str) -> LaneKind | None:
+    """The first of ``LANE_KINDS`` that claims ``name`` (None: no lane of that name)."""
+    return next((k for k in LANE_KINDS if k.claims(name)), None)
+
+
+def unknown_lane(name: str) -> str:
+    """The one line for a ``-t`` name no lane kind claims."""
+    return f"unknown tracker {name!r}; choose from {', '.join(lane_names())}, or results:PATH (a results file or folder)"
+
+
 def lane_tracker(sp: SourcePlan, tracker: str, overrides: dict[str, Any]) -> LaneTracker:
-    """One lane's tracker for a planned source, built by the first of ``LANE_KINDS`` that claims its name."""
-    kind = next((k for k in LANE_KINDS if k.claims(tracker)), None)
+    """One lane's tracker for a planned source, built by the kind that claims its name (``lane_kind``)."""
+    kind = lane_kind(tracker)
     if kind is None:
-        raise PlanError(f"unknown tracker {tracker!r}; choose from {', '.join(lane_names())} or results:PATH")
+        raise PlanError(unknown_lane(tracker))
     return kind.build(sp, tracker, overrides)
 
 

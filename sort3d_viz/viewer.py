@@ -26,8 +26,8 @@ def web_viewer_link(web_port: int, files: list[str], first_frame: int = 1) -> st
 
     The bare web-viewer address opens Rerun's welcome page; each recording comes through a ``url``
     parameter, and ``#when=`` sets the time cursor. The files are fetched over HTTP and read in their own
-    order (blueprint, then frame 1 onwards): through the gRPC proxy the server sent its chunks in its own
-    order, and a cursor asked for at frame 1 landed on the first frame it had seen (6 or 11, now and then).
+    order (blueprint, then frame 1 onwards). Through rerun's gRPC proxy a cursor asked for at frame 1 now and
+    then landed on frame 6 or 11, the first frame of a later chunk (most likely the server's replay order).
     """
     return f"http://127.0.0.1:{web_port}/?" + "&".join(f"url={quote(f'{f}#when=frame@{first_frame}', safe='')}" for f in files)
 

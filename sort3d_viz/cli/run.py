@@ -21,9 +21,8 @@ from ..interpolation import InterpolationError, check_available
 from ..pipeline import AHEAD_STAGES, SHARED_STAGES
 from ..recording import RecordingOptions
 from ..peers import PEERS, peer_name
-from ..replay import is_results_lane
 from ..viewer import ViewerError, spawn_viewer, viewer_problem
-from ..runner import SourcePlan, lane_names, lane_tracker, plan_source
+from ..runner import SourcePlan, lane_kind, lane_tracker, plan_source, unknown_lane
 from ..run_naming import lane_labels, output_clash, results_stem, run_name
 from ..run_service import RunFailed, RunInterrupted, track_to_files
 from ..sources import DEFAULT_SOURCE, open_sources
@@ -64,8 +63,8 @@ def run(
     started = time.perf_counter()
     names = [peer_name(t.strip()) or t.strip() for t in tracker.split(",") if t.strip()]
     for t in names:
-        if t not in lane_names() and not is_results_lane(t):
-            fail(f"unknown tracker {t!r}; choose from {', '.join(lane_names())}, or results:PATH (a results file or folder)")
+        if lane_kind(t) is None:
+            fail(unknown_lane(t))
     per_tracker = settings_for(names, settings)
     labels = lane_labels(names)
     if depth_statistic not in ("robust", "minmax"):

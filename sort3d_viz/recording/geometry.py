@@ -7,6 +7,7 @@ from functools import lru_cache
 import numpy as np
 
 from tracker.costs import chi2_quantile
+from tracker.view import back_project
 
 from ..camera import PinholeCamera
 
@@ -49,9 +50,9 @@ def covariance_ellipsoids(
     if len(means_uvd) == 0:
         return np.empty((0, 3)), np.empty((0, 3)), np.empty((0, 4))
     u, v, d = means_uvd.T
-    J = camera.backproject_jacobian(u, v, d)
+    centres, J = back_project(camera.K, u, v, d)  # the points and their Jacobian in one pass
     half, quats = ellipsoid_axes(J @ covs_uvd @ np.swapaxes(J, 1, 2), confidence)
-    return camera.backproject(u, v, d), half, quats
+    return centres, half, quats
 
 
 def ellipsoid_axes(covs: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
