@@ -120,3 +120,24 @@ def test_a_model_whose_output_does_not_follow_depth_is_refused_while_tracking(tm
     for f in frames:
         ramp.estimate(f, f.detections)
     assert ramp.alignment.ready
+
+
+def test_the_running_ground_fit_stays_with_a_fit_from_scratch_of_the_same_points():
+    """Past ``SETTLED_POINTS`` each frame carries the last fit on by one reweighting pass instead of five from
+    scratch: on a real sequence's boxes it stays within a pixel of the horizon a fresh fit of the window finds."""
+    from sort3d_viz.depth.geometry import SETTLED_POINTS
+
+    src, frames = _frames("crowd")
+    running = GroundPlaneFit(focal=src.info.camera.fy, max_points=1500)
+    carried = 0
+    for f in frames * 8:  # the scene again and again: the window slides past its first points
+        boxes = f.detections[f.detections[:, 4] > 0.5, :4]
+        running.add(boxes)
+        if running.count >= SETTLED_POINTS:
+            carried += 1
+            window = np.concatenate(running._rows)
+            fresh = GroundPlaneFit(focal=src.info.camera.fy, max_points=1500)
+            fresh.add(np.column_stack([np.zeros(len(window)), window[:, 0] - window[:, 1], np.zeros(len(window)), window[:, 0]]))
+            assert abs(running.horizon - fresh.horizon) < 1.0
+            assert abs(running.slope / fresh.slope - 1) < 0.01
+    assert carried > 100

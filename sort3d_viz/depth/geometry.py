@@ -20,6 +20,8 @@ from tracker.view import GroundPlane
 from ..camera import PinholeCamera
 
 PERSON_HEIGHT_M = 1.7
+FIRST_PASSES = 5  #: reweighting passes of a fit from scratch
+SETTLED_POINTS = 1000  #: from this many points on, each frame carries the last frame's fit on by one pass
 
 
 @dataclass
@@ -33,9 +35,16 @@ class GroundPlaneFit:
     slope: float = float("nan")  #: H_p / H_c
     horizon: float = float("nan")  #: v_h in pixels
     count: int = 0
+    _line: tuple[float, float, float] | None = None  #: the last pass's slope, intercept and residual scale
 
     def add(self, boxes: np.ndarray) -> None:
-        """Take this frame's confident boxes into the fit."""
+        """Take this frame's confident boxes into the fit.
+
+        Until ``SETTLED_POINTS`` points are in, each frame fits afresh (``FIRST_PASSES`` reweighting passes
+        from equal weights: few points, each frame's boxes move the line). Then each frame runs one pass,
+        from the weights the last frame's line and scale give its points: the iteration carries on across
+        frames, as the window changes by a frame's boxes at a time, instead of starting again.
+        """
         if len(boxes) == 0:
             return
         self._rows.append(np.column_stack([boxes[:, 3], boxes[:, 3] - boxes[:, 1]]))
@@ -45,8 +54,12 @@ class GroundPlaneFit:
         if len(pts) < 8 or np.ptp(pts[:, 0]) < 10:
             return
         foot, h = pts.T.copy()  # contiguous columns for the dot products below
-        weight = np.ones(len(pts))  # the squared Huber weights
-        for _ in range(5):  # iteratively reweighted: occluded or merged boxes are outliers
+        if self._line is None or len(pts) < SETTLED_POINTS:
+            weight, passes = np.ones(len(pts)), FIRST_PASSES  # the squared Huber weights
+        else:
+            a, b, s = self._line
+            weight, passes = _huber_weights(h - (a * foot + b), s), 1
+        for _ in range(passes):  # iteratively reweighted: occluded or merged boxes are outliers
             # weighted least squares of h = a foot + b in closed form, about the weighted means
             # (lstsq's SVD gave the same slope and horizon to 1e-14 at five times the cost)
             total = weight.sum()
@@ -55,9 +68,10 @@ class GroundPlaneFit:
             weighted = weight * d_foot
             a = (weighted @ (h - h_mean)) / (weighted @ d_foot)
             b = h_mean - a * foot_mean
-            r = np.abs(h - (a * foot + b))
-            s = 1.4826 * _median(r) + 1e-6
-            weight = np.minimum(1.0, 1.5 * s / np.maximum(r, 1e-9, out=r))
+            r = h - (a * foot + b)
+            s = 1.4826 * _median(np.abs(r)) + 1e-6
+            weight = _huber_weights(r, s)
+        self._line = (float(a), float(b), float(s))
         if a > 1e-3:
             self.slope, self.horizon = float(a), float(-b / a)
 
@@ -96,6 +110,11 @@ class GroundPlaneFit:
         rows = np.arange(height, dtype=np.float32) + 0.5
         col = np.where(rows > self.horizon + 1, self.focal * self.camera_height / np.maximum(rows - self.horizon, 1e-3), 0.0)
         return np.broadcast_to(col.astype(np.float32)[:, None], (height, width))
+
+
+def _huber_weights(residuals: np.ndarray, scale: float) -> np.ndarray:
+    """The squared Huber weights of residuals at a robust scale (1 within 1.5 scales, falling off beyond)."""
+    return np.minimum(1.0, 1.5 * scale / np.maximum(np.abs(residuals), 1e-9))
 
 
 def _median(a: np.ndarray) -> float:
