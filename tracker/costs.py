@@ -26,6 +26,15 @@ def iou_2d_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (area_a + area_b - inter)
 
 
+def height_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N, M)``: how much two boxes' vertical extents overlap, over the extent of both (Hybrid-SORT's height
+    modulation of IoU; negative for boxes apart). Boxes ``[x1, y1, x2, y2]``."""
+    top = np.maximum(a[:, None, 1], b[None, :, 1])
+    bottom = np.minimum(a[:, None, 3], b[None, :, 3])
+    span = np.maximum(a[:, None, 3], b[None, :, 3]) - np.minimum(a[:, None, 1], b[None, :, 1])
+    return (bottom - top) / span
+
+
 def iou_2d_rows(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """:func:`iou_2d_pairs` of every track with every detection, boxes given as coordinate rows ``(4, N)``
     and ``(4, M)``: the same arithmetic in fewer, contiguous array calls (each box's area once) — at a

@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import costs
+from . import costs, direction
 from .association import Association, Measurement, Predicted, StageMatch, StageSpec, run_cascade
-from .boxes import IMAGE_BOX, with_depth
+from .boxes import IMAGE_BOX, image_centres, with_depth
 from .depth_config import DepthConfig, Position, ReportBox  # noqa: F401  (the tracker's settings live there)
 from .depth_metric import NOMINAL_CAMERA, UNKNOWN_VAR, MetricPlacement, located  # noqa: F401
 from .depth_noise import MotionNoise, diagonal, image_std
@@ -88,7 +88,9 @@ class DepthModel:
         self.place = MetricPlacement(c, self.metric_dim, self.dim_z, self.motion.dim_x)
         self._m, self._vm = self.place.m, self.place.vm
         #: each track's score before its last (Hybrid-SORT's tracklet confidence extrapolates from the two)
-        self.memory_names = ("score_before",) if c.score_weight > 0 else ()
+        #: and the centres of its observations before its last (OC-SORT's heading, ``direction``)
+        self.memory_names = (("score_before",) if c.score_weight > 0 else ()) + (direction.NAMES if c.direction_weight > 0 else ())
+        self._history = slice(int(c.score_weight > 0), len(self.memory_names))
         self.stages = stages(c, self._recovery_min_iou)
         #: feet on the ground plane are vetoed only below this overlap; measured depth vetoes at any overlap
         self._veto_max_iou = c.metric_veto_max_iou if c.position == "ground" else np.inf
@@ -228,8 +230,10 @@ class DepthModel:
         """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``."""
         c = self.config
         boxes = pred.boxes if boxes is None else boxes
-        iou = costs.iou_2d(boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX])
-        cost, allowed = 1.0 - iou, iou >= iou_threshold
+        a, b = boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX]
+        iou = costs.iou_2d(a, b)
+        similar = iou * costs.height_iou(a, b) if c.height_modulated_iou else iou
+        cost, allowed = 1.0 - similar, iou >= iou_threshold
         valid = np.zeros(cost.shape, bool)
         if self.metric_dim and len(rows) and len(cols):
             min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
@@ -237,11 +241,16 @@ class DepthModel:
             d2, logdet, valid = self._metric_cost(pred, rows, meas, cols, iou >= min_iou if min_iou > 0 else None)
             dist = d2 + logdet
             g = c.metric_gate
-            hybrid = (1.0 - c.metric_weight) * (1.0 - iou) + c.metric_weight * np.clip(dist, -g, g) / g
+            hybrid = (1.0 - c.metric_weight) * (1.0 - similar) + c.metric_weight * np.clip(dist, -g, g) / g
             cost = np.where(valid, hybrid, cost)
             allowed = np.where(valid, ((dist <= g) & (iou >= min_iou)) | (iou >= self._veto_max_iou), allowed)
         if c.score_weight > 0 and len(rows) and len(cols):
             cost = cost + c.score_weight * np.where(valid, 1.0 - c.metric_weight, 1.0) * self._score_gap(pred, rows, dets, cols)
+        if c.direction_weight > 0 and len(rows) and len(cols):
+            last = pred.last_boxes[rows]
+            sure = c.direction_sure_motion * (last[:, 4] - last[:, 1]) if c.direction_sure_motion > 0 else None
+            agree = direction.consistency(pred.memory[rows][:, self._history], image_centres(last), image_centres(dets[cols]), sure)
+            cost = cost - c.direction_weight * agree * dets[cols][None, :, 6]
         return cost, allowed
 
     def _score_gap(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -262,9 +271,12 @@ class DepthModel:
         """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
         c = self.config
         score = f" + {c.score_weight:g} |score gap|" if c.score_weight > 0 else ""
+        iou = "IoU x height IoU" if c.height_modulated_iou else "IoU"
+        heading = f" - {c.direction_weight:g} score x heading agreement" if c.direction_weight > 0 else ""
         if self.metric_dim:
-            return f"{1 - c.metric_weight:g}(1 - IoU{score}) + {c.metric_weight:g} d/{c.metric_gate:g}, d = Mahalanobis^2 + log det S in metres"
-        return f"1 - IoU{score}"
+            return (f"{1 - c.metric_weight:g}(1 - {iou}{score}) + {c.metric_weight:g} d/{c.metric_gate:g}{heading}, "
+                    "d = Mahalanobis^2 + log det S in metres")
+        return f"1 - {iou}{score}{heading}"
 
     def _gate(self, iou_threshold: float, metric_min_iou: float | None) -> str:
         """The gate of a stage, as the debugger shows it."""
@@ -316,5 +328,8 @@ class DepthModel:
             return None
         memory = pred.memory.copy()
         rows = np.concatenate([s.track_rows for s in done])
-        memory[rows, 0] = pred.last_scores[rows]
+        if self.config.score_weight > 0:
+            memory[rows, 0] = pred.last_scores[rows]
+        if self.config.direction_weight > 0:
+            memory[rows, self._history] = direction.remembered(memory[rows, self._history], image_centres(pred.last_boxes[rows]))
         return memory

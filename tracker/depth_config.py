@@ -72,6 +72,19 @@ class DepthConfig:
     #: detection's score and the track's score extrapolated from its last two (in units of ``1 - IoU``):
     #: a person stepping behind another loses score as they go, the one in front keeps it (Hybrid-SORT's 1)
     score_weight: float = 1.0
+    #: OC-SORT's velocity direction consistency (``direction``): a pair gains up to half this, times the detection's
+    #: score, when the detection lies where the track's own detections were heading, and pays as much when opposite.
+    #: Off: chosen on DanceTrack, 0.2 gives it +0.85 HOTA (dancers crossing no longer bounce: dancetrack0097
+    #: 67.7 -> 77.5) but MOT15 -0.61, val half -0.42, YOLOX -0.31 (FRCNN +0.11, synthetic and KITTI level)
+    direction_weight: float = 0.0
+    #: a heading counts in full once the track has moved this much (a fraction of its box height) over the
+    #: observations it spans, less in proportion below: standing people have only box jitter for a heading.
+    #: With 0.5 and weight 0.2: DanceTrack +0.63, val half +0.20, FRCNN +0.10, YOLOX -0.03, MOT15 -0.32
+    direction_sure_motion: float = 0.0
+    #: Hybrid-SORT's height-modulated IoU in the cost: IoU times the overlap of the boxes' vertical extents, which
+    #: tells apart people side by side at different distances (the gates stay on IoU). Off: DanceTrack +0.65
+    #: HOTA, FRCNN +0.10, but MOT15 -0.17, YOLOX -0.34, val half -0.47
+    height_modulated_iou: bool = False
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
     #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
