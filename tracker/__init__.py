@@ -1,4 +1,4 @@
-"""Depth-aware SORT trackers: pure numpy/scipy, no I/O. Each ``step`` returns a ``StepRecord``."""
+"""Depth-aware SORT trackers: numpy/scipy (numba for hot loops, each beside its numpy reference), no I/O. Each ``step`` returns a ``StepRecord``."""
 
 from .record import Death, StageRecord, StepRecord
 from .depth import DepthConfig

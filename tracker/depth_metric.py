@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from . import costs
+from . import costs, ground_warp
 from .depth_config import DepthConfig
 from .view import CameraPose, View
 
@@ -39,7 +39,6 @@ class MetricPlacement:
         self.config, self.k, self.dim_z, self.dim_x = config, metric_dim, dim_z, dim_x
         self.m = slice(4, 4 + metric_dim)  #: metric block of the measurement (and of the state)
         self.vm = slice(dim_z + 4, dim_z + 4 + metric_dim)  #: its velocities
-        self.warped = np.r_[self.m, self.vm]  #: the state rows the ground warp moves: positions, then velocities
 
     # -- measuring -------------------------------------------------------------------------
     def _det_depth(self, dets: np.ndarray) -> np.ndarray:
@@ -103,34 +102,10 @@ class MetricPlacement:
 
     def _warp_ground(self, x: np.ndarray, P: np.ndarray, view: View, A: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Move ground positions by the image motion (project the feet, warp, locate again), as UCMCTrack does."""
-        g = view.ground
         known = np.flatnonzero(located(P))
         if len(known) == 0:
             return x, P
-        xy = x[known][:, self.m]
-        uv, depth, J_old = g.project_with_jacobian(xy)
-        uv2 = uv @ A.T + t
-        new, ok = g.locate_points(uv2[:, 0], uv2[:, 1])
-        ok &= np.isfinite(uv).all(axis=1) & (depth > 0)
-        rows = known[ok]
-        if len(rows) == 0:
-            return x, P
-        J = np.linalg.inv(g.project_jacobian(new[ok])) @ A[None] @ J_old[ok]  # d(new)/d(old)
-        x = x.copy()
-        x[rows, self.vm] = np.einsum("nij,nj->ni", J, x[rows, self.vm])
-        x[rows, self.m] = new[ok]
-        # P' = T P T^T with T the identity but J on the positions and on their velocities: only those rows
-        # and columns change, so the product is taken on them alone (the same sums, without the zeros)
-        k = J.shape[-1]
-        B = np.zeros((len(rows), 2 * k, 2 * k))
-        B[:, :k, :k] = J
-        B[:, k:, k:] = J
-        moved = P[rows]
-        moved[:, self.warped, :] = B @ moved[:, self.warped, :]
-        moved[:, :, self.warped] = moved[:, :, self.warped] @ np.swapaxes(B, 1, 2)
-        P = P.copy()
-        P[rows] = moved
-        return x, P
+        return ground_warp.warp_ground(x, P, known, view.ground, A, t, self.m.start, self.vm.start)
 
     # -- for depth order and the debugger --------------------------------------------------
     def camera_depth(self, x: np.ndarray, view: View) -> np.ndarray:
