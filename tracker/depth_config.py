@@ -27,8 +27,9 @@ class DepthConfig:
     frame rate, the geometry and the depth source's noise come from the sequence.
 
     Measured with these values (HOTA, TrackEval; with ``metric_weight`` 0.7, as chosen on MOT17 FRCNN, in
-    brackets): DanceTrack 59.39 (59.33), MOT15 42.24 (41.64), MOT17 FRCNN 50.75 (50.77), MOT17 YOLOX 75.57 (75.45),
-    its val half 70.94 (70.82), KITTI val 45.7 (the same rows), synthetic 60.10 (60.12). Milder modes (onset
+    brackets): DanceTrack 59.39 (59.33), MOT15 42.09 (41.64; 42.24 with the ground fit redone from scratch
+    every frame), MOT17 FRCNN 50.75 (50.77), MOT17 YOLOX 75.57 (75.45), its val half 70.94 (70.82), KITTI val
+    45.7 (the same rows), synthetic 60.10 (60.12). Milder modes (onset
     0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives DanceTrack 60.28 but
     every other group less: no setting tried was better everywhere.
     """
