@@ -25,7 +25,7 @@ def warp_ground(x: np.ndarray, P: np.ndarray, rows: np.ndarray, ground: GroundPl
     global _kernel
     if _kernel is None:
         _kernel = _compile()
-    x, P = np.array(x, dtype=float, order="C"), np.array(P, dtype=float, order="C")
+    x, P = np.array(x, dtype=float, order="C"), np.array(P, dtype=float, order="C")  # the caller's arrays stay as they were
     _kernel(x, P, np.ascontiguousarray(rows, dtype=np.int64), ground.to_image, ground._from_image,
             np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(t, dtype=float), m, vm)
     return x, P
@@ -68,8 +68,6 @@ def _compile():
     @numba.njit(cache=True, nogil=True)
     def kernel(x, P, rows, H, Hi, A, t, m, vm):  # pragma: no cover  (compiled; the reference is what coverage reads)
         n = x.shape[1]
-        idx = np.array([m, m + 1, vm, vm + 1])
-        row = np.empty(n)
         for r in rows:
             X, Y = x[r, m], x[r, m + 1]
             p0 = H[0, 0] * X + H[0, 1] * Y + H[0, 2]
@@ -97,25 +95,28 @@ def _compile():
             q2 = q * q
             k00, k01 = (H[0, 0] * q - q0 * H[2, 0]) / q2, (H[0, 1] * q - q0 * H[2, 1]) / q2
             k10, k11 = (H[1, 0] * q - q1 * H[2, 0]) / q2, (H[1, 1] * q - q1 * H[2, 1]) / q2
-            K = np.linalg.inv(np.array([[k00, k01], [k10, k11]]))
-            J = (K @ A) @ np.array([[j00, j01], [j10, j11]])  # in the reference's order
+            det = k00 * k11 - k01 * k10  # the 2x2 inverse in closed form, then (K^-1 A) J_old as the reference orders it
+            i00, i01, i10, i11 = k11 / det, -k01 / det, -k10 / det, k00 / det
+            a00 = i00 * A[0, 0] + i01 * A[1, 0]
+            a01 = i00 * A[0, 1] + i01 * A[1, 1]
+            a10 = i10 * A[0, 0] + i11 * A[1, 0]
+            a11 = i10 * A[0, 1] + i11 * A[1, 1]
+            J00, J01 = a00 * j00 + a01 * j10, a00 * j01 + a01 * j11
+            J10, J11 = a10 * j00 + a11 * j10, a10 * j01 + a11 * j11
             vx, vy = x[r, vm], x[r, vm + 1]
-            x[r, vm] = J[0, 0] * vx + J[0, 1] * vy
-            x[r, vm + 1] = J[1, 0] * vx + J[1, 1] * vy
+            x[r, vm] = J00 * vx + J01 * vy
+            x[r, vm + 1] = J10 * vx + J11 * vy
             x[r, m], x[r, m + 1] = nx, ny
-            # rows of the warped block, then its columns: B P B^T with B = diag(J, J) on idx
-            for pair in range(2):
-                a, b = idx[2 * pair], idx[2 * pair + 1]
+            # rows of the warped block (positions, velocities), then its columns: B P B^T with B = diag(J, J)
+            for a in (m, vm):
                 for c in range(n):
-                    row[c] = P[r, a, c]
+                    pa, pb = P[r, a, c], P[r, a + 1, c]
+                    P[r, a, c] = J00 * pa + J01 * pb
+                    P[r, a + 1, c] = J10 * pa + J11 * pb
+            for a in (m, vm):
                 for c in range(n):
-                    P[r, a, c] = J[0, 0] * row[c] + J[0, 1] * P[r, b, c]
-                    P[r, b, c] = J[1, 0] * row[c] + J[1, 1] * P[r, b, c]
-            for pair in range(2):
-                a, b = idx[2 * pair], idx[2 * pair + 1]
-                for c in range(n):
-                    pa, pb = P[r, c, a], P[r, c, b]
-                    P[r, c, a] = pa * J[0, 0] + pb * J[0, 1]
-                    P[r, c, b] = pa * J[1, 0] + pb * J[1, 1]
+                    pa, pb = P[r, c, a], P[r, c, a + 1]
+                    P[r, c, a] = pa * J00 + pb * J01
+                    P[r, c, a + 1] = pa * J10 + pb * J11
 
     return kernel
