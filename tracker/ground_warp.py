@@ -3,9 +3,9 @@
 A track on the ground plane moves with the camera as UCMCTrack moves it: its feet are projected into
 the previous image, warped by the frame's image motion, and located on the ground again; its velocity
 and the covariance of position and velocity go through the Jacobian of that map. The reference does it
-in batched numpy calls; at the few dozen tracks of a frame their overhead is the cost (a fifth of a
-``depth`` step on MOT17), so the kernel does the same arithmetic track by track, compiled by numba and
-cached on disk. ``tests/test_ground_warp.py`` holds the two equal.
+in batched numpy calls; at the few dozen tracks of a frame their overhead is the cost (148-183 us a call
+at 10-40 tracks, against 4-9 us compiled), so the kernel does the same arithmetic track by track, in closed
+form, compiled by numba and cached on disk. ``tests/test_ground_warp.py`` holds the two equal.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def warp_ground(x: np.ndarray, P: np.ndarray, rows: np.ndarray, ground: GroundPl
     if _kernel is None:
         _kernel = _compile()
     x, P = np.array(x, dtype=float, order="C"), np.array(P, dtype=float, order="C")  # the caller's arrays stay as they were
-    _kernel(x, P, np.ascontiguousarray(rows, dtype=np.int64), ground.to_image, ground._from_image,
+    _kernel(x, P, np.ascontiguousarray(rows, dtype=np.int64), ground.to_image, ground.from_image,
             np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(t, dtype=float), m, vm)
     return x, P
 

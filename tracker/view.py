@@ -40,6 +40,11 @@ class GroundPlane:
         object.__setattr__(self, "to_image", A)
         object.__setattr__(self, "_from_image", np.linalg.inv(A))
 
+    @property
+    def from_image(self) -> np.ndarray:
+        """(3, 3): the inverse homography, ``(u, v, 1) -> (x w', y w', w')`` (read-only use)."""
+        return self._from_image
+
     @classmethod
     def from_camera(cls, K: np.ndarray, world_to_camera: np.ndarray) -> GroundPlane:
         """The ground plane seen by a pinhole camera: intrinsics ``K`` and a 3x4 (or 4x4) world-to-camera pose."""
