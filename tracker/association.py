@@ -129,6 +129,8 @@ class StageSpec:
     boxes: str = "predicted"
     #: pairs judged in metres need this IoU (None: the model's own rule)
     metric_min_iou: float | Callable[[], float] | None = None
+    #: both boxes grown by this fraction of their width and height on every side before their IoU (C-BIoU's buffer)
+    buffer: float = 0.0
 
 
 #: a stage's cost matrix and gate over tracks ``rows`` and detections ``cols``

@@ -35,6 +35,13 @@ def height_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (bottom - top) / span
 
 
+def buffered(boxes: np.ndarray, scale: float) -> np.ndarray:
+    """``[x1, y1, x2, y2]`` boxes grown by ``scale`` times their width and height on every side (C-BIoU's buffer):
+    boxes that moved apart a little still overlap, so the cost keeps telling near from far."""
+    w, h = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
+    return np.stack([boxes[:, 0] - scale * w, boxes[:, 1] - scale * h, boxes[:, 2] + scale * w, boxes[:, 3] + scale * h], axis=1)
+
+
 def iou_2d_rows(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """:func:`iou_2d_pairs` of every track with every detection, boxes given as coordinate rows ``(4, N)``
     and ``(4, M)``: the same arithmetic in fewer, contiguous array calls (each box's area once) — at a

@@ -18,6 +18,8 @@ Association follows ByteTrack's use of scores, over these stages (``STAGES``, ru
    (Hybrid-SORT's tracklet confidence).
 2. ``low score`` — tracks matched a frame ago and still free, against the low-score detections
    (an occluded person scores low): such boxes continue tracks, never start one.
+   With ``buffered_stage`` (opt-in), confirmed tracks still free then meet the confident detections left by
+   the IoU of boxes grown on every side (C-BIoU's buffer).
 3. ``last seen`` — coasting tracks still free, against the confident detections left, by the box
    they were last seen with (OC-SORT's recovery) and by metres.
 4. ``tentative`` — new tracks against the confident detections left, by IoU.
@@ -49,6 +51,8 @@ def stages(c: DepthConfig, recovery_min_iou) -> tuple[StageSpec, ...]:
     """The cascade of the module docstring, as data (``recovery_min_iou`` is read when the stage runs)."""
     out = [StageSpec("confirmed", "confirmed", "high", c.iou_threshold),
            StageSpec("low score", "recent", "low", c.low_score_iou_threshold)]
+    if c.buffered_stage > 0:
+        out.append(StageSpec("buffered", "confirmed", "high", c.iou_threshold, buffer=c.buffered_stage))
     if c.recovery_iou_threshold is not None:
         out.append(StageSpec("last seen", "lost", "high", c.recovery_iou_threshold, "last_seen", recovery_min_iou))
     out.append(StageSpec("tentative", "tentative", "high", c.tentative_iou_threshold))
@@ -226,11 +230,15 @@ class DepthModel:
         return d2, logdet, valid
 
     def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
-               iou_threshold: float, boxes: np.ndarray | None = None, metric_min_iou: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``."""
+               iou_threshold: float, boxes: np.ndarray | None = None, metric_min_iou: float | None = None,
+               buffer: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``,
+        the boxes grown by ``buffer`` first."""
         c = self.config
         boxes = pred.boxes if boxes is None else boxes
         a, b = boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX]
+        if buffer > 0:  # grown boxes that overlap well pass the metric gate too: that is where the stage's gain is
+            a, b = costs.buffered(a, buffer), costs.buffered(b, buffer)
         iou = costs.iou_2d(a, b)
         similar = iou * costs.height_iou(a, b) if c.height_modulated_iou else iou
         cost, allowed = 1.0 - similar, iou >= iou_threshold
@@ -267,11 +275,12 @@ class DepthModel:
         lo, hi = c.recovery_metric_min_iou, c.recovery_metric_min_iou_untrusted
         return lo + (hi - lo) * (1.0 - 1.0 / max(self.noise.scale, 1.0))
 
-    def _label(self) -> str:
+    def _label(self, buffer: float = 0.0) -> str:
         """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
         c = self.config
         score = f" + {c.score_weight:g} |score gap|" if c.score_weight > 0 else ""
         iou = "IoU x height IoU" if c.height_modulated_iou else "IoU"
+        iou = f"{iou} of boxes grown {buffer:g}" if buffer > 0 else iou
         heading = f" - {c.direction_weight:g} score x heading agreement" if c.direction_weight > 0 else ""
         if self.metric_dim:
             return (f"{1 - c.metric_weight:g}(1 - {iou}{score}) + {c.metric_weight:g} d/{c.metric_gate:g}{heading}, "
@@ -311,8 +320,8 @@ class DepthModel:
 
         def stage_costs(spec: StageSpec, rows: np.ndarray, cols: np.ndarray, boxes: np.ndarray | None):
             min_iou = spec.metric_min_iou() if callable(spec.metric_min_iou) else spec.metric_min_iou
-            cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou)
-            return cost, allowed, self._label(), self._gate(spec.iou_threshold, min_iou)
+            cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou, spec.buffer)
+            return cost, allowed, self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou)
 
         done = run_cascade(self.stages, pred, high, low, stage_costs, after=lambda s: self._adapt_noise(pred, dets, meas, s))
         _, free_dets = StageMatch.left_over(len(pred.ids), len(dets), done)

@@ -86,6 +86,12 @@ class DepthConfig:
     #: tells apart people side by side at different distances (the gates stay on IoU). Off: DanceTrack +0.65
     #: HOTA, FRCNN +0.10, but MOT15 -0.17, YOLOX -0.34, val half -0.47
     height_modulated_iou: bool = False
+    #: C-BIoU's buffered IoU as a stage after the low-score one: confirmed tracks still free meet the confident
+    #: detections left with both boxes grown by this fraction of their size on every side (0: no such stage).
+    #: Off: chosen on DanceTrack, 0.5 gives it +1.4 HOTA (0.3: +1.2) but MOT17 YOLOX -1.0, val half -0.7, FRCNN
+    #: -0.35 (0.3: -0.5 / -0.3 / level; MOT15 +0.7 / +0.4; KITTI and synthetic level). The gain comes through
+    #: grown boxes that overlap well passing the metric gate: judged by the boxes' own IoU there, it is level everywhere
+    buffered_stage: float = 0.0
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
     #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
