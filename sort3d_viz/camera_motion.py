@@ -13,8 +13,10 @@ import numpy as np
 
 IDENTITY = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 #: With the automatic downscale, images are shrunk by the smallest factor of at least 2 (BoT-SORT's)
-#: that brings them to this width or less: 1080p is followed at 640x360, 768- to 1280-wide video at half size.
-WORK_WIDTH = 640
+#: that brings them to this width or less: 1080p is followed at 480x270, up to 960-wide video at half size.
+#: 480 rather than 640 took 1080p's motion from 8.5 to 6.1 ms a frame alone (19.7 to 14.1 in a NanoDet run)
+#: and erred less on the 1080p panning scene (median 1.4 px against 2.0); 768-wide PETS09 is unchanged.
+WORK_WIDTH = 480
 
 
 class ImageMotionEstimator:

@@ -106,8 +106,8 @@ def test_image_motion_from_the_frames_follows_the_panning_camera_exactly():
     assert np.median(errors) < 1.5 and max(errors) < 3.0
 
 
-def test_image_motion_at_1080p_is_followed_at_a_third_of_the_size_as_closely():
-    """At 1920x1080 the estimator works at 640x360, not half size (a third of the corner-finding), and errs no
+def test_image_motion_at_1080p_is_followed_at_a_quarter_of_the_size_as_closely():
+    """At 1920x1080 the estimator works at 480x270, not half size (a quarter of the corner-finding), and errs no
     more than at half size; within the 768-wide scene's bounds scaled by the focal length (x2.5)."""
     import dataclasses
 
@@ -129,7 +129,7 @@ def test_image_motion_at_1080p_is_followed_at_a_third_of_the_size_as_closely():
         errors.append(np.abs(pts @ A.T - exact).max())
         half_errors.append(np.abs(pts @ B.T - exact).max())
         speeds.append(np.abs(exact - pts[:, :2]).max())
-    assert auto.downscale == 3 and half.downscale == 2
+    assert auto.downscale == 4 and half.downscale == 2
     assert max(speeds) > 15  # ~2.5x the 768-wide scene's turn in pixels
     assert np.median(errors) <= np.median(half_errors) + 0.25 and max(errors) < 3.0 * 2.5
 
