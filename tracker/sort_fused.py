@@ -4,8 +4,9 @@ SORT's model is four filters per track that never touch: ``(u, du)``, ``(v, dv)`
 position and its velocity) and ``r`` alone. Its F, Q, R and P0 couple nothing else, so every covariance
 stays block-diagonal and the Kalman arithmetic is elementwise on ``(N, 4)`` arrays: no matrix
 products, no inverses. At MOT15's six boxes a frame the time goes to Python calls, not arithmetic, so
-the step is written in as few numpy calls as it takes. The shared loop (``Tracker`` with
-``Sort2DModel``) stays the reference: tests compare the two record for record.
+the step is a few compiled kernels (``sort_kernels``: predict, boxes, IoU, update) and the few numpy calls
+of the lifecycle. The shared loop (``Tracker`` with ``Sort2DModel``) stays the reference: tests compare the
+two record for record.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .boxes import IMAGE_BOX
-from . import costs
+from . import costs, sort_kernels as kernels
 from .assignment import sort_assignment
 from .lifecycle import Counters
 from .record import Death, StepRecord, stage_record
@@ -22,7 +23,6 @@ from .sort2d import Sort2DModel
 from .tracker import Tracker, loop_record
 from .view import View
 
-_NAN = float("nan")
 # One column of floats per track (contiguous rows are the cheap ones to work on): state
 # [u, v, s, r, du, dv, ds, 0] (r has no velocity: a zero row), then the covariance blocks per
 # measured component: position variance, position-velocity, velocity variance.
@@ -52,22 +52,6 @@ def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.nda
         col[_PP, 0], col[_VV, 0] = d[:4], np.append(d[4:7], 0.0)
         columns.append(col)
     return columns[0], np.diag(mo.R)[:, None].copy(), columns[1]
-
-
-def _box_rows(x: np.ndarray) -> np.ndarray:
-    """Descriptor box rows ``[x1, y1, z1, x2, y2, z2]`` (6, N) of state columns ``[u, v, s, r]``, in SORT's
-    arithmetic; depth unknown (NaN), and every coordinate NaN where ``s r < 0``."""
-    s = x[2]
-    sr = s * x[3]
-    out = np.empty((6, len(s)))
-    half = out[2::3]  # the depth rows hold the half width and height until the corners are made
-    np.sqrt(np.where(sr >= 0, sr, _NAN), out=half[0])
-    np.divide(s, half[0], out=half[1])
-    half /= 2.0
-    np.subtract(x[:2], half, out=out[:2])
-    np.add(x[:2], half, out=out[3:5])
-    half.fill(_NAN)
-    return out
 
 
 def _covariances(cols: np.ndarray) -> np.ndarray:
@@ -146,17 +130,11 @@ class FusedSortTracker(Tracker):
         deaths: list[Death] = []
 
         if T.shape[1]:  # predict: x' = F x, P' = F P F^T + Q block by block, in filterpy's order of sums
-            T[6, T[6] + T[2] <= 0] = 0.0  # SORT: a shrinking box's area never goes negative
-            T[_X] += T[_V]
-            pv_next = T[_PV] + T[_VV]
-            T[_PP] += T[_PV]
-            T[_PP] += pv_next
-            T[_PV] = pv_next
-            T += self._q
+            kernels.predict(T, self._q)  # in place; a shrinking box's area never goes negative (SORT)
             I[_AGE] += 1
             I[_STREAK, I[_SINCE] > 0] = 0
             I[_SINCE] += 1
-        b6 = _box_rows(T)
+        b6 = kernels.box_rows(T)
         b4 = b6[_BOX_COLUMNS]
         if not np.isfinite(b4).all():
             valid = np.isfinite(b4).all(axis=0)
@@ -171,7 +149,7 @@ class FusedSortTracker(Tracker):
         n, m = len(pred_ids), len(dets)
         threshold = model.config.iou_threshold
         if n * m <= costs.SPARSE_PAIRS or threshold <= 0:
-            iou = costs.iou_2d_rows(b4, dets[:, _BOX_COLUMNS].T)
+            iou = kernels.iou_rows(b4, dets[:, _BOX_COLUMNS].T)
             a = sort_assignment(iou, threshold)
             rows, cols, born = a.track_rows, a.det_cols, a.unmatched_dets
             stage = stage_record("iou", "1 - IoU", f"IoU >= {threshold:g}", pred_ids, np.arange(m), 1.0 - iou, iou >= threshold, rows, cols)
@@ -184,25 +162,9 @@ class FusedSortTracker(Tracker):
         # Update the matched tracks: each block's Kalman update, elementwise.
         k = len(born)
         if len(rows) or k:
-            e = dets.T
-            z = np.empty((4, m))  # SORT's convert_bbox_to_z
-            w, h = z[2], z[3]
-            np.subtract(e[3], e[0], out=w)
-            np.subtract(e[4], e[1], out=h)
-            np.add(e[:2], z[2:] / 2.0, out=z[:2])
-            np.divide(w, h, out=h)
-            w *= e[4] - e[1]
+            z = kernels.measurements(dets)  # SORT's convert_bbox_to_z
         if len(rows):
-            G = T[:, rows]
-            s = G[_PP] + self._r
-            k_pos, k_vel = G[_PP] / s, G[_PV] / s
-            y = z[:, cols] - G[_X]
-            G[_X] += k_pos * y
-            G[_V] += k_vel * y
-            G[_VV] -= k_vel * G[_PV]
-            G[_PV] = k_vel * self._r
-            G[_PP] = k_pos * self._r
-            T[:, rows] = G
+            kernels.update(T, rows, z, cols, self._r)
             I[_SINCE, rows] = 0
             I[_HITS:_SINCE, rows] += 1  # hits and hit streak
             D[rows] = dets[cols]
@@ -232,7 +194,7 @@ class FusedSortTracker(Tracker):
         B[1] |= reported
         order = reported.nonzero()[0][::-1]  # newest first, as SORT returns them
         out_ids = I[_ID, order]
-        out_boxes = _box_rows(T[:, order]).T.copy()
+        out_boxes = kernels.box_rows(T[:, order]).T.copy()
         out_scores = D[order, 6]
         n_tracks = len(since)  # rows before deletions, births last
         gone = since > life.max_age
