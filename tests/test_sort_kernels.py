@@ -76,3 +76,54 @@ def test_measurements_and_update_equal_the_reference_bit_for_bit():
     untouched = np.setdiff1d(np.arange(20), rows)
     np.testing.assert_array_equal(ours[:, untouched], T[:, untouched])
     assert not np.array_equal(ours[:, rows], T[:, rows])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_sort_assignment_equals_the_reference_on_both_of_its_paths(seed):
+    """The shortcut (at most one pair above the threshold per row and column), the solver with pairs rejected
+    below it, nothing above it at all, and empty sides: the same pairs and leftovers, in the same order."""
+    from tracker.assignment import sort_assignment
+
+    rng = np.random.default_rng(seed)
+    n, m = rng.integers(1, 12, 2)
+    cases = {
+        "shortcut": np.where(rng.random((n, m)) < 0.15, 0.0, 0.0) + np.eye(n, m) * rng.uniform(0.4, 0.9),
+        "solver": rng.uniform(0.0, 0.8, (n, m)) * (rng.random((n, m)) < 0.5),
+        "nothing above": rng.uniform(0.0, 0.29, (n, m)),
+        "rejected": np.array([[0.5, 0.4, 0.0], [0.45, 0.0, 0.0], [0.0, 0.0, 0.1]]),  # the solver pairs 2-2, then drops it
+        "no tracks": np.zeros((0, m)),
+        "no detections": np.zeros((n, 0)),
+    }
+    paths = set()
+    for name, iou in cases.items():
+        ours, ref = K.sort_assignment(iou, 0.3), sort_assignment(iou, 0.3)
+        for field in ("track_rows", "det_cols", "unmatched_tracks", "unmatched_dets"):
+            np.testing.assert_array_equal(getattr(ours, field), getattr(ref, field), err_msg=f"{name}: {field}")
+            assert getattr(ours, field).dtype == np.intp
+        paths.add(name)
+    assert len(paths) == 6
+    rejected = K.sort_assignment(cases["rejected"], 0.3)
+    assert rejected.unmatched_tracks.tolist() == [2] and rejected.unmatched_dets.tolist() == [2]
+
+
+@pytest.mark.parametrize("rule", [False, True])
+def test_the_counters_and_the_report_equal_the_reference(rule):
+    """Ages, lost streaks, reported rows newest first, first-time reports and expiries, flags set in place."""
+    rng = np.random.default_rng(int(rule))
+    n = 30
+    I = np.vstack([np.arange(100, 100 + n), rng.integers(0, 50, n), rng.integers(0, 40, n),
+                   rng.integers(0, 6, n), rng.integers(0, 3, n)]).astype(np.int64)
+    B = rng.random((2, n)) < 0.5
+    ours_I, ref_I, ours_B, ref_B = I.copy(), I.copy(), B.copy(), B.copy()
+    K.age(ours_I)
+    K.age_reference(ref_I)
+    np.testing.assert_array_equal(ours_I, ref_I)
+    for J, F in ((ours_I, ours_B), (ref_I, ref_B)):
+        J[4, ::3], J[3, ::3] = 0, 4  # matched this frame, with a streak
+        F[1, ::6] = False  # and some of them never reported before
+    ours = K.report(ours_I, ours_B, rule, 3, 2)
+    ref = K.report_reference(ref_I, ref_B, rule, 3, 2)
+    for a, b in zip(ours, ref):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(ours_B, ref_B)
+    assert len(ours[0]) and len(ours[1]) and ours[2].any() and list(ours[0]) == sorted(ours[0], reverse=True)

@@ -15,7 +15,6 @@ import numpy as np
 
 from .boxes import IMAGE_BOX
 from . import costs, sort_kernels as kernels
-from .assignment import sort_assignment
 from .lifecycle import Counters
 from .record import Death, StepRecord, stage_record
 from .association import Predicted, iou_box_stage
@@ -131,9 +130,7 @@ class FusedSortTracker(Tracker):
 
         if T.shape[1]:  # predict: x' = F x, P' = F P F^T + Q block by block, in filterpy's order of sums
             kernels.predict(T, self._q)  # in place; a shrinking box's area never goes negative (SORT)
-            I[_AGE] += 1
-            I[_STREAK, I[_SINCE] > 0] = 0
-            I[_SINCE] += 1
+            kernels.age(I)
         b6 = kernels.box_rows(T)
         b4 = b6[_BOX_COLUMNS]
         if not np.isfinite(b4).all():
@@ -150,7 +147,7 @@ class FusedSortTracker(Tracker):
         threshold = model.config.iou_threshold
         if n * m <= costs.SPARSE_PAIRS or threshold <= 0:
             iou = kernels.iou_rows(b4, dets[:, _BOX_COLUMNS].T)
-            a = sort_assignment(iou, threshold)
+            a = kernels.sort_assignment(iou, threshold)
             rows, cols, born = a.track_rows, a.det_cols, a.unmatched_dets
             stage = stage_record("iou", "1 - IoU", f"IoU >= {threshold:g}", pred_ids, np.arange(m), 1.0 - iou, iou >= threshold, rows, cols)
             matched_costs = stage.matched_costs
@@ -185,19 +182,11 @@ class FusedSortTracker(Tracker):
             D = np.concatenate([D, dets[born]])
 
         # Report (SORT's rule), then delete what has expired.
-        streak, since = I[_STREAK], I[_SINCE]
-        B[0] |= streak >= life.min_hits
-        reported = since < 1
-        if self.frame_count > life.min_hits:
-            reported &= streak >= life.min_hits
-        confirmations = I[_ID, reported & ~B[1]]
-        B[1] |= reported
-        order = reported.nonzero()[0][::-1]  # newest first, as SORT returns them
+        order, confirmations, gone = kernels.report(I, B, self.frame_count > life.min_hits, life.min_hits, life.max_age)
         out_ids = I[_ID, order]
         out_boxes = kernels.box_rows(T[:, order]).T.copy()
         out_scores = D[order, 6]
-        n_tracks = len(since)  # rows before deletions, births last
-        gone = since > life.max_age
+        n_tracks = I.shape[1]  # rows before deletions, births last
         if gone.any():
             for mask, reason in ((gone & B[0], "max_age"), (gone & ~B[0], "tentative_miss")):
                 deaths += [Death(int(I[_ID, i]), reason, int(I[_AGE, i]), int(I[_HITS, i])) for i in mask.nonzero()[0]]

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .assignment import Assignment, sort_solver_pairs
+from .assignment import sort_assignment as sort_assignment_reference
+
 _NAN = float("nan")
 HEIGHT = 20  #: floats per track column
 _kernels: dict | None = None  # compiled on first use
@@ -82,6 +85,29 @@ def update_reference(T: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.nd
     T[:, rows] = G
 
 
+def age_reference(I: np.ndarray) -> None:
+    """SORT's counters at predict, in place on integer columns ``I`` (id, age, hits, hit streak, frames since
+    the last update): one frame older, a track missed last frame loses its streak, one more frame since."""
+    I[1] += 1
+    I[3, I[4] > 0] = 0
+    I[4] += 1
+
+
+def report_reference(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int,
+                     max_age: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SORT's reporting after the update, flags ``B`` (confirmed, reported once) set in place: the rows reported
+    (newest first, as SORT returns them), the ids reported for the first time, and the rows past ``max_age``.
+    ``rule``: the frame is past the first ``min_hits``, so a reported track also needs its streak."""
+    streak, since = I[3], I[4]
+    B[0] |= streak >= min_hits
+    reported = since < 1
+    if rule:
+        reported &= streak >= min_hits
+    confirmations = I[0, reported & ~B[1]]
+    B[1] |= reported
+    return reported.nonzero()[0][::-1], confirmations, since > max_age
+
+
 # -- the compiled kernels ------------------------------------------------------------------------
 
 def predict(T: np.ndarray, q: np.ndarray) -> None:
@@ -113,6 +139,38 @@ def measurements(dets: np.ndarray) -> np.ndarray:
 def update(T: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray, r: np.ndarray) -> None:
     """:func:`update_reference`, compiled."""
     _compiled()["update"](T, rows, z, cols, r[:, 0])
+
+
+def age(I: np.ndarray) -> None:
+    """:func:`age_reference`, compiled."""
+    _compiled()["age"](I)
+
+
+def report(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int, max_age: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`report_reference`, compiled."""
+    n = I.shape[1]
+    order, confirmations, gone = np.empty(n, np.intp), np.empty(n, np.int64), np.empty(n, np.bool_)
+    n_order, n_conf = _compiled()["report"](I, B, rule, min_hits, max_age, order, confirmations, gone)
+    return order[:n_order], confirmations[:n_conf], gone
+
+
+def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
+    """:func:`tracker.assignment.sort_assignment` (its reference) with its bookkeeping compiled: SORT's
+    shortcut test and pairs, and the split of the solver's pairs at the threshold; the solver is the same."""
+    n_trk, n_det = iou.shape
+    if n_trk == 0 or n_det == 0:
+        return sort_assignment_reference(iou, iou_threshold)
+    k = _compiled()
+    det, trk = np.empty(n_det * n_trk, np.intp), np.empty(n_det * n_trk, np.intp)
+    free_trk, free_det = np.empty(n_trk, np.intp), np.empty(n_det, np.intp)
+    n, nt, nd = k["shortcut"](iou, iou_threshold, det, trk, free_trk, free_det)
+    if n > 0:
+        return Assignment(trk[:n], det[:n], free_trk[:nt], free_det[:nd])
+    det, trk = sort_solver_pairs(-iou.T)
+    rows, cols = np.empty(len(det), np.intp), np.empty(len(det), np.intp)
+    free_trk, free_det = np.empty(n_trk, np.intp), np.empty(n_det, np.intp)
+    n, nt, nd = k["split"](np.asarray(det, np.intp), np.asarray(trk, np.intp), iou, iou_threshold, rows, cols, free_trk, free_det)
+    return Assignment(rows[:n], cols[:n], free_trk[:nt], free_det[:nd])
 
 
 def _compiled() -> dict:
@@ -195,4 +253,77 @@ def _compile() -> dict:
                 T[12 + i, j] = k_vel * r[i]
                 T[8 + i, j] = k_pos * r[i]
 
-    return {"predict": predict_k, "box_rows": box_rows_k, "iou_rows": iou_rows_k, "measurements": measurements_k, "update": update_k}
+    @jit
+    def unused_k(used, out):  # pragma: no cover
+        # the indices not used, ascending, into ``out``; how many
+        n = 0
+        for i in range(len(used)):
+            if not used[i]:
+                out[n] = i
+                n += 1
+        return n
+
+    @jit
+    def shortcut_k(iou, thr, det, trk, free_trk, free_det):  # pragma: no cover
+        # SORT's pairs above the threshold, detection-major as np.nonzero(iou.T > thr) gives them; taken as
+        # they are when each detection and each track has at most one (else 0 pairs: the solver decides)
+        n_trk, n_det = iou.shape
+        used_t, used_d = np.zeros(n_trk, np.bool_), np.zeros(n_det, np.bool_)
+        n = 0
+        for d in range(n_det):
+            for t in range(n_trk):
+                if iou[t, d] > thr:
+                    if used_t[t] or used_d[d]:
+                        return 0, 0, 0
+                    used_t[t], used_d[d] = True, True
+                    det[n], trk[n] = d, t
+                    n += 1
+        return n, unused_k(used_t, free_trk), unused_k(used_d, free_det)
+
+    @jit
+    def split_k(det, trk, iou, thr, rows, cols, free_trk, free_det):  # pragma: no cover
+        # the solver's pairs kept when not below the threshold; unmatched: never assigned first, then rejected
+        n_trk, n_det = iou.shape
+        used_t, used_d = np.zeros(n_trk, np.bool_), np.zeros(n_det, np.bool_)
+        for i in range(len(det)):
+            used_t[trk[i]], used_d[det[i]] = True, True
+        n, nt, nd = 0, unused_k(used_t, free_trk), unused_k(used_d, free_det)
+        for i in range(len(det)):
+            if iou[trk[i], det[i]] < thr:
+                free_trk[nt], free_det[nd] = trk[i], det[i]
+                nt += 1
+                nd += 1
+            else:
+                rows[n], cols[n] = trk[i], det[i]
+                n += 1
+        return n, nt, nd
+
+    @jit
+    def age_k(I):  # pragma: no cover
+        for j in range(I.shape[1]):
+            I[1, j] += 1
+            if I[4, j] > 0:
+                I[3, j] = 0
+            I[4, j] += 1
+
+    @jit
+    def report_k(I, B, rule, min_hits, max_age, order, confirmations, gone):  # pragma: no cover
+        n = I.shape[1]
+        n_order = n_conf = 0
+        for j in range(n):
+            if I[3, j] >= min_hits:
+                B[0, j] = True
+            reported = I[4, j] < 1 and (not rule or I[3, j] >= min_hits)
+            if reported and not B[1, j]:
+                confirmations[n_conf] = I[0, j]
+                n_conf += 1
+            if reported:
+                B[1, j] = True
+            gone[j] = I[4, j] > max_age
+        for j in range(n - 1, -1, -1):
+            if I[4, j] < 1 and (not rule or I[3, j] >= min_hits):
+                order[n_order] = j
+                n_order += 1
+        return n_order, n_conf
+
+    return {"age": age_k, "report": report_k, "shortcut": shortcut_k, "split": split_k, "predict": predict_k, "box_rows": box_rows_k, "iou_rows": iou_rows_k, "measurements": measurements_k, "update": update_k}
