@@ -254,16 +254,6 @@ def _compile() -> dict:
                 T[8 + i, j] = k_pos * r[i]
 
     @jit
-    def unused_k(used, out):  # pragma: no cover
-        # the indices not used, ascending, into ``out``; how many
-        n = 0
-        for i in range(len(used)):
-            if not used[i]:
-                out[n] = i
-                n += 1
-        return n
-
-    @jit
     def shortcut_k(iou, thr, det, trk, free_trk, free_det):  # pragma: no cover
         # SORT's pairs above the threshold, detection-major as np.nonzero(iou.T > thr) gives them; taken as
         # they are when each detection and each track has at most one (else 0 pairs: the solver decides)
@@ -278,7 +268,13 @@ def _compile() -> dict:
                     used_t[t], used_d[d] = True, True
                     det[n], trk[n] = d, t
                     n += 1
-        return n, unused_k(used_t, free_trk), unused_k(used_d, free_det)
+        nt = nd = 0
+        for i in range(max(n_trk, n_det)):  # the tracks and detections left, ascending
+            if i < n_trk and not used_t[i]:
+                free_trk[nt], nt = i, nt + 1
+            if i < n_det and not used_d[i]:
+                free_det[nd], nd = i, nd + 1
+        return n, nt, nd
 
     @jit
     def split_k(det, trk, iou, thr, rows, cols, free_trk, free_det):  # pragma: no cover
@@ -287,7 +283,12 @@ def _compile() -> dict:
         used_t, used_d = np.zeros(n_trk, np.bool_), np.zeros(n_det, np.bool_)
         for i in range(len(det)):
             used_t[trk[i]], used_d[det[i]] = True, True
-        n, nt, nd = 0, unused_k(used_t, free_trk), unused_k(used_d, free_det)
+        n = nt = nd = 0
+        for i in range(max(n_trk, n_det)):  # never assigned first, ascending
+            if i < n_trk and not used_t[i]:
+                free_trk[nt], nt = i, nt + 1
+            if i < n_det and not used_d[i]:
+                free_det[nd], nd = i, nd + 1
         for i in range(len(det)):
             if iou[trk[i], det[i]] < thr:
                 free_trk[nt], free_det[nd] = trk[i], det[i]
