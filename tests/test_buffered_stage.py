@@ -1,4 +1,5 @@
-"""C-BIoU's buffered IoU as a stage of the depth tracker: a person who jumped off their prediction is kept."""
+"""C-BIoU's buffered IoU as a stage of the depth tracker (on by default, for tracks moving fast for their
+size): a person who jumped off their prediction is kept."""
 
 import numpy as np
 
@@ -29,13 +30,22 @@ def _jump(**settings):
 
 
 def test_without_the_stage_the_jump_is_missed_and_with_it_the_same_track_takes_it():
-    before, plain = _jump()
+    before, plain = _jump(buffered_stage=0.0)
     assert "buffered" not in [s.name for s in plain.stages]
     assert len(plain.matched_track_ids) == 0  # no stage could take it: the track coasts
-    before, record = _jump(buffered_stage=0.5)
+    before, record = _jump()  # the default: buffer 0.5 for tracks moving at least 0.03 of their height a frame
     names = [s.name for s in record.stages]
     assert "buffered" in names
     stage = record.stages[names.index("buffered")]
     assert "grown 0.5" in stage.cost_label
     assert record.matched_track_ids.tolist() == before.output_ids.tolist()
     assert record.matched_stage.tolist() == [names.index("buffered")]
+
+
+def test_the_stage_only_takes_tracks_moving_fast_for_their_size():
+    """The walker moves 10 px a frame at 100 px tall (0.1 of its height): a floor below that keeps the rescue,
+    one above it leaves the track to coast."""
+    before, fast_enough = _jump(buffered_stage=0.5, buffered_stage_motion=0.05)
+    assert fast_enough.matched_track_ids.tolist() == before.output_ids.tolist()
+    _, too_slow = _jump(buffered_stage=0.5, buffered_stage_motion=0.5)
+    assert len(too_slow.matched_track_ids) == 0

@@ -18,8 +18,8 @@ Association follows ByteTrack's use of scores, over these stages (``STAGES``, ru
    (Hybrid-SORT's tracklet confidence).
 2. ``low score`` — tracks matched a frame ago and still free, against the low-score detections
    (an occluded person scores low): such boxes continue tracks, never start one.
-   With ``buffered_stage`` (opt-in), confirmed tracks still free then meet the confident detections left by
-   the IoU of boxes grown on every side (C-BIoU's buffer).
+   ``buffered`` — confirmed tracks still free that move fast for their size (dancers) then meet the
+   confident detections left by the IoU of boxes grown on every side (C-BIoU's buffer, ``buffered_stage``).
 3. ``last seen`` — coasting tracks still free, against the confident detections left, by the box
    they were last seen with (OC-SORT's recovery) and by metres.
 4. ``tentative`` — new tracks against the confident detections left, by IoU.
@@ -321,6 +321,11 @@ class DepthModel:
         def stage_costs(spec: StageSpec, rows: np.ndarray, cols: np.ndarray, boxes: np.ndarray | None):
             min_iou = spec.metric_min_iou() if callable(spec.metric_min_iou) else spec.metric_min_iou
             cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou, spec.buffer)
+            if spec.buffer > 0 and c.buffered_stage_motion > 0:  # only tracks moving fast for their size
+                names = self.motion.state_names
+                x = pred.x[rows]
+                speed = np.hypot(x[:, names.index("vu")], x[:, names.index("vv")]) / x[:, names.index("h")]
+                allowed = allowed & (speed >= c.buffered_stage_motion)[:, None]
             return cost, allowed, self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou)
 
         done = run_cascade(self.stages, pred, high, low, stage_costs, after=lambda s: self._adapt_noise(pred, dets, meas, s))

@@ -88,10 +88,16 @@ class DepthConfig:
     height_modulated_iou: bool = False
     #: C-BIoU's buffered IoU as a stage after the low-score one: confirmed tracks still free meet the confident
     #: detections left with both boxes grown by this fraction of their size on every side (0: no such stage).
-    #: Off: chosen on DanceTrack, 0.5 gives it +1.4 HOTA (0.3: +1.2) but MOT17 YOLOX -1.0, val half -0.7, FRCNN
-    #: -0.35 (0.3: -0.5 / -0.3 / level; MOT15 +0.7 / +0.4; KITTI and synthetic level). The gain comes through
-    #: grown boxes that overlap well passing the metric gate: judged by the boxes' own IoU there, it is level everywhere
-    buffered_stage: float = 0.0
+    #: Chosen on DanceTrack with ``buffered_stage_motion``; alone (every track) 0.5 gave DanceTrack +1.4 HOTA but
+    #: MOT17 YOLOX -1.0, val half -0.7, FRCNN -0.35. Its gain comes through grown boxes that overlap well passing
+    #: the metric gate (judged by the boxes' own IoU there, the stage is level everywhere)
+    buffered_stage: float = 0.5
+    #: the buffered stage takes only tracks whose predicted image speed is at least this fraction of their box
+    #: height a frame (dancers, not a crowd walking at 30 fps: MOT17-04's median is 0.004, its 90th percentile
+    #: 0.011; dancetrack0081's 0.008 and 0.043). Chosen on DanceTrack (0.015 / 0.03 / 0.04 / 0.06: 59.59 / 59.93 /
+    #: 59.90 / 59.50 HOTA against 59.39 without the stage); at 0.03, checked elsewhere: MOT15 42.09 -> 42.12,
+    #: MOT17 FRCNN 50.75 and val half 70.94 unchanged, YOLOX 75.57 -> 75.54, KITTI train and synthetic unchanged
+    buffered_stage_motion: float = 0.03
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
     #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
