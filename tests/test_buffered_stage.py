@@ -38,6 +38,7 @@ def test_without_the_stage_the_jump_is_missed_and_with_it_the_same_track_takes_i
     assert "buffered" in names
     stage = record.stages[names.index("buffered")]
     assert "grown 0.5" in stage.cost_label
+    assert "moving >= 0.03 of their height a frame" in stage.gate  # the debugger says why a slow track is left out
     assert record.matched_track_ids.tolist() == before.output_ids.tolist()
     assert record.matched_stage.tolist() == [names.index("buffered")]
 

@@ -131,6 +131,8 @@ class StageSpec:
     metric_min_iou: float | Callable[[], float] | None = None
     #: both boxes grown by this fraction of their width and height on every side before their IoU (C-BIoU's buffer)
     buffer: float = 0.0
+    #: only tracks whose image speed is at least this fraction of their box height a frame may match (0: any)
+    min_speed: float = 0.0
 
 
 #: a stage's cost matrix and gate over tracks ``rows`` and detections ``cols``

@@ -52,7 +52,8 @@ def stages(c: DepthConfig, recovery_min_iou) -> tuple[StageSpec, ...]:
     out = [StageSpec("confirmed", "confirmed", "high", c.iou_threshold),
            StageSpec("low score", "recent", "low", c.low_score_iou_threshold)]
     if c.buffered_stage > 0:
-        out.append(StageSpec("buffered", "confirmed", "high", c.iou_threshold, buffer=c.buffered_stage))
+        out.append(StageSpec("buffered", "confirmed", "high", c.iou_threshold, buffer=c.buffered_stage,
+                             min_speed=c.buffered_stage_motion))
     if c.recovery_iou_threshold is not None:
         out.append(StageSpec("last seen", "lost", "high", c.recovery_iou_threshold, "last_seen", recovery_min_iou))
     out.append(StageSpec("tentative", "tentative", "high", c.tentative_iou_threshold))
@@ -91,6 +92,8 @@ class DepthModel:
         self.noise_modes = self.noise.modes
         self.place = MetricPlacement(c, self.metric_dim, self.dim_z, self.motion.dim_x)
         self._m, self._vm = self.place.m, self.place.vm
+        names = self.motion.state_names
+        self._speed_of = (names.index("vu"), names.index("vv"), names.index("h"))  #: image velocity and box height
         #: each track's score before its last (Hybrid-SORT's tracklet confidence extrapolates from the two)
         #: and the centres of its observations before its last (OC-SORT's heading, ``direction``)
         self.memory_names = (("score_before",) if c.score_weight > 0 else ()) + (direction.NAMES if c.direction_weight > 0 else ())
@@ -231,9 +234,9 @@ class DepthModel:
 
     def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
                iou_threshold: float, boxes: np.ndarray | None = None, metric_min_iou: float | None = None,
-               buffer: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+               buffer: float = 0.0, min_speed: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``,
-        the boxes grown by ``buffer`` first."""
+        the boxes grown by ``buffer`` first; with ``min_speed`` only tracks that fast for their height pass."""
         c = self.config
         boxes = pred.boxes if boxes is None else boxes
         a, b = boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX]
@@ -259,6 +262,10 @@ class DepthModel:
             sure = c.direction_sure_motion * (last[:, 4] - last[:, 1]) if c.direction_sure_motion > 0 else None
             agree = direction.consistency(pred.memory[rows][:, self._history], image_centres(last), image_centres(dets[cols]), sure)
             cost = cost - c.direction_weight * agree * dets[cols][None, :, 6]
+        if min_speed > 0:
+            vu, vv, h = self._speed_of
+            x = pred.x[rows]
+            allowed = allowed & (np.hypot(x[:, vu], x[:, vv]) / x[:, h] >= min_speed)[:, None]
         return cost, allowed
 
     def _score_gap(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -287,14 +294,15 @@ class DepthModel:
                     "d = Mahalanobis^2 + log det S in metres")
         return f"1 - {iou}{score}{heading}"
 
-    def _gate(self, iou_threshold: float, metric_min_iou: float | None) -> str:
+    def _gate(self, iou_threshold: float, metric_min_iou: float | None, min_speed: float = 0.0) -> str:
         """The gate of a stage, as the debugger shows it."""
+        fast = f"; only tracks moving >= {min_speed:g} of their height a frame" if min_speed > 0 else ""
         if not self.metric_dim:
-            return f"IoU >= {iou_threshold:g}"
+            return f"IoU >= {iou_threshold:g}{fast}"
         c = self.config
         min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
         overlap = f", or IoU >= {self._veto_max_iou:g}" if np.isfinite(self._veto_max_iou) else ""
-        return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}{overlap}; not located: IoU >= {iou_threshold:g}"
+        return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}{overlap}; not located: IoU >= {iou_threshold:g}{fast}"
 
     def _adapt_noise(self, pred: Predicted, dets: np.ndarray, meas: Measurement, stage: StageMatch) -> None:
         """After the first stage: confident one-frame matches tell the noise how well the model fits."""
@@ -320,13 +328,8 @@ class DepthModel:
 
         def stage_costs(spec: StageSpec, rows: np.ndarray, cols: np.ndarray, boxes: np.ndarray | None):
             min_iou = spec.metric_min_iou() if callable(spec.metric_min_iou) else spec.metric_min_iou
-            cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou, spec.buffer)
-            if spec.buffer > 0 and c.buffered_stage_motion > 0:  # only tracks moving fast for their size
-                names = self.motion.state_names
-                x = pred.x[rows]
-                speed = np.hypot(x[:, names.index("vu")], x[:, names.index("vv")]) / x[:, names.index("h")]
-                allowed = allowed & (speed >= c.buffered_stage_motion)[:, None]
-            return cost, allowed, self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou)
+            cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou, spec.buffer, spec.min_speed)
+            return cost, allowed, self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou, spec.min_speed)
 
         done = run_cascade(self.stages, pred, high, low, stage_costs, after=lambda s: self._adapt_noise(pred, dets, meas, s))
         _, free_dets = StageMatch.left_over(len(pred.ids), len(dets), done)

@@ -4,8 +4,7 @@ SORT's model is four filters per track that never touch: ``(u, du)``, ``(v, dv)`
 position and its velocity) and ``r`` alone. Its F, Q, R and P0 couple nothing else, so every covariance
 stays block-diagonal and the Kalman arithmetic is elementwise on ``(N, 4)`` arrays: no matrix
 products, no inverses. At MOT15's six boxes a frame the time goes to Python calls, not arithmetic, so
-the step is a few compiled kernels (``sort_kernels``: predict, boxes, IoU, update) and the few numpy calls
-of the lifecycle. The shared loop (``Tracker`` with ``Sort2DModel``) stays the reference: tests compare the
+the step is a few compiled kernels (``sort_kernels``) and the numpy calls of births and deletions. The shared loop (``Tracker`` with ``Sort2DModel``) stays the reference: tests compare the
 two record for record.
 """
 
@@ -25,7 +24,7 @@ from .view import View
 # One column of floats per track (contiguous rows are the cheap ones to work on): state
 # [u, v, s, r, du, dv, ds, 0] (r has no velocity: a zero row), then the covariance blocks per
 # measured component: position variance, position-velocity, velocity variance.
-_X, _V, _PP, _PV, _VV, _HEIGHT = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), slice(16, 20), 20
+_X, _V, _PP, _PV, _VV, _HEIGHT = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), slice(16, 20), kernels.HEIGHT
 #: a flattened 7x7 covariance gathered from a column: its entries (positions, both cross terms, velocities) and their rows
 _COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
 _COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])

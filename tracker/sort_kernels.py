@@ -2,8 +2,9 @@
 
 The fused SORT step (``sort_fused``) keeps every track as one column of floats: state ``[u, v, s, r, du,
 dv, ds, 0]`` and, per measured component, the covariance blocks position variance, position-velocity and
-velocity variance. At MOT15's six boxes a frame its numpy calls cost more than their arithmetic, so the
-four concepts of a frame — predict, the predicted boxes, the IoU block, the Kalman update — are each one
+velocity variance. At MOT15's six boxes a frame its numpy calls cost more than their arithmetic, so each
+concept of a frame — predict and the counters' ageing, the predicted boxes, the IoU block, SORT's assignment
+bookkeeping (the solver stays ``lap`` / scipy), the measurements and the Kalman update, the report — is one
 numba kernel (``cache=True``, compiled on first use) doing the reference's arithmetic in the reference's
 order, track by track: ``tests/test_sort_kernels.py`` holds them equal to the last bit.
 """
@@ -14,6 +15,7 @@ import numpy as np
 
 from .assignment import Assignment, sort_solver_pairs
 from .assignment import sort_assignment as sort_assignment_reference
+from .costs import iou_2d_rows as iou_rows_reference  # IoU of coordinate rows (4, N) x (4, M): the reference as it is
 
 _NAN = float("nan")
 HEIGHT = 20  #: floats per track column
@@ -48,13 +50,6 @@ def box_rows_reference(T: np.ndarray) -> np.ndarray:
     np.add(T[:2], half, out=out[3:5])
     half.fill(_NAN)
     return out
-
-
-def iou_rows_reference(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """IoU of every track box with every detection box, both given as coordinate rows ``(4, N)``, ``(4, M)``."""
-    from .costs import iou_2d_rows  # noqa: PLC0415
-
-    return iou_2d_rows(tracks, dets)
 
 
 def measurements_reference(dets: np.ndarray) -> np.ndarray:
@@ -150,7 +145,7 @@ def report(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int, max_age: int
     """:func:`report_reference`, compiled."""
     n = I.shape[1]
     order, confirmations, gone = np.empty(n, np.intp), np.empty(n, np.int64), np.empty(n, np.bool_)
-    n_order, n_conf = _compiled()["report"](I, B, rule, min_hits, max_age, order, confirmations, gone)
+    n_order, n_conf = _compiled()["report"](I, B, rule, min_hits, max_age, order, confirmations, gone, np.empty(n, np.bool_))
     return order[:n_order], confirmations[:n_conf], gone
 
 
@@ -168,7 +163,6 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
         return Assignment(trk[:n], det[:n], free_trk[:nt], free_det[:nd])
     det, trk = sort_solver_pairs(-iou.T)
     rows, cols = np.empty(len(det), np.intp), np.empty(len(det), np.intp)
-    free_trk, free_det = np.empty(n_trk, np.intp), np.empty(n_det, np.intp)
     n, nt, nd = k["split"](np.asarray(det, np.intp), np.asarray(trk, np.intp), iou, iou_threshold, rows, cols, free_trk, free_det)
     return Assignment(rows[:n], cols[:n], free_trk[:nt], free_det[:nd])
 
@@ -308,21 +302,21 @@ def _compile() -> dict:
             I[4, j] += 1
 
     @jit
-    def report_k(I, B, rule, min_hits, max_age, order, confirmations, gone):  # pragma: no cover
+    def report_k(I, B, rule, min_hits, max_age, order, confirmations, gone, reported):  # pragma: no cover
         n = I.shape[1]
         n_order = n_conf = 0
         for j in range(n):
             if I[3, j] >= min_hits:
                 B[0, j] = True
-            reported = I[4, j] < 1 and (not rule or I[3, j] >= min_hits)
-            if reported and not B[1, j]:
+            reported[j] = I[4, j] < 1 and (not rule or I[3, j] >= min_hits)
+            if reported[j] and not B[1, j]:
                 confirmations[n_conf] = I[0, j]
                 n_conf += 1
-            if reported:
+            if reported[j]:
                 B[1, j] = True
             gone[j] = I[4, j] > max_age
-        for j in range(n - 1, -1, -1):
-            if I[4, j] < 1 and (not rule or I[3, j] >= min_hits):
+        for j in range(n - 1, -1, -1):  # newest first
+            if reported[j]:
                 order[n_order] = j
                 n_order += 1
         return n_order, n_conf
