@@ -44,6 +44,7 @@ from .depth_metric import NOMINAL_CAMERA, UNKNOWN_VAR, MetricPlacement, located 
 from .depth_noise import MotionNoise, diagonal, image_std
 from .lifecycle import LifecycleConfig
 from .motion import constant_velocity
+from .track_motion import TrackMotionConfig
 from .view import View
 
 
@@ -67,6 +68,8 @@ class DepthModel:
         self.config = c = config
         self.uses_depth = c.use_depth
         self.reupdate_after_gap = c.reupdate_after_gap
+        self.track_motion = TrackMotionConfig() if c.image_motion_from_tracks else None
+        self.high_score = c.high_score
         self.metric_dim = (2 if c.position == "ground" else 3) if c.use_depth else 0
         metric = ["x", "y", "z"][: self.metric_dim]
         measured = ["u", "v", "w", "h"] + metric

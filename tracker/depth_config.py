@@ -98,6 +98,12 @@ class DepthConfig:
     #: 59.90 / 59.50 HOTA against 59.39 without the stage); at 0.03, checked elsewhere: MOT15 42.09 -> 42.12,
     #: MOT17 FRCNN 50.75 and val half 70.94 unchanged, YOLOX 75.57 -> 75.54, KITTI train and synthetic unchanged
     buffered_stage_motion: float = 0.03
+    #: where a frame's view brings no image motion (no frames, no ``gmc.txt``), read it off the tracks: the
+    #: common shift of the recently matched tracks' predictions onto the confident detections (tracker.track_motion).
+    #: Its thresholds were chosen on MOT15 train (HOTA 42.12 -> 42.35, 241 -> 233 switches; ETH-Pedcross2 +0.5) and
+    #: checked with the ``gmc.txt`` of MOT17 and DanceTrack withheld: MOT17-05 (a walking camera) +1.5 HOTA with
+    #: YOLOX and +0.2 with FRCNN, the still MOT17 cameras level, DanceTrack val -0.1 with 603 switches against 616
+    image_motion_from_tracks: bool = True
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
     #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches

@@ -22,6 +22,8 @@ class FixedNoiseModel:
     memory_names: tuple[str, ...] = ()  #: nothing is kept of a track beyond its filter
     noise_modes = None  #: one motion mode
     reupdate_after_gap = False  #: no re-update through gaps (SORT's)
+    track_motion = None  #: the image motion is never read off the tracks (the original SORT does not)
+    high_score = 0.0
 
     def initial_memory(self, n: int) -> np.ndarray:
         return np.empty((n, 0))

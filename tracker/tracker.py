@@ -7,6 +7,7 @@ Each ``step`` returns a ``StepRecord``.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Protocol
 
 import numpy as np
@@ -18,6 +19,7 @@ from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
 from .association import Association, Measurement, Predicted, StageMatch  # noqa: F401  (the loop's inputs and outputs)
 from .record import Death, StageRecord, StepRecord, step_record
+from .track_motion import TrackMotionConfig, box_centres, image_motion_from_tracks
 from .view import NO_VIEW, View
 
 #: Columns of a detection descriptor row, as in the seed report.
@@ -79,6 +81,10 @@ class TrackModel(Protocol):
     config: Any
     #: whether a track found again after a gap is re-updated through it (OC-SORT's observation-centric re-update)
     reupdate_after_gap: bool
+    #: how the image motion is read off the tracks in frames whose view gives none (None: it is not)
+    track_motion: TrackMotionConfig | None
+    #: detections at least this confident place the tracks that image motion is read from
+    high_score: float
     motion: MotionModel
     lifecycle: LifecycleConfig
     uses_depth: bool
@@ -205,6 +211,7 @@ class Tracker:
         view = NO_VIEW if view is None else view
         model, c = self.model, self.counters
         deaths: list[Death] = []
+        track_motion: dict[str, float] = {}
 
         # Predict every live track together, then carry the predictions along with the camera.
         if len(c):
@@ -213,6 +220,7 @@ class Tracker:
             else:
                 x = model.before_predict(self.x)
                 self.x, self.P = self.kalman_filter.predict(x, self.P, model.motion.F, model.process_noise(x, self.memory))
+            view, track_motion = self._motion_from_tracks(view, dets)
             self._compensate(view)
             c.on_predict()
         with np.errstate(invalid="ignore"):
@@ -301,7 +309,8 @@ class Tracker:
             stages=assoc.stages, rows=rows, cols=cols, matched_costs=assoc.costs, matched_stage=assoc.stage_of_match,
             n_dets=len(dets), is_missed=is_missed, new_ids=new_ids, born=born, confirmations=confirmations, deaths=deaths,
             n_tracks=n_tracks, order=order, out_ids=out_ids, out_boxes=out_boxes, out_scores=out_scores, alive_ids=c.ids.copy(),
-            reupdated_ids=pred.ids[reupdated], located=located, out_located=out_located, diagnostics=assoc.diagnostics,
+            reupdated_ids=pred.ids[reupdated], located=located, out_located=out_located,
+            diagnostics={**(assoc.diagnostics or {}), **track_motion},
             det_located=det_located, gates=gates, modes=mode_prior,
         )
 
@@ -309,6 +318,26 @@ class Tracker:
     def reupdates(self) -> bool:
         """Whether tracks found again after a gap are re-updated through it (OC-SORT); the model says."""
         return bool(self.model.reupdate_after_gap)
+
+    def _motion_from_tracks(self, view: View, dets: np.ndarray) -> tuple[View, dict[str, float]]:
+        """The view with the image motion read off the tracks (:mod:`tracker.track_motion`) where it has none
+        and the model reads it, and what the debugger plots of it: the shift in pixels and how many tracks agreed."""
+        config = self.model.track_motion
+        if config is None or view.image_motion is not None:
+            return view, {}
+        c = self.counters
+        recent = np.flatnonzero(c.confirmed & (c.time_since_update == 0))  # matched in the last frame
+        x = self.modes.estimate()[0] if self.modes is not None else self.x
+        with np.errstate(invalid="ignore"):
+            pred = self.model.boxes(x[recent], self.last_dets[recent], view)[:, IMAGE_BOX]
+        confident = dets[dets[:, 6] >= self.model.high_score][:, IMAGE_BOX]
+        A, agreed = image_motion_from_tracks(pred[np.isfinite(pred).all(axis=1)], confident, config)
+        shift = 0.0
+        if A is not None:  # how far the fit moves the tracks it was read from, in pixels (its scale included)
+            centres = box_centres(pred)
+            shift = float(np.median(np.hypot(*(centres @ A[:, :2].T + A[:, 2] - centres).T)))
+        figures = {"image_shift_from_tracks": shift, "tracks_agreeing_on_shift": float(agreed)}
+        return (view if A is None else dataclasses.replace(view, image_motion=A)), figures
 
     def _compensate(self, view: View) -> None:
         """Carry the predictions along with the camera, and the stored last observations too (in one call),
