@@ -13,7 +13,7 @@ from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 
 from .camera import PinholeCamera
-from .interpolation import interpolate_rows
+from .interpolation import interpolate_rows, unreported_matches
 from .outputs import OutputError, StagedFile
 from .sink import Sink
 from .sources.frames import Frame
@@ -32,8 +32,8 @@ class ResultsWriter(Sink):
     path: Path
     fmt: str = "mot"
     camera: PinholeCamera | None = None  #: with KITTI rows: back-project each track's feet into 3D
-    #: ``run --interpolate``: once the run is complete, fill each track's gaps of at most ``max_gap`` frames
-    #: (``interpolation.interpolate_rows``; MOTChallenge rows only)
+    #: ``run --interpolate``: once the run is complete, give each reported track the frames it was matched in
+    #: unreported and fill its gaps of at most ``max_gap`` frames (``interpolation.interpolate_rows``; MOTChallenge rows only)
     interpolate: str | None = None
     max_gap: int = 0
 
@@ -45,6 +45,7 @@ class ResultsWriter(Sink):
         self._fh = open(self.staged.temp, "wb", buffering=0)
         self._size = 0
         self.write_error: str | None = None
+        self._held: list[np.ndarray] = []  #: with ``interpolate``: the matches each frame did not report
 
     def _write(self, text: str) -> None:
         data = text.encode("utf-8")
@@ -67,6 +68,8 @@ class ResultsWriter(Sink):
             rows = result_rows(frame.index, record.output_ids, boxes, record.output_scores)
         if rows:
             self._write("\n".join(rows) + "\n")
+        if self.interpolate:
+            self._held.append(unreported_matches(record, descriptors))
 
     def _feet(self, desc: np.ndarray, record: StepRecord) -> np.ndarray | None:
         """Bottom-centre of each reported box in camera metres: the track's own position where the
@@ -92,7 +95,7 @@ class ResultsWriter(Sink):
             return
         self._fh.flush()
         rows = np.loadtxt(self.staged.temp, delimiter=",", ndmin=2)
-        rows, _ = interpolate_rows(rows, self.max_gap, self.interpolate)  # type: ignore[arg-type]
+        rows, _ = interpolate_rows(rows, self.max_gap, self.interpolate, np.concatenate(self._held))  # type: ignore[arg-type]
         lines = [f"{int(r[0])},{int(r[1])},{r[2]:.2f},{r[3]:.2f},{r[4]:.2f},{r[5]:.2f},{r[6]:.3f},-1,-1,-1" for r in rows.tolist()]
         os.ftruncate(self._fh.fileno(), 0)
         os.lseek(self._fh.fileno(), 0, os.SEEK_SET)

@@ -5,7 +5,8 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.interpolation import interpolate_rows, max_gap_frames
+from sort3d_viz.interpolation import interpolate_rows, max_gap_frames, unreported_matches
+from tracker import make_tracker
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_rows, entity_paths
 
@@ -36,6 +37,34 @@ def test_gaussian_smooths_a_jittery_track_without_moving_its_frames():
     rough = lambda v: np.abs(np.diff(v, 2)).mean()  # noqa: E731
     assert rough(out[:, 2]) < 0.3 * rough(x)
     assert abs(out[:, 2].mean() - x.mean()) < 1.0
+
+
+def test_held_rows_of_reported_tracks_come_in_marked_filled_and_the_others_are_dropped():
+    rows = np.array([_row(3, 1, 20, 0), _row(4, 1, 30, 0)])
+    held = np.array([[1, 1, 0, 0, 10, 20, 0.8], [2, 1, 10, 0, 10, 20, 0.8], [2, 9, 500, 0, 10, 20, 0.8]])
+    out, filled = interpolate_rows(rows, max_gap=5, held=held)
+    assert out[:, :2].tolist() == [[1, 1], [2, 1], [3, 1], [4, 1]]  # track 9 was never reported: a false alarm
+    assert filled.tolist() == [True, True, False, False]
+    assert out[0, 2] == 0 and out[0, 6] == pytest.approx(0.8) and out[0, 7] == -1  # the detection's box and score
+
+
+def test_a_track_gets_back_the_frames_it_waited_to_be_confirmed_in():
+    """Online, a new track is reported from its third frame (min_hits); offline it gets its first two back,
+    with the boxes of the detections it took."""
+    t = make_tracker("depth", use_depth=False)
+    reported, held, dets = [], [], []
+    for k in range(1, 7):
+        d = np.array([[100.0 + 5 * k, 100.0, np.nan, 140.0 + 5 * k, 200.0, np.nan, 0.9]])
+        r = t.step(d, frame=k)
+        b = r.output_boxes[:, [0, 1, 3, 4]]
+        reported.append(np.column_stack([np.full(len(b), k), r.output_ids, b[:, :2], b[:, 2:] - b[:, :2], r.output_scores]))
+        held.append(unreported_matches(r, d))
+        dets.append(d)
+    online = np.concatenate(reported)
+    assert online[:, 0].tolist() == [3, 4, 5, 6]
+    out, filled = interpolate_rows(online, max_gap=5, held=np.concatenate(held))
+    assert out[:, 0].tolist() == [1, 2, 3, 4, 5, 6] and filled.tolist() == [True, True, False, False, False, False]
+    np.testing.assert_allclose(out[0, 2:6], [105.0, 100.0, 40.0, 100.0])  # frame 1's detection, as x, y, w, h
 
 
 def test_unknown_kind_is_refused():

@@ -52,7 +52,7 @@ def run(
     connect: str = typer.Option(None, help="Stream to the viewer already running at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) while tracking."),
     realtime: bool = typer.Option(False, "--realtime", help="Play a recorded source at its frame rate, as if it were live."),
     timings: bool = typer.Option(False, "--timings", help="Print where the time went: opening, each pipeline stage per frame, finishing the files."),
-    interpolate: str = typer.Option(None, "--interpolate", metavar="linear|gaussian", help="Offline, after the run: fill each track's gaps of up to 1 s in the results and the recording (linear; gaussian also smooths, as StrongSORT's GSI), for comparing with published offline numbers. Filled boxes are drawn apart from the tracked ones."),
+    interpolate: str = typer.Option(None, "--interpolate", metavar="linear|gaussian", help="Offline, after the run: give each reported track the frames it was matched in but not yet reported (waiting to be confirmed) and fill its gaps of up to 1 s, in the results and the recording (linear; gaussian also smooths, as StrongSORT's GSI), for comparing with published offline numbers. Filled boxes are drawn apart from the tracked ones."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (one object per sequence, a line each) on stdout; the rest goes to stderr."),
     jobs: int = typer.Option(0, "--jobs", "-j", help="Processes that track a folder's sequences side by side: 0 one per core (at most one per sequence), 1 one after another in this process. The outputs are the same either way."),
 ) -> None:

@@ -15,7 +15,7 @@ import rerun as rr
 from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 
-from ..interpolation import interpolate_rows
+from ..interpolation import interpolate_rows, unreported_matches
 from ..events import Event, EventDetector
 from ..outputs import OutputError
 from ..sink import Sink
@@ -66,6 +66,7 @@ class RecordingSink(Sink):
         self._pred_centres = np.empty((0, 3))
         self._unchecked = 0  # frames since the file was last checked for a full disk
         self._reported: list[np.ndarray] = []  #: with ``options.interpolate``: each frame's reported rows (frame, id, x, y, w, h)
+        self._held: list[np.ndarray] = []  #: ... and its matches not reported (``interpolation.unreported_matches``)
         self._log_static()
 
     def start(self, analysis: EventDetector) -> None:
@@ -238,9 +239,10 @@ class RecordingSink(Sink):
         cam = self.camera
         ids = record.output_ids
         boxes = self._output_boxes_with_depth(desc, record)
-        if self.options.interpolate and len(ids):
+        if self.options.interpolate:
             b = boxes[:, IMAGE_BOX]
             self._reported.append(np.column_stack([np.full(len(ids), record.frame, float), ids, b[:, :2], b[:, 2:] - b[:, :2]]))
+            self._held.append(unreported_matches(record, desc))
         centres2, half2 = xyxy(boxes[:, IMAGE_BOX])
         self._add(L.TRACKS_2D, rr.Boxes2D, len(ids), centers=centres2, half_sizes=half2, class_ids=self._class_ids(ids))
         has_z = np.isfinite(boxes[:, [2, 5]]).all(axis=1)
@@ -313,7 +315,8 @@ class RecordingSink(Sink):
 
     def _log_filled(self) -> None:
         """Boxes ``--interpolate`` filled into the tracks' gaps, at their frames, labelled as filled."""
-        rows, filled = interpolate_rows(np.concatenate(self._reported), self.options.max_gap, self.options.interpolate)  # type: ignore[arg-type]
+        rows, filled = interpolate_rows(np.concatenate(self._reported), self.options.max_gap, self.options.interpolate,  # type: ignore[arg-type]
+                                        np.concatenate(self._held))
         rows = rows[filled]
         for frame in np.unique(rows[:, 0]).astype(int).tolist():
             r = rows[rows[:, 0] == frame]
