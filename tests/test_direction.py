@@ -56,7 +56,7 @@ def test_the_heading_lowers_the_cost_ahead_and_raises_it_behind_and_the_record_s
     score less than without, one back where it came from as much more; the stage's label names the term."""
     costs = {}
     for weight in (0.0, 0.5):
-        probe, t = (make_tracker("depth", use_depth=False, direction_weight=weight) for _ in range(2))
+        probe, t = (make_tracker("depth", use_depth=False, direction_weight=weight, direction_sure_motion=0.0) for _ in range(2))
         for k in range(8):
             probe.step(np.array([_walker(100.0 + 10 * k)]))
             t.step(np.array([_walker(100.0 + 10 * k)]))

@@ -75,13 +75,16 @@ class DepthConfig:
     score_weight: float = 1.0
     #: OC-SORT's velocity direction consistency (``direction``): a pair gains up to half this, times the detection's
     #: score, when the detection lies where the track's own detections were heading, and pays as much when opposite.
-    #: Off: chosen on DanceTrack, 0.2 gives it +0.85 HOTA (dancers crossing no longer bounce: dancetrack0097
-    #: 67.7 -> 77.5) but MOT15 -0.61, val half -0.42, YOLOX -0.31 (FRCNN +0.11, synthetic and KITTI level)
-    direction_weight: float = 0.0
+    #: Without ``direction_sure_motion``, 0.2 gives DanceTrack +0.85 HOTA (dancers crossing no longer bounce:
+    #: dancetrack0097 67.7 -> 77.5) but MOT15 -0.61, val half -0.42, YOLOX -0.31. With it (0.5), chosen on DanceTrack
+    #: (0.15 / 0.2 / 0.25: 60.17 / 60.23 / 60.40 against 59.93 without the term, 2026-12-23, the buffered stage and
+    #: the image motion from tracks on) and checked on every other group at 0.25: MOT15 42.35 -> 42.45, val half
+    #: 70.94 -> 71.14, YOLOX 75.54 -> 75.57, FRCNN 50.75 -> 50.74, KITTI train and synthetic level
+    direction_weight: float = 0.25
     #: a heading counts in full once the track has moved this much (a fraction of its box height) over the
     #: observations it spans, less in proportion below: standing people have only box jitter for a heading.
-    #: With 0.5 and weight 0.2: DanceTrack +0.63, val half +0.20, FRCNN +0.10, YOLOX -0.03, MOT15 -0.32
-    direction_sure_motion: float = 0.0
+    #: Chosen on DanceTrack with the weight (0.3 / 0.5 / 0.7 at weight 0.2: 60.13 / 60.23 / 60.17; 1.0 gives YOLOX -0.19)
+    direction_sure_motion: float = 0.5
     #: Hybrid-SORT's height-modulated IoU in the cost: IoU times the overlap of the boxes' vertical extents, which
     #: tells apart people side by side at different distances (the gates stay on IoU). Off: DanceTrack +0.65
     #: HOTA, FRCNN +0.10, but MOT15 -0.17, YOLOX -0.34, val half -0.47
