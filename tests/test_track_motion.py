@@ -91,3 +91,29 @@ def test_an_image_motion_the_view_gives_is_used_instead():
     _, record = _jumped(view=still)  # told the camera did not move: nothing is read off the tracks
     assert "image_shift_from_tracks" not in record.diagnostics
     assert len(record.matched_track_ids) == 0
+
+
+def test_a_recorded_run_without_frames_plots_the_shift_it_read(tmp_path):
+    """A MOTChallenge folder of detections only (no frames, no gmc.txt) whose camera jumps at frame 11: the
+    recording's stats carry the shift the tracker read off its tracks, and no identity is lost to the jump."""
+    from typer.testing import CliRunner
+
+    from sort3d_viz.cli import app
+    from sort3d_viz.recording.readback import component_rows
+
+    seq = tmp_path / "JUMP-01"
+    (seq / "det").mkdir(parents=True)
+    (seq / "seqinfo.ini").write_text("[Sequence]\nname=JUMP-01\nimDir=img1\nframeRate=25\nseqLength=20\nimWidth=1920\nimHeight=1080\nimExt=.jpg\n")
+    people = _people(6)
+    lines = []
+    for frame in range(1, 21):
+        boxes = people + ([120.0, 0.0, 120.0, 0.0] if frame >= 11 else 0.0)
+        lines += [f"{frame},-1,{b[0]:.1f},{b[1]:.1f},{b[2] - b[0]:.1f},{b[3] - b[1]:.1f},0.9,-1,-1,-1" for b in boxes]
+    (seq / "det" / "det.txt").write_text("\n".join(lines) + "\n")
+    rec, res = tmp_path / "jump.rrd", tmp_path / "jump.txt"
+    result = CliRunner().invoke(app, ["run", str(seq), "--depth", "none", "--no-images", "-o", str(rec), "--results", str(res)])
+    assert result.exit_code == 0, result.output
+    shift = {f: v[0] for f, v in component_rows(rec, "stats/image_shift_from_tracks", "Scalars:scalars")}
+    assert shift[11] == pytest.approx(120.0, abs=1.0) and shift[10] == 0.0 and shift[12] == 0.0
+    rows = np.loadtxt(res, delimiter=",", ndmin=2)
+    assert len(np.unique(rows[:, 1])) == 6  # the same six identities before and after the jump
