@@ -37,10 +37,10 @@ class TrackMotionConfig:
     min_fraction: float = 0.5
 
 
-def candidate_pairs(pred: np.ndarray, dets: np.ndarray, config: TrackMotionConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Track and detection indices of the pairs that may be the same person after a shift."""
-    hp, hd = pred[:, 3] - pred[:, 1], dets[:, 3] - dets[:, 1]
-    cp, cd = box_centres(pred), box_centres(dets)
+def _candidate_pairs(cp: np.ndarray, hp: np.ndarray, cd: np.ndarray, hd: np.ndarray,
+                     config: TrackMotionConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Track and detection indices of the pairs that may be the same person after a shift, from the predicted
+    boxes' centres ``cp`` and heights ``hp`` and the detections' ``cd`` and ``hd``."""
     shift = np.hypot(*(cd[None, :, :] - cp[:, None, :]).transpose(2, 0, 1)) / hp[:, None]
     ratio = hd[None, :] / hp[:, None]
     near = (shift <= config.max_shift) & (ratio <= config.max_height_ratio) & (ratio >= 1.0 / config.max_height_ratio)
@@ -65,11 +65,11 @@ def image_motion_from_tracks(pred: np.ndarray, dets: np.ndarray,
     beats the predictions as they are."""
     if len(pred) < config.min_support or len(dets) < config.min_support:
         return None, 0
-    ti, dj = candidate_pairs(pred, dets, config)
+    cp, cd = box_centres(pred), box_centres(dets)
+    h, hd = pred[:, 3] - pred[:, 1], dets[:, 3] - dets[:, 1]
+    ti, dj = _candidate_pairs(cp, h, cd, hd, config)
     if len(ti) == 0:
         return None, 0
-    cp, cd = box_centres(pred), box_centres(dets)
-    h = pred[:, 3] - pred[:, 1]
     pair_shift = cd[dj] - cp[ti]
     hyps = np.vstack([np.zeros((1, 2)), pair_shift])  # the first: no shift
     votes = support(hyps, ti, pair_shift, h[ti], config.tolerance)
@@ -79,9 +79,7 @@ def image_motion_from_tracks(pred: np.ndarray, dets: np.ndarray,
         return None, int(votes[0])
     # The pairs that agree with the best shift, the closest one per track, fix scale and shift together.
     use = _agreeing(ti, pair_shift - hyps[best], h[ti], config.tolerance)
-    a, b = pred[ti[use]], dets[dj[use]]
-    ca, cb = box_centres(a), box_centres(b)
-    ha, hb = a[:, 3] - a[:, 1], b[:, 3] - b[:, 1]
+    ca, cb, ha, hb = cp[ti[use]], cd[dj[use]], h[ti[use]], hd[dj[use]]
     k = len(use)
     design = np.zeros((3 * k, 3))
     design[:k, 0], design[:k, 1] = ca[:, 0], 1.0

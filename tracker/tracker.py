@@ -330,8 +330,9 @@ class Tracker:
         x = self.modes.estimate()[0] if self.modes is not None else self.x
         with np.errstate(invalid="ignore"):
             pred = self.model.boxes(x[recent], self.last_dets[recent], view)[:, IMAGE_BOX]
+        pred = pred[np.isfinite(pred).all(axis=1)]
         confident = dets[dets[:, 6] >= self.model.high_score][:, IMAGE_BOX]
-        A, agreed = image_motion_from_tracks(pred[np.isfinite(pred).all(axis=1)], confident, config)
+        A, agreed = image_motion_from_tracks(pred, confident, config)
         shift = 0.0
         if A is not None:  # how far the fit moves the tracks it was read from, in pixels (its scale included)
             centres = box_centres(pred)
