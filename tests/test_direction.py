@@ -66,3 +66,24 @@ def test_the_heading_lowers_the_cost_ahead_and_raises_it_behind_and_the_record_s
         assert ("heading" in stage.cost_label) == (weight > 0)
     change = costs[0.5] - costs[0.0]
     np.testing.assert_allclose(change, [-0.5 * 0.9 * 0.5, 0.5 * 0.9 * 0.5], atol=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_heading_equals_the_reference(seed):
+    """Tracks with full, partial (gaps) and no history, with and without the sure-motion scale: the kernel
+    gives the reference's numbers to 1e-9 (and exact zeros where there is no heading)."""
+    rng = np.random.default_rng(seed)
+    n, m = 25, 14
+    history = rng.uniform(0, 1000, (n, 2 * direction.HISTORY))
+    history[rng.random((n, direction.HISTORY)).repeat(2, axis=1) < 0.3] = np.nan
+    history[:3] = np.nan  # new tracks
+    last = rng.uniform(0, 1000, (n, 2))
+    last[5] = history[5, :2] if np.isfinite(history[5, :2]).all() else last[5]
+    dets = rng.uniform(0, 1000, (m, 2))
+    for sure in (None, rng.uniform(0, 200, n)):
+        ours = direction.consistency(history, last, dets, sure)
+        ref = direction.consistency_reference(history, last, dets, sure)
+        np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12)
+        assert (ours[:3] == 0).all() and np.abs(ours).max() > 0.1
+    assert direction.consistency(history[:0], last[:0], dets).shape == (0, m)
+    assert direction.consistency(history, last, dets[:0]).shape == (n, 0)

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import costs, direction
+from . import costs, pair_kernels, direction
 from .association import Association, Measurement, Predicted, StageMatch, StageSpec, run_cascade
 from .boxes import IMAGE_BOX, image_centres, with_depth
 from .depth_config import DepthConfig, Position, ReportBox  # noqa: F401  (the tracker's settings live there)
@@ -222,54 +222,46 @@ class DepthModel:
         """
         m = self._m
         known_t = located(pred.P[rows])
-        known_d = np.isfinite(meas.z[cols][:, m]).all(axis=1)
-        valid = known_t[:, None] & known_d[None, :]
-        shape = (len(rows), len(cols))
+        z = meas.z[cols][:, m]
+        valid = known_t[:, None] & np.isfinite(z).all(axis=1)[None, :]
         todo = valid if wanted is None else valid & wanted
-        d2, logdet = np.full(shape, np.inf), np.zeros(shape)
-        if not todo.any():
-            return d2, logdet, valid
-        r, k = np.nonzero(todo)
-        mean = pred.x[rows[r]][:, m]
-        S = pred.P[rows[r]][:, m, m] + meas.noise(cols[k])[:, m, m]
-        d2[r, k], logdet[r, k] = costs.mahalanobis_logdet(meas.z[cols[k]][:, m] - mean, S)
+        R = meas.noise(cols)
+        R = R[:, m, m] if R.ndim == 3 else np.broadcast_to(R[m, m], (len(cols),) + R[m, m].shape)
+        d2, logdet = pair_kernels.mahalanobis_block(pred.x[rows][:, m], pred.P[rows][:, m, m], z, R, todo)
         return d2, logdet, valid
 
     def _costs(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, meas: Measurement, cols: np.ndarray,
                iou_threshold: float, boxes: np.ndarray | None = None, metric_min_iou: float | None = None,
                buffer: float = 0.0, min_speed: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Cost and gate of tracks ``rows`` (their predicted ``boxes``, or others given) against detections ``cols``,
-        the boxes grown by ``buffer`` first; with ``min_speed`` only tracks that fast for their height pass."""
+        the boxes grown by ``buffer`` first; with ``min_speed`` only tracks that fast for their height pass
+        (:mod:`tracker.pair_kernels` says how the terms combine)."""
+        if len(rows) == 0 or len(cols) == 0:  # most stages of most frames: nothing to pair, nothing to compute
+            return np.ones((len(rows), len(cols))), np.zeros((len(rows), len(cols)), bool)
         c = self.config
         boxes = pred.boxes if boxes is None else boxes
-        a, b = boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX]
-        if buffer > 0:  # grown boxes that overlap well pass the metric gate too: that is where the stage's gain is
-            a, b = costs.buffered(a, buffer), costs.buffered(b, buffer)
-        iou = costs.iou_2d(a, b)
-        similar = iou * costs.height_iou(a, b) if c.height_modulated_iou else iou
-        cost, allowed = 1.0 - similar, iou >= iou_threshold
-        valid = np.zeros(cost.shape, bool)
-        if self.metric_dim and len(rows) and len(cols):
+        # grown boxes that overlap well pass the metric gate too: that is where the buffered stage's gain is
+        iou, similar = pair_kernels.iou_block(boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX], buffer, c.height_modulated_iou)
+        metric, min_iou = None, 0.0
+        if self.metric_dim:
             min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
             # Pairs below the IoU a metric pair needs are out of the gate whatever their distance.
-            d2, logdet, valid = self._metric_cost(pred, rows, meas, cols, iou >= min_iou if min_iou > 0 else None)
-            dist = d2 + logdet
-            g = c.metric_gate
-            hybrid = (1.0 - c.metric_weight) * (1.0 - similar) + c.metric_weight * np.clip(dist, -g, g) / g
-            cost = np.where(valid, hybrid, cost)
-            allowed = np.where(valid, ((dist <= g) & (iou >= min_iou)) | (iou >= self._veto_max_iou), allowed)
-        if c.score_weight > 0 and len(rows) and len(cols):
-            cost = cost + c.score_weight * np.where(valid, 1.0 - c.metric_weight, 1.0) * self._score_gap(pred, rows, dets, cols)
-        if c.direction_weight > 0 and len(rows) and len(cols):
+            metric = self._metric_cost(pred, rows, meas, cols, iou >= min_iou if min_iou > 0 else None)
+        gap = self._score_gap(pred, rows, dets, cols) if c.score_weight > 0 else None
+        agree = None
+        if c.direction_weight > 0:
             last = pred.last_boxes[rows]
             sure = c.direction_sure_motion * (last[:, 4] - last[:, 1]) if c.direction_sure_motion > 0 else None
             agree = direction.consistency(pred.memory[rows][:, self._history], image_centres(last), image_centres(dets[cols]), sure)
-            cost = cost - c.direction_weight * agree * dets[cols][None, :, 6]
+        speed = None
         if min_speed > 0:
             vu, vv, h = self._speed_of
             x = pred.x[rows]
-            allowed = allowed & (np.hypot(x[:, vu], x[:, vv]) / x[:, h] >= min_speed)[:, None]
-        return cost, allowed
+            speed = np.hypot(x[:, vu], x[:, vv]) / x[:, h]
+        return pair_kernels.cost_and_gate(iou, similar, iou_threshold, pair_kernels.PairTerms(
+            metric=metric, min_iou=min_iou, veto_iou=self._veto_max_iou, weight=c.metric_weight, gate=c.metric_gate,
+            score_gap=gap, score_weight=c.score_weight, agreement=agree, det_scores=dets[cols, 6],
+            direction_weight=c.direction_weight, speed=speed, min_speed=min_speed))
 
     def _score_gap(self, pred: Predicted, rows: np.ndarray, dets: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """``|s_det - s_track|``: the track's next score extrapolated from its last two (Hybrid-SORT's TCM)."""

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import LazyKernels, jit, use_reference
 from .view import GroundPlane
 
-_kernel = None  # compiled on first use: numba's import and cache load stay off a start that never warps
 
 
 def warp_ground(x: np.ndarray, P: np.ndarray, rows: np.ndarray, ground: GroundPlane, A: np.ndarray, t: np.ndarray,
@@ -22,11 +22,10 @@ def warp_ground(x: np.ndarray, P: np.ndarray, rows: np.ndarray, ground: GroundPl
     """States ``x`` (N, n) and covariances ``P`` (N, n, n) with the ground positions of ``rows`` (at state
     indices ``m, m+1``, velocities ``vm, vm+1``) moved by the image motion ``A`` (2, 2), ``t`` (2,): new arrays.
     A track whose feet leave the visible ground (at or above the horizon, behind the camera) stays as it was."""
-    global _kernel
-    if _kernel is None:
-        _kernel = _compile()
+    if use_reference():
+        return warp_ground_reference(x, P, rows, ground, A, t, m, vm)
     x, P = np.array(x, dtype=float, order="C"), np.array(P, dtype=float, order="C")  # the caller's arrays stay as they were
-    _kernel(x, P, np.ascontiguousarray(rows, dtype=np.int64), ground.to_image, ground.from_image,
+    _kernels["warp"](x, P, np.ascontiguousarray(rows, dtype=np.int64), ground.to_image, ground.from_image,
             np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(t, dtype=float), m, vm)
     return x, P
 
@@ -63,9 +62,7 @@ def warp_ground_reference(x: np.ndarray, P: np.ndarray, rows: np.ndarray, ground
 
 def _compile():
     """The kernel: for each row, the reference's arithmetic on 2x2 blocks, in place."""
-    import numba  # noqa: PLC0415  (a required dependency, imported when first needed)
-
-    @numba.njit(cache=True, nogil=True)
+    @jit()
     def kernel(x, P, rows, H, Hi, A, t, m, vm):  # pragma: no cover  (compiled; the reference is what coverage reads)
         n = x.shape[1]
         for r in rows:
@@ -119,4 +116,8 @@ def _compile():
                     P[r, c, a] = pa * J00 + pb * J01
                     P[r, c, a + 1] = pa * J10 + pb * J11
 
-    return kernel
+    return {"warp": kernel}
+
+
+#: compiled on first use: numba's import and cache load stay off a start that never warps
+_kernels = LazyKernels(_compile)

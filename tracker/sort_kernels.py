@@ -14,12 +14,12 @@ from __future__ import annotations
 import numpy as np
 
 from .assignment import Assignment, sort_solver_pairs
+from .kernels import LazyKernels, jit
 from .assignment import sort_assignment as sort_assignment_reference
 from .costs import iou_2d_rows as iou_rows_reference  # IoU of coordinate rows (4, N) x (4, M): the reference as it is
 
 _NAN = float("nan")
 HEIGHT = 20  #: floats per track column
-_kernels: dict | None = None  # compiled on first use
 
 
 # -- the numpy references ------------------------------------------------------------------------
@@ -107,45 +107,45 @@ def report_reference(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int,
 
 def predict(T: np.ndarray, q: np.ndarray) -> None:
     """:func:`predict_reference`, compiled."""
-    _compiled()["predict"](T, q[:, 0])
+    _kernels["predict"](T, q[:, 0])
 
 
 def box_rows(T: np.ndarray) -> np.ndarray:
     """:func:`box_rows_reference`, compiled."""
     out = np.empty((6, T.shape[1]))
-    _compiled()["box_rows"](T, out)
+    _kernels["box_rows"](T, out)
     return out
 
 
 def iou_rows(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
     """:func:`iou_rows_reference`, compiled."""
     out = np.empty((tracks.shape[1], dets.shape[1]))
-    _compiled()["iou_rows"](tracks, dets, out)
+    _kernels["iou_rows"](tracks, dets, out)
     return out
 
 
 def measurements(dets: np.ndarray) -> np.ndarray:
     """:func:`measurements_reference`, compiled."""
     z = np.empty((4, len(dets)))
-    _compiled()["measurements"](dets, z)
+    _kernels["measurements"](dets, z)
     return z
 
 
 def update(T: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray, r: np.ndarray) -> None:
     """:func:`update_reference`, compiled."""
-    _compiled()["update"](T, rows, z, cols, r[:, 0])
+    _kernels["update"](T, rows, z, cols, r[:, 0])
 
 
 def age(I: np.ndarray) -> None:
     """:func:`age_reference`, compiled."""
-    _compiled()["age"](I)
+    _kernels["age"](I)
 
 
 def report(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int, max_age: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`report_reference`, compiled."""
     n = I.shape[1]
     order, confirmations, gone = np.empty(n, np.intp), np.empty(n, np.int64), np.empty(n, np.bool_)
-    n_order, n_conf = _compiled()["report"](I, B, rule, min_hits, max_age, order, confirmations, gone, np.empty(n, np.bool_))
+    n_order, n_conf = _kernels["report"](I, B, rule, min_hits, max_age, order, confirmations, gone, np.empty(n, np.bool_))
     return order[:n_order], confirmations[:n_conf], gone
 
 
@@ -155,7 +155,7 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
     n_trk, n_det = iou.shape
     if n_trk == 0 or n_det == 0:
         return sort_assignment_reference(iou, iou_threshold)
-    k = _compiled()
+    k = _kernels
     det, trk = np.empty(n_det * n_trk, np.intp), np.empty(n_det * n_trk, np.intp)
     free_trk, free_det = np.empty(n_trk, np.intp), np.empty(n_det, np.intp)
     n, nt, nd = k["shortcut"](iou, iou_threshold, det, trk, free_trk, free_det)
@@ -167,20 +167,11 @@ def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
     return Assignment(rows[:n], cols[:n], free_trk[:nt], free_det[:nd])
 
 
-def _compiled() -> dict:
-    global _kernels
-    if _kernels is None:
-        _kernels = _compile()
-    return _kernels
-
-
 def _compile() -> dict:
     """The kernels: each the reference's arithmetic, one track (or pair) at a time."""
-    import numba  # noqa: PLC0415  (a required dependency, imported when first needed)
+    compiled = jit()
 
-    jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # x / 0 gives inf or NaN, as in numpy
-
-    @jit
+    @compiled
     def predict_k(T, q):  # pragma: no cover  (compiled; the reference is what coverage reads)
         for j in range(T.shape[1]):
             if T[6, j] + T[2, j] <= 0:
@@ -193,7 +184,7 @@ def _compile() -> dict:
             for i in range(T.shape[0]):
                 T[i, j] += q[i]
 
-    @jit
+    @compiled
     def box_rows_k(T, out):  # pragma: no cover
         for j in range(T.shape[1]):
             s = T[2, j]
@@ -209,7 +200,7 @@ def _compile() -> dict:
             out[2, j] = np.nan
             out[5, j] = np.nan
 
-    @jit
+    @compiled
     def iou_rows_k(t, d, out):  # pragma: no cover
         for a in range(t.shape[1]):
             area_t = (t[2, a] - t[0, a]) * (t[3, a] - t[1, a])
@@ -222,7 +213,7 @@ def _compile() -> dict:
                 union = area_t + (d[2, b] - d[0, b]) * (d[3, b] - d[1, b])
                 out[a, b] = inter / (union - inter)
 
-    @jit
+    @compiled
     def measurements_k(dets, z):  # pragma: no cover
         for j in range(dets.shape[0]):
             w = dets[j, 3] - dets[j, 0]
@@ -232,7 +223,7 @@ def _compile() -> dict:
             z[2, j] = w * (dets[j, 4] - dets[j, 1])
             z[3, j] = w / h
 
-    @jit
+    @compiled
     def update_k(T, rows, z, cols, r):  # pragma: no cover
         for n in range(rows.shape[0]):
             j, c = rows[n], cols[n]
@@ -247,7 +238,7 @@ def _compile() -> dict:
                 T[12 + i, j] = k_vel * r[i]
                 T[8 + i, j] = k_pos * r[i]
 
-    @jit
+    @compiled
     def shortcut_k(iou, thr, det, trk, free_trk, free_det):  # pragma: no cover
         # SORT's pairs above the threshold, detection-major as np.nonzero(iou.T > thr) gives them; taken as
         # they are when each detection and each track has at most one (else 0 pairs: the solver decides)
@@ -270,7 +261,7 @@ def _compile() -> dict:
                 free_det[nd], nd = i, nd + 1
         return n, nt, nd
 
-    @jit
+    @compiled
     def split_k(det, trk, iou, thr, rows, cols, free_trk, free_det):  # pragma: no cover
         # the solver's pairs kept when not below the threshold; unmatched: never assigned first, then rejected
         n_trk, n_det = iou.shape
@@ -293,7 +284,7 @@ def _compile() -> dict:
                 n += 1
         return n, nt, nd
 
-    @jit
+    @compiled
     def age_k(I):  # pragma: no cover
         for j in range(I.shape[1]):
             I[1, j] += 1
@@ -301,7 +292,7 @@ def _compile() -> dict:
                 I[3, j] = 0
             I[4, j] += 1
 
-    @jit
+    @compiled
     def report_k(I, B, rule, min_hits, max_age, order, confirmations, gone, reported):  # pragma: no cover
         n = I.shape[1]
         n_order = n_conf = 0
@@ -322,3 +313,6 @@ def _compile() -> dict:
         return n_order, n_conf
 
     return {"age": age_k, "report": report_k, "shortcut": shortcut_k, "split": split_k, "predict": predict_k, "box_rows": box_rows_k, "iou_rows": iou_rows_k, "measurements": measurements_k, "update": update_k}
+
+
+_kernels = LazyKernels(_compile)
