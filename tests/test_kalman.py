@@ -102,3 +102,26 @@ def test_every_tracker_gives_the_same_tracks_with_per_track_filterpy_filters(nam
         np.testing.assert_allclose(a.output_boxes, b.output_boxes, rtol=1e-9, atol=1e-9, equal_nan=True)
         rows += len(a.output_ids)
     assert rows > 300
+
+
+@pytest.mark.parametrize("n_tracks", [1, 3, 40])
+@pytest.mark.parametrize("shared_noise", [True, False])
+def test_the_compiled_update_equals_the_numpy_reference(n_tracks, shared_noise):
+    """The selection-H update kernel against ``update_reference``: states and covariances to 1e-9, shared
+    ``(m, m)`` or per-track ``(N, m, m)`` noise, and a large unobserved variance (a NaN component's stand-in)."""
+    rng = np.random.default_rng(n_tracks)
+    n, m = 12, 6
+    L = rng.normal(size=(n_tracks, n, n))
+    P = L @ np.swapaxes(L, 1, 2) + np.eye(n)
+    x, z = rng.normal(size=(n_tracks, n)), rng.normal(size=(n_tracks, m))
+    B = rng.normal(size=(m, m)) if shared_noise else rng.normal(size=(n_tracks, m, m))
+    R = B @ np.swapaxes(B, -1, -2) + np.eye(m)
+    if not shared_noise:
+        R[0, 4, :], R[0, :, 4], R[0, 4, 4] = 0.0, 0.0, kalman.UNOBSERVED_VAR
+    H = np.eye(m, n)
+    H.flags.writeable = False
+    x1, P1 = kalman.update(x, P, z, H, R)
+    x0, P0 = kalman.update_reference(x, P, z, H, R)
+    np.testing.assert_allclose(x1, x0, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(P1, P0, rtol=1e-9, atol=1e-9)
+    assert not np.allclose(x1, x)  # the measurement moved the states

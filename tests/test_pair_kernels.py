@@ -1,6 +1,6 @@
 """The depth step's compiled kernels against their numpy references: pair by pair, and over whole real runs.
 
-Each kernel (``tracker.pair_kernels``, the heading in ``tracker.direction``, the ground warp) is held to
+Each kernel (``tracker.pair_kernels``, the heading in ``tracker.direction``, the Kalman update, the ground warp) is held to
 its reference on random inputs; then whole sequences run twice, once on the kernels and once inside
 ``kernels.references()``, and must give the same records (ids, indices and flags exactly, floats to
 1e-9 relative) and byte-identical MOTChallenge rows (their first frames here; ``benchmarks/kernel_parity.py``

@@ -62,9 +62,11 @@ class MotionNoise:
     def process(self, x: np.ndarray) -> np.ndarray:
         """``Q (N, d, d)`` of the steady mode: box-proportional in the image, acceleration in metres."""
         c, k = self.config, self.metric_dim
-        w, h = x[:, 2], x[:, 3]
-        Q = diagonal(image_std(w, h, c.std_position) + [np.zeros_like(h)] * k
-                     + image_std(w, h, c.std_velocity) + [np.zeros_like(h)] * k)
+        Q = np.zeros((len(x), self.dim_x, self.dim_x))
+        diag = np.einsum("nii->ni", Q)  # a writable view of every Q's diagonal: the image parts go straight in
+        sizes = x[:, [2, 3, 2, 3]]
+        np.square(c.std_position * sizes, out=diag[:, :4])
+        np.square(c.std_velocity * sizes, out=diag[:, self.dim_z:self.dim_z + 4])
         if k:
             self._set_acceleration(Q)
         return Q

@@ -11,6 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .kernels import LazyKernels, jit, use_reference
+
 
 def predict(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Prior of all tracks: ``x' = F x``, ``P' = F P F^T + Q``."""
@@ -49,9 +51,28 @@ def update(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Posterior of tracks ``x, P`` given one measurement each, ``z`` of shape ``(N, m)``.
 
-    When ``H`` selects the leading state components (every model here), its products are taken
-    as slices and the Joseph form is expanded accordingly: the same result as filterpy's matrix
-    products up to rounding (tested to 1e-9), for a fraction of the work.
+    When ``H`` selects the leading state components (every model here) this is a numba kernel doing
+    :func:`update_reference`'s algebra track by track (at a frame's few dozen tracks numpy's batched
+    small products were the cost); otherwise the reference itself.
+    """
+    if use_reference() or not _selection(H) or x.shape[0] == 0:
+        return update_reference(x, P, z, H, R)
+    N, m = z.shape
+    c = np.ascontiguousarray
+    R = c(np.broadcast_to(R, (N, m, m)), dtype=float)
+    x_new, P_new = np.empty(x.shape), np.empty(P.shape)
+    _kernels["update"](c(x, dtype=float), c(P, dtype=float), c(z, dtype=float), R, x_new, P_new)
+    return x_new, P_new
+
+
+def update_reference(
+    x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`update` in batched numpy, filterpy's step with Joseph's covariance form.
+
+    When ``H`` selects the leading state components, its products are taken as slices and the Joseph
+    form is expanded accordingly: the same result as filterpy's matrix products up to rounding (tested
+    to 1e-9), for a fraction of the work.
     """
     n = x.shape[-1]
     m = H.shape[0]
@@ -116,3 +137,57 @@ def mahalanobis_sq(z: np.ndarray, mean_z: np.ndarray, S: np.ndarray) -> np.ndarr
     diff = z[None, :, :] - mean_z[:, None, :]  # (N, M, m)
     sol = np.linalg.solve(L[:, None, :, :], diff[..., None])[..., 0]
     return np.sum(sol * sol, axis=-1)
+
+
+def _compile() -> dict:
+    """The update kernel: per track, :func:`update_reference`'s selection-H algebra with its products as loops."""
+    compiled = jit()
+
+    @compiled
+    def update_k(x, P, z, R, x_new, P_new):  # pragma: no cover  (compiled; the reference is what coverage reads)
+        N, n = x.shape
+        m = z.shape[1]
+        S, K = np.empty((m, m)), np.empty((n, m))
+        A, D = np.empty((n, n)), np.empty((n, m))
+        for t in range(N):
+            for a in range(m):
+                for b in range(m):
+                    S[a, b] = P[t, a, b] + R[t, a, b]
+            Si = np.linalg.inv(S)
+            for a in range(n):  # K = P[:, :m] S^-1
+                for b in range(m):
+                    K[a, b] = 0.0
+                for c in range(m):
+                    p = P[t, a, c]
+                    for b in range(m):
+                        K[a, b] += p * Si[c, b]
+            for a in range(n):  # x + K (z - x[:m])
+                v = x[t, a]
+                for b in range(m):
+                    v += K[a, b] * (z[t, b] - x[t, b])
+                x_new[t, a] = v
+            for a in range(n):  # A = P - K P[:m, :]
+                for b in range(n):
+                    A[a, b] = P[t, a, b]
+                for c in range(m):
+                    k = K[a, c]
+                    for b in range(n):
+                        A[a, b] -= k * P[t, c, b]
+            for a in range(n):  # D = A[:, :m] - K R
+                for b in range(m):
+                    D[a, b] = A[a, b]
+                for c in range(m):
+                    k = K[a, c]
+                    for b in range(m):
+                        D[a, b] -= k * R[t, c, b]
+            for a in range(n):  # P' = A - D K^T
+                for b in range(n):
+                    v = A[a, b]
+                    for c in range(m):
+                        v -= D[a, c] * K[b, c]
+                    P_new[t, a, b] = v
+
+    return {"update": update_k}
+
+
+_kernels = LazyKernels(_compile)
