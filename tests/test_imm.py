@@ -2,6 +2,7 @@
 
 
 import numpy as np
+import pytest
 
 from sort3d_viz.sources.synthetic import SyntheticSource
 from sort3d_viz.pipeline import run_tracker
@@ -90,3 +91,20 @@ def test_a_turning_track_moves_to_the_manoeuvring_mode_and_back():
         probs.append(float(tracker.modes.prob[0, 1]))
     assert max(probs[30:36]) > probs[28] + 0.2  # the turn is a manoeuvre
     assert probs[-1] < max(probs[30:36])  # straight again: it settles back
+
+
+@pytest.mark.parametrize("n_tracks", [1, 20, 70])
+def test_the_compiled_mixing_and_combination_equal_the_numpy_references(n_tracks):
+    rng = np.random.default_rng(n_tracks)
+    r, n = 2, 12
+    x = rng.normal(size=(n_tracks, r, n))
+    L = rng.normal(size=(n_tracks, r, n, n))
+    P = L @ np.swapaxes(L, -1, -2) + np.eye(n)
+    mu = rng.dirichlet([1.0, 1.0], n_tracks)
+    T = np.array([[0.99, 0.01], [0.05, 0.95]])
+    for ours, ref in zip(imm.mix(x, P, mu, T), imm.mix_reference(x, P, mu, T)):
+        np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12)
+    for ours, ref in zip(imm.combine(x, P, mu), imm.combine_reference(x, P, mu)):
+        np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12)
+    x0, P0, _ = imm.mix(x, P, mu, T)
+    assert not np.allclose(x0, x) and np.allclose(P0, np.swapaxes(P0, -1, -2))  # mixed, and still symmetric

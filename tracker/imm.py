@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kernels import LazyKernels, jit, use_reference
+
 
 @dataclass(frozen=True)
 class NoiseModes:
@@ -36,7 +38,20 @@ def mix(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) ->
     """The IMM interaction: each mode's starting estimate mixed from all modes' last posteriors.
 
     Returns the mixed ``x0 (N, r, n)``, ``P0 (N, r, n, n)`` and the predicted mode probabilities ``c (N, r)``.
+    A numba kernel doing :func:`mix_reference`'s sums track by track (numpy's einsums over a few dozen
+    tracks were the cost).
     """
+    if use_reference() or len(x) == 0:
+        return mix_reference(x, P, mu, transition)
+    c = mu @ transition  # (N, r), as the reference
+    w = mu[:, :, None] * transition[None] / np.maximum(c[:, None, :], 1e-300)
+    x0, P0 = np.empty(x.shape), np.empty(P.shape)
+    _kernels["mix"](np.ascontiguousarray(w), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(P, dtype=float), x0, P0)
+    return x0, P0, c
+
+
+def mix_reference(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`mix` in numpy einsums: the reference the kernel is held to."""
     c = mu @ transition  # (N, r): probability of being in mode j after the transition
     w = mu[:, :, None] * transition[None] / np.maximum(c[:, None, :], 1e-300)  # (N, from i, to j)
     x0 = np.einsum("nij,nik->njk", w, x)
@@ -47,7 +62,19 @@ def mix(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) ->
 
 
 def combine(x: np.ndarray, P: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The moment-matched Gaussian of the modes: mean ``(N, n)`` and covariance ``(N, n, n)``."""
+    """The moment-matched Gaussian of the modes: mean ``(N, n)`` and covariance ``(N, n, n)`` (a numba kernel
+    doing :func:`combine_reference`'s sums)."""
+    if use_reference() or len(x) == 0:
+        return combine_reference(x, P, mu)
+    N, _, n = x.shape
+    xc, Pc = np.empty((N, n)), np.empty((N, n, n))
+    _kernels["combine"](np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(P, dtype=float),
+                        np.ascontiguousarray(mu, dtype=float), xc, Pc)
+    return xc, Pc
+
+
+def combine_reference(x: np.ndarray, P: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`combine` in numpy einsums: the reference the kernel is held to."""
     xc = np.einsum("nj,njk->nk", mu, x)
     d = x - xc[:, None, :]
     Pc = np.einsum("nj,njkl->nkl", mu, P) + np.einsum("nj,njk,njl->nkl", mu, d, d)
@@ -134,3 +161,58 @@ class ModeStates:
         self.x, self.P, self.prob = self.x[mask], self.P[mask], self.prob[mask]
         if len(self.prior) == len(mask):
             self.prior = self.prior[mask]
+
+
+def _compile() -> dict:
+    """The kernels: the mixing and the combination of the modes, one track at a time."""
+    compiled = jit()
+
+    @compiled
+    def mix_k(w, x, P, x0, P0):  # pragma: no cover  (compiled; the reference is what coverage reads)
+        N, r, n = x.shape
+        d = np.empty(n)
+        for t in range(N):
+            for j in range(r):  # x0_j = sum_i w_ij x_i;  P0_j = sum_i w_ij (P_i + (x_i - x0_j)(x_i - x0_j)^T)
+                for a in range(n):
+                    v = 0.0
+                    for i in range(r):
+                        v += w[t, i, j] * x[t, i, a]
+                    x0[t, j, a] = v
+                for a in range(n):
+                    for b in range(n):
+                        P0[t, j, a, b] = 0.0
+                for i in range(r):
+                    wij = w[t, i, j]
+                    for a in range(n):
+                        d[a] = x[t, i, a] - x0[t, j, a]
+                    for a in range(n):
+                        wd = wij * d[a]
+                        for b in range(n):
+                            P0[t, j, a, b] += wij * P[t, i, a, b] + wd * d[b]
+
+    @compiled
+    def combine_k(x, P, mu, xc, Pc):  # pragma: no cover
+        N, r, n = x.shape
+        d = np.empty(n)
+        for t in range(N):
+            for a in range(n):
+                v = 0.0
+                for j in range(r):
+                    v += mu[t, j] * x[t, j, a]
+                xc[t, a] = v
+            for a in range(n):
+                for b in range(n):
+                    Pc[t, a, b] = 0.0
+            for j in range(r):
+                m = mu[t, j]
+                for a in range(n):
+                    d[a] = x[t, j, a] - xc[t, a]
+                for a in range(n):
+                    md = m * d[a]
+                    for b in range(n):
+                        Pc[t, a, b] += m * P[t, j, a, b] + md * d[b]
+
+    return {"mix": mix_k, "combine": combine_k}
+
+
+_kernels = LazyKernels(_compile)
