@@ -21,6 +21,7 @@ from tracker import StepRecord
 from tracker.boxes import IMAGE_BOX
 
 from .errors import UserError
+from .id_lookup import among
 
 Interpolation = Literal["linear", "gaussian"]
 INTERPOLATIONS: tuple[str, ...] = ("linear", "gaussian")
@@ -42,7 +43,7 @@ def unreported_matches(record: StepRecord, descriptors: np.ndarray) -> np.ndarra
     known to have been reported, these are its frames too (UCMCTrack's and ByteTrack's offline look-back)."""
     ids = np.concatenate([record.matched_track_ids, record.births]).astype(np.int64)
     dets = np.concatenate([record.matched_det_indices, record.birth_det_indices]).astype(np.int64)
-    keep = ~np.isin(ids, record.output_ids) & (dets >= 0)
+    keep = ~among(ids, record.output_ids) & (dets >= 0)
     ids, dets = ids[keep], dets[keep]
     b = descriptors[dets][:, IMAGE_BOX]
     return np.column_stack([np.full(len(ids), record.frame, float), ids, b[:, :2], b[:, 2:] - b[:, :2], descriptors[dets, 6]])

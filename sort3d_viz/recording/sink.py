@@ -15,6 +15,7 @@ import rerun as rr
 from tracker.boxes import IMAGE_BOX
 from tracker import StepRecord
 
+from ..id_lookup import among
 from ..interpolation import interpolate_rows, unreported_matches
 from ..events import Event, EventDetector
 from ..outputs import OutputError
@@ -223,7 +224,7 @@ class RecordingSink(Sink):
         if record.alive_ids is not None:
             return record.alive_ids
         alive = np.concatenate([record.predicted_ids, record.births])
-        return alive[~np.isin(alive, record.death_ids)] if record.deaths else alive
+        return alive[~among(alive, record.death_ids)] if record.deaths else alive
 
     def _output_boxes_with_depth(self, desc: np.ndarray, record: StepRecord) -> np.ndarray:
         """Reported boxes; trackers without depth borrow the depth range of the detection each came from."""
@@ -265,7 +266,7 @@ class RecordingSink(Sink):
 
     def _log_matches(self, desc: np.ndarray, record: StepRecord) -> None:
         # Lines from each matched track's prediction to its detection (a peer tracker shows no predictions).
-        predicted = np.isin(record.matched_track_ids, record.predicted_ids)
+        predicted = among(record.matched_track_ids, record.predicted_ids)
         rows = rows_of(record.predicted_ids, record.matched_track_ids[predicted])
         dets = record.matched_det_indices[predicted]
         p, d = record.predicted_boxes[rows], desc[dets]

@@ -11,6 +11,7 @@ import rerun as rr
 
 from tracker import StepRecord
 
+from ..id_lookup import among
 from ..camera import PinholeCamera
 from ..events import Event
 from . import layout as L
@@ -55,7 +56,7 @@ class TopViewLayer:
             if record.detection_point_covariances is not None:
                 left = record.unmatched_det_indices[ok[record.unmatched_det_indices]]
                 if record.stages:  # ... of those some stage weighed (not the boxes below every score threshold)
-                    left = left[np.isin(left, np.concatenate([st.det_indices for st in record.stages]))]
+                    left = left[among(left, np.concatenate([st.det_indices for st in record.stages]))]
                 h, q = ellipsoid_axes(record.detection_point_covariances[left], self.confidence)
                 out.add(L.DETECTION_NOISE_3D, rr.Ellipsoids3D, len(left), centers=dets[left], half_sizes=h, quaternions=q)
         gates, pids = record.gate_covariances, record.predicted_ids
@@ -65,8 +66,8 @@ class TopViewLayer:
             # refusing its person's detection); a track its own stage took at once needs none drawn
             names = [st.name for st in record.stages]
             at_once = [k for k, n in enumerate(names) if n in ("confirmed", "tentative")]
-            shown = ~np.isin(pids, record.matched_track_ids[np.isin(record.matched_stage, at_once)])
-            shown |= np.isin(pids, [t for e in recent for t in (e.track, e.old_track)])
+            shown = ~among(pids, record.matched_track_ids[among(record.matched_stage, at_once)])
+            shown |= among(pids, [t for e in recent for t in (e.track, e.old_track)])
             ok = shown & np.isfinite(gates).all(axis=(1, 2)) & np.isfinite(record.predicted_points).all(axis=1)
             h, q = ellipsoid_axes(gates[ok], 0.5)
             faint = np.column_stack([colours_array([track_colour(t) for t in pids[ok].tolist()]), np.full(int(ok.sum()), 150, np.uint8)])

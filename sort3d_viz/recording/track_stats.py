@@ -17,6 +17,8 @@ from tracker import StepRecord
 from tracker.boxes import image_centres
 from tracker.costs import mahalanobis_logdet
 
+from ..id_lookup import among
+
 #: where the histories live (under the lane's folder in comparison runs): ``track_stats/<id>``
 TRACK_STATS = "track_stats"
 
@@ -60,7 +62,7 @@ class TrackHistories:
         if len(ids):
             if self.metric is None:  # (decided on the first frame with tracks: before it a tracker may say nothing)
                 self.metric = record.predicted_points is not None
-            reported = np.isin(ids, record.output_ids).tolist()
+            reported = among(ids, record.output_ids).tolist()
             rows = self._rows(record)
             histories = [self._open.setdefault(tid, _History()) for tid in ids.tolist()]
             positions = self._positions(record, self.metric)
