@@ -53,7 +53,9 @@ def update(
 
     When ``H`` selects the leading state components (every model here) this is a numba kernel doing
     :func:`update_reference`'s algebra track by track (at a frame's few dozen tracks numpy's batched
-    small products were the cost); otherwise the reference itself.
+    small products were the cost); otherwise the reference itself. The kernel solves with ``S``'s Cholesky
+    factor in its loop (numba's LAPACK binding for ``inv`` doubled its first compile, 2.0 -> 1.0 s); an ``S``
+    that is not positive definite there leaves non-finite values, and those frames take the reference.
     """
     if use_reference() or not _selection(H) or x.shape[0] == 0:
         return update_reference(x, P, z, H, R)
@@ -62,6 +64,8 @@ def update(
     R = c(np.broadcast_to(R, (N, m, m)), dtype=float)
     x_new, P_new = np.empty(x.shape), np.empty(P.shape)
     _kernels["update"](c(x, dtype=float), c(P, dtype=float), c(z, dtype=float), R, x_new, P_new)
+    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+        return update_reference(x, P, z, H, R)
     return x_new, P_new
 
 
@@ -147,20 +151,26 @@ def _compile() -> dict:
     def update_k(x, P, z, R, x_new, P_new):  # pragma: no cover  (compiled; the reference is what coverage reads)
         N, n = x.shape
         m = z.shape[1]
-        S, K = np.empty((m, m)), np.empty((n, m))
+        L, K = np.empty((m, m)), np.empty((n, m))
         A, D = np.empty((n, n)), np.empty((n, m))
         for t in range(N):
-            for a in range(m):
+            for a in range(m):  # S = P[:m, :m] + R = L L^T (Cholesky; S is at most 6 x 6)
+                for b in range(a + 1):
+                    v = P[t, a, b] + R[t, a, b]
+                    for c in range(b):
+                        v -= L[a, c] * L[b, c]
+                    L[a, b] = np.sqrt(v) if a == b else v / L[b, b]
+            for a in range(n):  # row a of K = P[:, :m] S^-1 solves S k = P[:m, a]: L y = P[:m, a], then L^T k = y
                 for b in range(m):
-                    S[a, b] = P[t, a, b] + R[t, a, b]
-            Si = np.linalg.inv(S)
-            for a in range(n):  # K = P[:, :m] S^-1
-                for b in range(m):
-                    K[a, b] = 0.0
-                for c in range(m):
-                    p = P[t, a, c]
-                    for b in range(m):
-                        K[a, b] += p * Si[c, b]
+                    v = P[t, b, a]
+                    for c in range(b):
+                        v -= L[b, c] * K[a, c]
+                    K[a, b] = v / L[b, b]
+                for b in range(m - 1, -1, -1):
+                    v = K[a, b]
+                    for c in range(b + 1, m):
+                        v -= L[c, b] * K[a, c]
+                    K[a, b] = v / L[b, b]
             for a in range(n):  # x + K (z - x[:m])
                 v = x[t, a]
                 for b in range(m):
