@@ -52,6 +52,12 @@ def _block_structure(model: Sort2DModel) -> tuple[np.ndarray, np.ndarray, np.nda
     return columns[0], np.diag(mo.R)[:, None].copy(), columns[1]
 
 
+def _columns(a: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """The columns ``which`` of ``a``, C-contiguous: numpy gives such a selection in Fortran order, and each
+    kernel would compile a second time for it (0.9 s on a first run)."""
+    return np.ascontiguousarray(a[:, which])
+
+
 def _covariances(cols: np.ndarray) -> np.ndarray:
     """Full ``(N, 7, 7)`` covariances of track columns, from their blocks."""
     flat = np.zeros((cols.shape[1], 49))
@@ -135,7 +141,7 @@ class FusedSortTracker(Tracker):
         if not np.isfinite(b4).all():
             valid = np.isfinite(b4).all(axis=0)
             deaths += [Death(int(I[_ID, i]), "invalid_prediction", int(I[_AGE, i]), int(I[_HITS, i])) for i in np.nonzero(~valid)[0]]
-            T, I, B, D, b4, b6 = T[:, valid], I[:, valid], B[:, valid], D[valid], b4[:, valid], b6[:, valid]
+            T, I, B, D, b4, b6 = _columns(T, valid), _columns(I, valid), _columns(B, valid), D[valid], b4[:, valid], b6[:, valid]
         pred_ids = I[_ID].copy()
         pred_boxes = b6.T.copy()
         pred_means = T[:7].T.copy()
@@ -183,14 +189,14 @@ class FusedSortTracker(Tracker):
         # Report (SORT's rule), then delete what has expired.
         order, confirmations, gone = kernels.report(I, B, self.frame_count > life.min_hits, life.min_hits, life.max_age)
         out_ids = I[_ID, order]
-        out_boxes = kernels.box_rows(T[:, order]).T.copy()
+        out_boxes = kernels.box_rows(_columns(T, order)).T.copy()
         out_scores = D[order, 6]
         n_tracks = I.shape[1]  # rows before deletions, births last
         if gone.any():
             for mask, reason in ((gone & B[0], "max_age"), (gone & ~B[0], "tentative_miss")):
                 deaths += [Death(int(I[_ID, i]), reason, int(I[_AGE, i]), int(I[_HITS, i])) for i in mask.nonzero()[0]]
             keep = ~gone
-            T, I, B, D = T[:, keep], I[:, keep], B[:, keep], D[keep]
+            T, I, B, D = _columns(T, keep), _columns(I, keep), _columns(B, keep), D[keep]
         self._cols, self._ints, self._flags, self._dets = T, I, B, D
 
         return loop_record(
