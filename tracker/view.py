@@ -32,6 +32,8 @@ class GroundPlane:
     #: (3, 3) intrinsics of the camera, when known: ground points can then be placed in camera metres
     K: np.ndarray | None = None
     _from_image: np.ndarray = field(init=False, repr=False, compare=False)
+    #: ``K^-1 to_image``, worked out on the first :meth:`to_camera` (a step asks four times)
+    _to_camera: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         A = _check(self.to_image, (3, 3), "a ground-plane homography")
@@ -96,7 +98,10 @@ class GroundPlane:
         """
         if self.K is None:
             return None
-        M = np.linalg.solve(self.K, self.to_image)
+        M = self._to_camera
+        if M is None:
+            M = np.linalg.solve(self.K, self.to_image)
+            object.__setattr__(self, "_to_camera", M)
         points = np.column_stack([xy, np.ones(len(xy))]) @ M.T
         J = M[:, :2]
         return points, J[None] @ cov @ J.T[None]
