@@ -33,11 +33,10 @@ def as_written(boxes: np.ndarray) -> np.ndarray:
 
 def result_rows(frame: int, ids: np.ndarray, boxes: np.ndarray, scores: np.ndarray | None = None) -> list[str]:
     """MOTChallenge result lines for one frame's ``[x1, y1, x2, y2]`` boxes."""
-    lines = []
-    for k, (i, b) in enumerate(zip(ids, boxes)):
-        conf = 1.0 if scores is None else float(scores[k])
-        lines.append(f"{frame},{int(i)},{b[0]:.2f},{b[1]:.2f},{b[2] - b[0]:.2f},{b[3] - b[1]:.2f},{conf:.3f},-1,-1,-1")
-    return lines
+    # as Python numbers: formatting numpy scalars one by one cost a tenth of a ms a frame at MOT17-04's density
+    confs = [1.0] * len(ids) if scores is None else np.asarray(scores, float).tolist()
+    return [f"{frame},{int(i)},{x1:.2f},{y1:.2f},{x2 - x1:.2f},{y2 - y1:.2f},{conf:.3f},-1,-1,-1"
+            for i, (x1, y1, x2, y2, *_), conf in zip(np.asarray(ids).tolist(), np.asarray(boxes, float).tolist(), confs)]
 
 
 class ResultsError(SequenceError):
