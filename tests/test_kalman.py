@@ -125,3 +125,18 @@ def test_the_compiled_update_equals_the_numpy_reference(n_tracks, shared_noise):
     np.testing.assert_allclose(x1, x0, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(P1, P0, rtol=1e-9, atol=1e-9)
     assert not np.allclose(x1, x)  # the measurement moved the states
+
+
+def test_an_innovation_covariance_that_is_not_positive_definite_takes_the_reference():
+    """The kernel's Cholesky factor needs ``S = P[:m, :m] + R`` positive definite; where it is not (a covariance
+    gone indefinite), the update gives what ``update_reference``'s inverse gives rather than NaN."""
+    n, m = 8, 4
+    P = np.broadcast_to(np.eye(n), (2, n, n)).copy()
+    P[1, 0, 1] = P[1, 1, 0] = 3.0  # symmetric, invertible, indefinite: S[:2, :2] = [[1.5, 3], [3, 1.5]]
+    x, z = np.zeros((2, n)), np.ones((2, m))
+    H, R = np.eye(m, n), 0.5 * np.eye(m)
+    x1, P1 = kalman.update(x, P, z, H, R)
+    x0, P0 = kalman.update_reference(x, P, z, H, R)
+    assert np.isfinite(x1).all() and np.isfinite(P1).all()
+    np.testing.assert_allclose(x1, x0, rtol=1e-12)
+    np.testing.assert_allclose(P1, P0, rtol=1e-12)
