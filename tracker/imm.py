@@ -43,8 +43,7 @@ def mix(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) ->
     """
     if use_reference() or len(x) == 0:
         return mix_reference(x, P, mu, transition)
-    c = mu @ transition  # (N, r), as the reference
-    w = mu[:, :, None] * transition[None] / np.maximum(c[:, None, :], 1e-300)
+    w, c = _mixing_weights(mu, transition)
     x0, P0 = np.empty(x.shape), np.empty(P.shape)
     _kernels["mix"](np.ascontiguousarray(w), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(P, dtype=float), x0, P0)
     return x0, P0, c
@@ -52,13 +51,19 @@ def mix(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) ->
 
 def mix_reference(x: np.ndarray, P: np.ndarray, mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`mix` in numpy einsums: the reference the kernel is held to."""
-    c = mu @ transition  # (N, r): probability of being in mode j after the transition
-    w = mu[:, :, None] * transition[None] / np.maximum(c[:, None, :], 1e-300)  # (N, from i, to j)
+    w, c = _mixing_weights(mu, transition)
     x0 = np.einsum("nij,nik->njk", w, x)
     d = x[:, None, :, :] - x0[:, :, None, :]  # (N, to j, from i, n)
     spread = np.einsum("nji,njia,njib->njab", np.swapaxes(w, 1, 2), d, d)
     P0 = np.einsum("nij,nikl->njkl", w, P) + spread
     return x0, P0, c
+
+
+def _mixing_weights(mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The IMM's mixing weights ``w (N, from i, to j)`` and the predicted mode probabilities ``c (N, r)`` (the
+    probability of being in mode j after the transition), which ``mix`` and its reference share."""
+    c = mu @ transition
+    return mu[:, :, None] * transition[None] / np.maximum(c[:, None, :], 1e-300), c
 
 
 def combine(x: np.ndarray, P: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

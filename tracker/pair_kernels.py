@@ -19,7 +19,6 @@ from . import costs
 from .kernels import LazyKernels, jit, use_reference
 
 
-
 @dataclass(frozen=True)
 class PairTerms:
     """What a stage's cost and gate take beyond the image overlap (each term off where ``None``)."""

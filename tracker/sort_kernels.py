@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from .assignment import Assignment, sort_solver_pairs
-from .kernels import LazyKernels, jit
 from .assignment import sort_assignment as sort_assignment_reference
 from .costs import iou_2d_rows as iou_rows_reference  # IoU of coordinate rows (4, N) x (4, M): the reference as it is
+from .kernels import LazyKernels, jit
 
 _NAN = float("nan")
 HEIGHT = 20  #: floats per track column
