@@ -136,6 +136,23 @@ def test_a_recording_cut_off_anywhere_reads_back_its_whole_frames(tmp_path):
     assert shorter  # the cuts do lose frames: these are not all cuts of the footer
 
 
+def test_reading_a_cut_off_recording_leaves_no_copy_behind(tmp_path):
+    """The whole-message copy of a cut-off file is made by the command, which removes it when it ends; made in
+    the child that reads it, it stayed in the temporary folder after every ``events``, ``diff`` or ``view``."""
+    rec = tmp_path / "x.rrd"
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--no-depth", "-o", str(rec)])
+    assert r.exit_code == 0, r.output
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(rec.read_bytes()[: rec.stat().st_size // 2])
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    done = subprocess.run([sys.executable, "-m", "sort3d_viz.cli", "events", str(cut)], capture_output=True, text=True,
+                          env={**os.environ, "TMPDIR": str(temp)}, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "events" in done.stderr, done.stderr  # it read the file (a count of what it found)
+    assert [p.name for p in temp.iterdir() if p.name.startswith("sort3d-viz-")] == []
+
+
 def test_the_viewer_opens_a_cut_off_recording_through_its_whole_messages(tmp_path, headless_viewer):
     from sort3d_viz.recording.framing import readable
 

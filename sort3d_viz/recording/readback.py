@@ -153,10 +153,15 @@ def read_isolated(read: Callable[[Path], T], path: Path) -> T:
     its own, and that aborts the whole process, whatever Python catches; in a child, that is one clear error
     (``DamagedRecording``) instead. The child comes from a fork server that has imported the reader already.
     """
+    # A cut-off file's whole messages are copied here, not in the child: the child ends without cleaning up.
+    try:
+        whole = readable(Path(path))
+    except OSError:  # no room for the copy: the child reads the file as it is
+        whole = Path(path)
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([__name__])
     receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(read, str(Path(path).absolute()), send), daemon=True)
+    child = ctx.Process(target=_child, args=(read, str(whole.absolute()), send), daemon=True)
     with _no_code_from_the_working_folder():
         child.start()
     send.close()
