@@ -18,20 +18,18 @@ class DepthConfig:
     Where each value comes from is said beside it. Published defaults were kept where they exist
     (ByteTrack's scores and IoU thresholds, UCMCTrack's gate and pixel noise, Hybrid-SORT's tracklet
     confidence); most of the rest was chosen on MOT17 train with its public FRCNN detections (4
-    sequences), with two lifecycle values (``min_hits``, ``report_after_gap``) set to keep MOT15's ID
-    switches below the original SORT's. The motion modes (the steady and manoeuvring accelerations and
-    how the modes interchange) and the metric veto were chosen on DanceTrack val (the 9 sequences in
-    ``../shared``): non-linear motion and long mutual occlusion. Every value was then checked, unchanged,
-    on the other groups: MOT15 train, MOT17 FRCNN, MOT17 with YOLOX-X detections and calibrated cameras,
-    its val half, KITTI val pedestrians and the synthetic scenes. Nothing in it names a dataset: the
-    frame rate, the geometry and the depth source's noise come from the sequence.
+    sequences), with ``min_hits`` set to keep MOT15's ID switches below the original SORT's. The motion
+    modes (the steady and manoeuvring accelerations and how the modes interchange), the metric veto, the
+    buffered stage and the heading term were chosen on DanceTrack val (the 9 sequences in ``../shared``):
+    non-linear motion and long mutual occlusion. Every value was then checked, unchanged, on the other groups:
+    MOT15 train, MOT17 FRCNN, MOT17 with YOLOX-X detections and calibrated cameras, its val half, KITTI val
+    pedestrians and the synthetic scenes. Nothing in it names a dataset: the frame rate, the geometry and the
+    depth source's noise come from the sequence.
 
-    Measured with these values (HOTA, TrackEval; with ``metric_weight`` 0.7, as chosen on MOT17 FRCNN, in
-    brackets): DanceTrack 59.39 (59.33), MOT15 42.09 (41.64; 42.24 with the ground fit redone from scratch
-    every frame), MOT17 FRCNN 50.75 (50.77), MOT17 YOLOX 75.57 (75.45), its val half 70.94 (70.82), KITTI val
-    45.7 (the same rows), synthetic 60.10 (60.12). Milder modes (onset
-    0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives DanceTrack 60.28 but
-    every other group less: no setting tried was better everywhere.
+    Measured with these values (HOTA, TrackEval, ``sort3d-viz sweep``, 2026-12-23): DanceTrack 60.52, MOT15
+    42.59, MOT17 FRCNN 50.78, MOT17 YOLOX 75.68, its val half 71.30, KITTI val 46.64, synthetic 60.74. Milder
+    modes (onset 0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives
+    DanceTrack 60.28 but every other group less: no setting tried was better everywhere.
     """
 
     use_depth: bool = True  #: False gives the 2D twin (the ablation of what depth adds)
@@ -109,8 +107,12 @@ class DepthConfig:
     image_motion_from_tracks: bool = True
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
-    #: matched this many frames running (OC-SORT makes every re-found track wait); chosen for MOT15's switches
-    report_after_gap: int = 2
+    #: matched this many frames running (OC-SORT makes every re-found track wait; 1: at once). 2 was set for
+    #: MOT15's switches before the IMM and the later stages; re-chosen on MOT17 FRCNN (2 / 1: 50.74 / 50.78 HOTA,
+    #: 90 switches both) and checked on every other group, each higher at 1 (2026-12-23): DanceTrack 60.40 -> 60.52
+    #: (592 -> 560 switches), MOT15 42.45 -> 42.59 (231 -> 261 switches, its twin's 256 -> 279), YOLOX 75.57 ->
+    #: 75.68, val half 71.14 -> 71.30, KITTI val 45.71 -> 46.64, synthetic 60.09 -> 60.74
+    report_after_gap: int = 1
     #: a track hidden behind a nearer matched one is still reported at its prediction this long (0: never);
     #: MOT17 FRCNN +0.3 HOTA, synthetic +1.8, at the cost of MOT15's moving cameras -0.2
     report_hidden_seconds: float = 0.2
