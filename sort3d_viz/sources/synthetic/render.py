@@ -13,6 +13,8 @@ import numpy as np
 from .scenarios import Occluder, Scenario, Walker
 
 BACK_WALL_Y = 26.0  #: metres in front of the camera where the back wall stands
+#: background colours, indexed by 2 * on-the-ground + light square or stripe
+_PALETTE = np.array([[185, 175, 155], [200, 190, 170], [120, 122, 118], [150, 150, 145]], np.float64)
 
 
 @dataclass(frozen=True)
@@ -46,20 +48,20 @@ class Renderer:
         self.background, self.background_depth = self._background(self._rays)
 
     def _background(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Colour and depth where each ray meets the ground (a checkerboard) or the back wall (stripes), fogged."""
         c = self.camera.centre
         with np.errstate(divide="ignore", invalid="ignore"):
             t_ground = np.where(rays[..., 2] < 0, -c[2] / rays[..., 2], np.inf)
             t_wall = np.where(rays[..., 1] > 0, (BACK_WALL_Y - c[1]) / rays[..., 1], np.inf)
-        t = np.minimum(t_ground, t_wall)
-        hit = c + rays * t[..., None]
-        img = np.zeros(rays.shape[:2] + (3,), np.float32)
-        ground = t_ground <= t_wall
-        checker = (np.floor(hit[..., 0]) + np.floor(hit[..., 1])) % 2
-        img[ground] = np.where(checker[ground, None] > 0, [150, 150, 145], [120, 122, 118])
-        stripes = (np.floor(hit[..., 0] * 1.5) % 2)[~ground]
-        img[~ground] = np.where(stripes[:, None] > 0, [200, 190, 170], [185, 175, 155])
+            t = np.minimum(t_ground, t_wall)
+            hit_x, hit_y = c[0] + rays[..., 0] * t, c[1] + rays[..., 1] * t
+            ground = t_ground <= t_wall
+            light = np.where(ground, (np.floor(hit_x) + np.floor(hit_y)) % 2 > 0, np.floor(hit_x * 1.5) % 2 > 0)
+        # one of four colours per pixel: (wall, ground) x (dark, light)
+        img = _PALETTE[2 * ground + light]
         fog = np.clip(t / 60.0, 0, 0.5)[..., None]
-        img = img * (1 - fog) + 210 * fog
+        img *= 1 - fog
+        img += 210 * fog
         depth = np.where(np.isfinite(t), t, 0.0).astype(np.float32)
         return img.astype(np.uint8), depth
 
