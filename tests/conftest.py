@@ -1,8 +1,10 @@
-"""Shared test fixtures: where ../shared lives, and skipping cleanly without it; a headless Rerun viewer."""
+"""Shared test fixtures: where ../shared lives, and skipping cleanly without it; synthetic scenes written out once;
+a headless Rerun viewer."""
 
 from __future__ import annotations
 
 import glob
+import shutil
 import socket
 import sys
 from collections.abc import Callable, Iterator
@@ -35,6 +37,31 @@ def shared() -> Callable[..., Path]:
 def shared_if_present() -> Callable[..., Path | None]:
     """``shared_if_present("data", ...)``: the path under ../shared, or None (for tests that also run without it)."""
     return lambda *parts: p if (p := SHARED.joinpath(*parts)).exists() else None
+
+
+@pytest.fixture(scope="session")
+def scene_folder(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+    """``scene_folder("crossing", dest, seed=0)``: a synthetic scene written as a MOTChallenge folder at ``dest``.
+
+    Each scene is rendered and written once a test session and copied after (the panning scene takes seconds
+    to render and encode; a copy, tens of milliseconds). Tests may change their copy freely.
+    """
+    from sort3d_viz.sources.frames import SequenceInfo
+    from sort3d_viz.sources.motchallenge import write_seqinfo, write_sequence
+    from sort3d_viz.sources.synthetic import SyntheticSource
+
+    written: dict[tuple[str, int], tuple[Path, SequenceInfo]] = {}
+
+    def make(scene: str, dest: Path, seed: int = 0) -> Path:
+        if (scene, seed) not in written:
+            folder = tmp_path_factory.mktemp("written") / scene
+            written[scene, seed] = folder, write_sequence(SyntheticSource(scene, seed=seed), folder)
+        folder, info = written[scene, seed]
+        shutil.copytree(folder, dest)
+        write_seqinfo(dest, info)  # named after its own folder, as write_sequence names it
+        return dest
+
+    return make
 
 
 def free_port() -> int:

@@ -9,8 +9,6 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.sources.motchallenge import write_sequence
-from sort3d_viz.sources.synthetic import SyntheticSource
 
 runner = CliRunner()
 
@@ -35,18 +33,18 @@ def test_summary_events_and_eval_agree_on_pets09(tracker, tmp_path, shared):
 
 
 @pytest.mark.parametrize("scene", ["crossing", "long-occlusion", "crowd", "panning"])
-def test_summary_events_and_eval_agree_on_the_synthetic_scenes(scene, tmp_path):
+def test_summary_events_and_eval_agree_on_the_synthetic_scenes(scene, tmp_path, scene_folder):
     seq = tmp_path / scene
-    write_sequence(SyntheticSource(scene), seq)
+    scene_folder(scene, seq)
     for tracker in ("sort2d", "depth"):
         summary, listed, trackeval = _three_counts(seq, tracker, tmp_path)
         assert summary == listed == trackeval, (tracker, summary, listed, trackeval)
 
 
-def test_the_run_summary_scores_are_trackevals(tmp_path):
+def test_the_run_summary_scores_are_trackevals(tmp_path, scene_folder):
     """The table's HOTA / MOTA / IDF1 are TrackEval's on the run's own rows: the same as ``eval`` on the scene written out."""
     seq = tmp_path / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     res = tmp_path / "res.txt"
     r = runner.invoke(app, ["run", "synthetic:crossing", "-o", str(tmp_path / "x.rrd"), "--results", str(res), "--json"])
     assert r.exit_code == 0, r.output

@@ -11,7 +11,7 @@ from sort3d_viz.cli import app
 from sort3d_viz.sources.kitti import KittiSequence
 from sort3d_viz.errors import SequenceError
 from sort3d_viz.sources.calibration import camera_from_cam_para, read_image_motion, read_poses
-from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence
+from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.runner import plan
 from sort3d_viz.sources.synthetic import SyntheticSource
@@ -33,10 +33,9 @@ IntrinsicMatrix
 
 
 @pytest.fixture(scope="module")
-def panning(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("pan") / "panning"
-    write_sequence(SyntheticSource("panning"), folder)
-    return folder
+def panning(tmp_path_factory, scene_folder) -> Path:
+    """The panning scene as ``write_sequence`` exports it (poses, ``gmc.txt``, frames, depth maps)."""
+    return scene_folder("panning", tmp_path_factory.mktemp("pan") / "panning")
 
 
 def test_cam_para_gives_the_camera_ucmctrack_uses(tmp_path):

@@ -8,8 +8,6 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.sources.motchallenge import write_sequence
-from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import TRACKERS, make_config
 
 runner = CliRunner()
@@ -40,25 +38,25 @@ def test_a_min_score_above_every_detection_is_not_a_perfect_empty_run(tmp_path):
     assert r.exit_code == 0 and "but not one detection to track" in r.output, r.output
 
 
-def test_detection_rows_past_seq_length_are_named(tmp_path):
+def test_detection_rows_past_seq_length_are_named(tmp_path, scene_folder):
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     det = seq / "det" / "det.txt"
     det.write_text(det.read_text() + "95,-1,10,10,20,40,0.9,-1,-1,-1\n")
     r = runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd"), "--no-images"])
     assert r.exit_code == 0 and f"note: {det}: 1 rows lie outside frames 1..90" in r.output, r.output
 
 
-def test_eval_given_gt_txt_names_the_folder(tmp_path):
+def test_eval_given_gt_txt_names_the_folder(tmp_path, scene_folder):
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     r = runner.invoke(app, ["eval", str(seq / "gt" / "gt.txt"), str(seq / "det" / "det.txt")])
     _one_line_error(r, "give the ground truth's folder, not a file", f"the sequence folder is {seq}")
 
 
-def test_eval_of_boxes_that_never_meet_the_truth_warns(tmp_path):
+def test_eval_of_boxes_that_never_meet_the_truth_warns(tmp_path, scene_folder):
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     rows = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
     rows[:, 2] += 5000  # another sequence's people: the frames fit, the boxes are elsewhere
     res = tmp_path / "other.txt"
@@ -67,10 +65,10 @@ def test_eval_of_boxes_that_never_meet_the_truth_warns(tmp_path):
     assert r.exit_code == 0 and "its boxes hardly meet the ground truth" in r.output, r.output
 
 
-def test_a_results_lane_of_another_sequence_warns(tmp_path):
+def test_a_results_lane_of_another_sequence_warns(tmp_path, scene_folder):
     """``-t results:`` with a file whose frames fit but whose boxes sit on none of this sequence's detections."""
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     rows = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
     rows[:, 2] += 5000  # another sequence's people
     other = tmp_path / "other.txt"
@@ -127,20 +125,20 @@ def test_trackers_lists_the_peers_and_results_lanes_too():
     assert "euclid3d: the seed's centroid / Euclidean variant; as the seed wrote it" in out
 
 
-def test_a_fifo_as_det_txt_is_refused_not_waited_on(tmp_path):
+def test_a_fifo_as_det_txt_is_refused_not_waited_on(tmp_path, scene_folder):
     import os
 
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     det = seq / "det" / "det.txt"
     det.unlink()
     os.mkfifo(det)
     _one_line_error(runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd")]), f"{det}: not a regular file")
 
 
-def test_a_huge_sparse_det_txt_is_refused_by_its_size(tmp_path):
+def test_a_huge_sparse_det_txt_is_refused_by_its_size(tmp_path, scene_folder):
     seq = tmp_path / "seq"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     with open(seq / "det" / "det.txt", "r+b") as f:
         f.truncate(3 << 30)  # sparse: 3 GiB on paper, nothing on disk
     _one_line_error(runner.invoke(app, ["run", str(seq), "-o", str(tmp_path / "x.rrd")]), "text files of at most 1 GiB are read")

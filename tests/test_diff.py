@@ -9,8 +9,6 @@ from typer.testing import CliRunner
 from sort3d_viz.cli import app
 from sort3d_viz.diff import diff_events
 from sort3d_viz.recording.readback import component_rows, recording_id
-from sort3d_viz.sources.motchallenge import write_sequence
-from sort3d_viz.sources.synthetic import SyntheticSource
 
 runner = CliRunner()
 
@@ -55,9 +53,9 @@ def test_diff_of_one_setting_accounts_for_trackevals_change_on_pets09(shared, tm
     assert "B - A" in r.output and "only in A" in r.output
 
 
-def test_diff_compares_two_lanes_of_one_recording_and_refuses_what_it_cannot(tmp_path):
+def test_diff_compares_two_lanes_of_one_recording_and_refuses_what_it_cannot(tmp_path, scene_folder):
     seq = tmp_path / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     rec = tmp_path / "both.rrd"
     r = runner.invoke(app, ["run", str(seq), "-t", "sort2d,depth", "-o", str(rec), "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output

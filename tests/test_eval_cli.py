@@ -78,11 +78,8 @@ def test_eval_refuses_missing_inputs(tmp_path):
     assert r.exit_code == 2 and "no such ground-truth folder" in r.output
 
 
-def test_eval_names_the_users_file_and_line_of_a_bad_row(tmp_path):
-    from sort3d_viz.sources.motchallenge import write_sequence
-    from sort3d_viz.sources.synthetic import SyntheticSource
-
-    write_sequence(SyntheticSource("crossing"), tmp_path / "gt" / "crossing")
+def test_eval_names_the_users_file_and_line_of_a_bad_row(tmp_path, scene_folder):
+    scene_folder("crossing", tmp_path / "gt" / "crossing")
     good = "1,1,10,10,20,40,0.9,-1,-1,-1\n2,1,11,10,20,40,0.9,-1,-1,-1\n"
     cases = {
         "garbage": (b"\x00\x01PNG\x89 not text at all", "not a readable text file"),

@@ -7,10 +7,9 @@ pytest.importorskip("trackeval", reason="evaluation tests need TrackEval (pip in
 
 from sort3d_viz.clear_mot import IdentityMatcher  # noqa: E402
 from sort3d_viz.evaluation import evaluate, seq_length  # noqa: E402
-from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence  # noqa: E402
+from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.results_writer import ResultsWriter  # noqa: E402
-from sort3d_viz.sources.synthetic import SyntheticSource  # noqa: E402
 from tracker import make_tracker  # noqa: E402
 
 from .sinks import CallSink
@@ -34,10 +33,10 @@ def test_reproduces_the_official_trackeval_scores_of_a_third_party_tracker(share
 
 
 @pytest.fixture(scope="module")
-def scenes(tmp_path_factory):
+def scenes(tmp_path_factory, scene_folder):
     root = tmp_path_factory.mktemp("scenes")
     for name in ("crossing", "long-occlusion", "crowd"):
-        write_sequence(SyntheticSource(name), root / name)
+        scene_folder(name, root / name)
     return root
 
 

@@ -94,12 +94,11 @@ def test_events_command_lists_and_filters(tmp_path):
     assert r.exit_code == 2 and f"--tracker 'foo': {out} holds sort2d" in r.output
 
 
-def test_events_says_when_the_run_had_no_ground_truth(tmp_path):
-    from sort3d_viz.sources.motchallenge import write_sequence
+def test_events_says_when_the_run_had_no_ground_truth(tmp_path, scene_folder):
     from sort3d_viz.sources.synthetic import SyntheticSource
 
     seq = tmp_path / "no-truth"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     (seq / "gt" / "gt.txt").unlink()
     out = tmp_path / "n.rrd"
     assert runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(out), "--no-images", "--no-depth"]).exit_code == 0

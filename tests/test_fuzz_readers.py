@@ -21,9 +21,7 @@ from typer.testing import CliRunner
 from sort3d_viz.cli import app
 from sort3d_viz.errors import SequenceError
 from sort3d_viz.sources import open_sources
-from sort3d_viz.sources.motchallenge import write_sequence
 from sort3d_viz.sources.results import read_results
-from sort3d_viz.sources.synthetic import SyntheticSource
 from sort3d_viz.sweep import SweepError, load_grid
 
 CASES = 100  #: mutations per format
@@ -60,9 +58,9 @@ def read_all(spec: Path) -> None:
             pass
 
 
-def _sequence(folder: Path, scene: str) -> Path:
+def _sequence(folder: Path, scene: str, scene_folder: Callable[..., Path]) -> Path:
     """A synthetic scene written as a MOTChallenge sequence, without its frames and depth maps (the files are what is fuzzed)."""
-    write_sequence(SyntheticSource(scene), folder)
+    scene_folder(scene, folder)
     shutil.rmtree(folder / "img1")
     shutil.rmtree(folder / "depth")
     (folder / "gt" / "gt_camera3d.txt").unlink(missing_ok=True)
@@ -70,15 +68,15 @@ def _sequence(folder: Path, scene: str) -> Path:
 
 
 @pytest.fixture(scope="module")
-def mot(tmp_path_factory) -> Path:
+def mot(tmp_path_factory, scene_folder) -> Path:
     """A MOTChallenge sequence with every optional file: a panning camera (poses, gmc.txt, camera.json)."""
-    return _sequence(tmp_path_factory.mktemp("mot") / "panning", "panning")
+    return _sequence(tmp_path_factory.mktemp("mot") / "panning", "panning", scene_folder)
 
 
 @pytest.fixture(scope="module")
-def ucmc(tmp_path_factory) -> Path:
+def ucmc(tmp_path_factory, scene_folder) -> Path:
     """A sequence calibrated by UCMCTrack's cam_para.txt instead of camera.json."""
-    seq = _sequence(tmp_path_factory.mktemp("ucmc") / "crossing", "crossing")
+    seq = _sequence(tmp_path_factory.mktemp("ucmc") / "crossing", "crossing", scene_folder)
     (seq / "camera.json").unlink()
     (seq / "cam_para.txt").write_text(
         "RotationMatrices\n1 0 0\n0 0 -1\n0 1 0\n\nTranslationVectors\n0 1500 8000\n\nIntrinsicMatrix\n800 0 480\n0 800 270\n0 0 1\n"

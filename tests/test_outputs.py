@@ -8,19 +8,17 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.sources.motchallenge import write_sequence
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_by_frame
-from sort3d_viz.sources.synthetic import SyntheticSource
 
 runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def no_depth_sequence(tmp_path_factory):
+def no_depth_sequence(tmp_path_factory, scene_folder):
     """A real exported scene with its depth maps removed after frame 30 (``--depth gt`` fails at 31)."""
     folder = tmp_path_factory.mktemp("seq") / "crossing-export"
-    write_sequence(SyntheticSource("crossing"), folder)
+    scene_folder("crossing", folder)
     for png in sorted((folder / "depth").iterdir())[30:]:
         png.unlink()
     shutil.rmtree(folder / "img1")

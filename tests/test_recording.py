@@ -306,7 +306,7 @@ def test_the_size_before_sending_counts_what_the_columns_carry(tmp_path):
 
 
 @pytest.mark.parametrize("depth", ["auto", "model"])
-def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path, depth):
+def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path, depth, scene_folder):
     """Without a calibration the tracker places depth with the same nominal camera the recording draws with
     (issue 27.1: it used f = 1000 about the image corner, the recording f = width about the centre, so a
     track's ellipsoid sat metres beside its box). Each drawn ellipsoid lies on its predicted box's ray, with
@@ -314,10 +314,9 @@ def test_an_uncalibrated_run_draws_each_ellipsoid_on_its_box(tmp_path, depth):
     from typer.testing import CliRunner
 
     from sort3d_viz.cli import app
-    from sort3d_viz.sources.motchallenge import write_sequence
 
     seq = tmp_path / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     (seq / "camera.json").unlink()  # depth maps, no calibration
     rrd = tmp_path / "r.rrd"
     args = ["--depth", "auto"]

@@ -13,8 +13,7 @@ from typer.testing import CliRunner
 from sort3d_viz.cli import app
 from sort3d_viz.peers import available as peers_available
 from sort3d_viz.replay import ResultsLane
-from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence
-from sort3d_viz.sources.synthetic import SyntheticSource
+from sort3d_viz.sources.motchallenge import MOTSequence
 
 runner = CliRunner()
 
@@ -60,9 +59,9 @@ def test_results_lanes_of_a_peer_ours_and_a_third_party_count_what_trackeval_cou
     assert table["MoTT"][0] > 10
 
 
-def test_a_results_lane_replays_the_file_and_says_which_detections_it_used(tmp_path):
+def test_a_results_lane_replays_the_file_and_says_which_detections_it_used(tmp_path, scene_folder):
     seq = tmp_path / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     res = tmp_path / "sort2d.txt"
     r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "a.rrd"), "--results", str(res), "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output
@@ -99,9 +98,9 @@ def test_a_results_lane_replays_the_file_and_says_which_detections_it_used(tmp_p
         assert set(rec_file.unmatched_det_indices.tolist()) == set(range(len(desc))) - {d for d in used.values() if d >= 0}
 
 
-def test_a_folder_of_results_and_bad_results_files_say_what_is_wrong(tmp_path):
+def test_a_folder_of_results_and_bad_results_files_say_what_is_wrong(tmp_path, scene_folder):
     seq = tmp_path / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     folder = tmp_path / "mytracker" / "data"
     folder.mkdir(parents=True)
     r = runner.invoke(app, ["run", str(seq), "-t", "sort2d", "-o", str(tmp_path / "a.rrd"), "--results", str(folder / "crossing.txt"), "--no-images", "--no-depth"])

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,19 +20,18 @@ from typer.testing import CliRunner
 from sort3d_viz.cli import app
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_by_frame
-from sort3d_viz.sources.motchallenge import MOTSequence, write_sequence
-from sort3d_viz.sources.synthetic import SyntheticSource
+from sort3d_viz.sources.motchallenge import MOTSequence
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _sequences(folder: Path, scenes: list[tuple[str, int]], repeat: int = 1) -> Path:
+def _sequences(folder: Path, scenes: list[tuple[str, int]], scene_folder: Callable[..., Path], repeat: int = 1) -> Path:
     """MOTChallenge folders of synthetic scenes without their frames; ``repeat`` chains a scene that many
     times (frames and identities shifted), for a run long enough to interrupt."""
     for scene, seed in scenes:
         seq = folder / f"{scene}-{seed}"
-        write_sequence(SyntheticSource(scene, seed=seed), seq)
+        scene_folder(scene, seq, seed=seed)
         shutil.rmtree(seq / "img1")
         shutil.rmtree(seq / "depth")
         if repeat > 1:
@@ -52,8 +52,8 @@ def _sequences(folder: Path, scenes: list[tuple[str, int]], repeat: int = 1) -> 
 
 
 @pytest.fixture(scope="module")
-def three(tmp_path_factory) -> Path:
-    return _sequences(tmp_path_factory.mktemp("seqs"), [("crossing", 1), ("crowd", 2), ("long-occlusion", 3)])
+def three(tmp_path_factory, scene_folder) -> Path:
+    return _sequences(tmp_path_factory.mktemp("seqs"), [("crossing", 1), ("crowd", 2), ("long-occlusion", 3)], scene_folder)
 
 
 def test_side_by_side_gives_the_same_results_tables_and_recordings(three, tmp_path):
@@ -97,9 +97,9 @@ def test_jobs_must_not_be_negative(three):
 
 
 @pytest.fixture(scope="module")
-def long_three(tmp_path_factory) -> Path:
+def long_three(tmp_path_factory, scene_folder) -> Path:
     """Three sequences of the crowd chained 20 times: long enough to be stopped part-way."""
-    return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], repeat=20)
+    return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], scene_folder, repeat=20)
 
 
 def _started(seqs: Path, rec: Path) -> subprocess.Popen:

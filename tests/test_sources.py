@@ -8,7 +8,6 @@ import pytest
 from typer.testing import CliRunner
 
 from sort3d_viz.cli import app
-from sort3d_viz.sources.motchallenge import write_sequence
 from sort3d_viz.recording.readback import component_by_frame, component_rows
 from sort3d_viz.sources.synthetic import SyntheticSource
 from sort3d_viz.sources.video import VideoSource
@@ -17,9 +16,9 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def sequence(tmp_path_factory) -> Path:
+def sequence(tmp_path_factory, scene_folder) -> Path:
     folder = tmp_path_factory.mktemp("seq") / "crossing"
-    write_sequence(SyntheticSource("crossing"), folder)
+    scene_folder("crossing", folder)
     return folder
 
 

@@ -60,14 +60,12 @@ def test_a_recorded_sweep_writes_one_readable_recording_per_run(tmp_path):
     assert set(result.scores) == {"sort2d", "depth,max_age_seconds=1.0", "depth,max_age_seconds=3.0"}
 
 
-def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch):
+def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch, scene_folder):
     from typer.testing import CliRunner
 
     from sort3d_viz.cli import app
-    from sort3d_viz.sources.motchallenge import write_sequence
-    from sort3d_viz.sources.synthetic import SyntheticSource
 
-    write_sequence(SyntheticSource("crossing"), tmp_path / "data" / "crossing")
+    scene_folder("crossing", tmp_path / "data" / "crossing")
     (tmp_path / "grids").mkdir()
     grid = _grid(tmp_path / "grids", 'sources = ["../data/crossing"]\n[[trackers]]\nname = "sort2d"\n')
     elsewhere = tmp_path / "elsewhere"
@@ -79,25 +77,22 @@ def test_sources_in_a_grid_are_relative_to_the_grid_file(tmp_path, monkeypatch):
     assert "[[trackers]]" in CliRunner().invoke(app, ["sweep", "--help"]).output  # TOML, not eaten as markup
 
 
-def _crossing_without_depth_maps(tmp_path):
+def _crossing_without_depth_maps(tmp_path, scene_folder):
     import shutil
 
-    from sort3d_viz.sources.motchallenge import write_sequence
-    from sort3d_viz.sources.synthetic import SyntheticSource
-
     seq = tmp_path / "data" / "crossing"
-    write_sequence(SyntheticSource("crossing"), seq)
+    scene_folder("crossing", seq)
     shutil.rmtree(seq / "depth")  # so a setting asking for sensor depth fails on its first frame
     shutil.rmtree(seq / "img1")
     return seq
 
 
-def test_a_job_that_fails_for_its_own_reasons_is_reported_not_dropped(tmp_path):
+def test_a_job_that_fails_for_its_own_reasons_is_reported_not_dropped(tmp_path, scene_folder):
     from typer.testing import CliRunner
 
     from sort3d_viz.cli import app
 
-    seq = _crossing_without_depth_maps(tmp_path)
+    seq = _crossing_without_depth_maps(tmp_path, scene_folder)
     grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\n[[trackers]]\nname = "depth"\ndepth = ["auto", "sensor"]\n')
     result = run_sweep(load_grid(grid), tmp_path / "out", workers=2)
     assert set(result.failed) == {"depth/sensor"} and "no depth map" in result.failed["depth/sensor"]["crossing"]
@@ -108,14 +103,14 @@ def test_a_job_that_fails_for_its_own_reasons_is_reported_not_dropped(tmp_path):
     assert "**failed**" in table and "depth/sensor on crossing: DepthError" in table
 
 
-def test_a_worker_killed_mid_sweep_has_its_jobs_run_elsewhere_and_the_table_is_complete(tmp_path):
+def test_a_worker_killed_mid_sweep_has_its_jobs_run_elsewhere_and_the_table_is_complete(tmp_path, scene_folder):
     import os
     import signal
     import threading
     import time
 
     distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
-    seq = _crossing_without_depth_maps(tmp_path)
+    seq = _crossing_without_depth_maps(tmp_path, scene_folder)
     grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\n[[trackers]]\nname = "depth"\n'
                                       'max_age_seconds = [1.0, 1.5, 2.0, 3.0]\n'))
     clean = run_sweep(grid, tmp_path / "clean", workers=1)
@@ -137,14 +132,14 @@ def test_a_worker_killed_mid_sweep_has_its_jobs_run_elsewhere_and_the_table_is_c
     assert result.scores == clean.scores  # every job ran (the lost ones elsewhere), with the same outcome
 
 
-def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path):
+def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path, scene_folder):
     import multiprocessing
     import os
     import signal
     import threading
     import time
 
-    seq = _crossing_without_depth_maps(tmp_path)
+    seq = _crossing_without_depth_maps(tmp_path, scene_folder)
     grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 1.5, 2.0, 3.0]\n'))
     clean = run_sweep(grid, tmp_path / "clean", workers=1)
     before = {p.pid for p in multiprocessing.active_children()}
@@ -163,7 +158,7 @@ def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path):
     assert result.scores == clean.scores  # the lost jobs ran again, with the same outcome
 
 
-def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_path, monkeypatch):
+def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_path, monkeypatch, scene_folder):
     import threading
     import time
 
@@ -171,7 +166,7 @@ def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_
 
     distributed = pytest.importorskip("distributed", reason="the cluster path needs Dask distributed")
     monkeypatch.setattr(sweep_module, "NO_WORKERS_S", 3.0)
-    seq = _crossing_without_depth_maps(tmp_path)
+    seq = _crossing_without_depth_maps(tmp_path, scene_folder)
     grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 1.5, 2.0, 3.0, 4.0, 5.0]\n'))
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1") as cluster:
         with distributed.Client(cluster) as client:
@@ -189,7 +184,7 @@ def test_a_cluster_that_loses_every_worker_reports_the_runs_it_could_not_do(tmp_
     assert lost and all("no worker left" in e for e in lost)
 
 
-def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path):
+def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path, scene_folder):
     """SIGINT mid-sweep: exit 130, one line saying how far it got, sweep.interrupted.md / .csv holding the runs
     that finished (they came back one by one, not all at the end), and the earlier sweep.md untouched."""
     import csv
@@ -198,7 +193,7 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path):
     import sys
     import time
 
-    seq = _crossing_without_depth_maps(tmp_path)
+    seq = _crossing_without_depth_maps(tmp_path, scene_folder)
     values = ", ".join(str(k) for k in range(1, 13))
     grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\nmax_age = [{values}]\n')
     out = tmp_path / "out"
