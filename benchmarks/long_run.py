@@ -22,7 +22,7 @@ from sort3d_viz.sink import Sink
 from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.runner import plan
-from sort3d_viz.sources.frames import Frame, Offers
+from sort3d_viz.sources.frames import EVERYTHING, Frame, FrameNeeds, Offers
 from sort3d_viz.sources.synthetic import SyntheticSource
 
 _IDS_PER_SCENE = 1000
@@ -41,7 +41,7 @@ class ChainedCrowd:
     def offers(self) -> Offers:
         return Offers(detections=True, images=True, depth="gt", truth=True)
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:
         done, seed = 0, 0
         while done < self.total:
             for f in SyntheticSource("crowd", seed=seed).frames():

@@ -23,6 +23,7 @@ import cv2
 
 from benchmarks.common import machine_line
 from sort3d_viz.sink import Sink
+from sort3d_viz.sources.frames import EVERYTHING
 from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.sources.video import VideoSource
 from sort3d_viz.pipeline import AHEAD_STAGES, STAGES, run_tracker
@@ -64,8 +65,8 @@ class Limited:
     def offers(self):
         return self.source.offers
 
-    def frames(self):
-        for f in self.source.frames():
+    def frames(self, needs=EVERYTHING):
+        for f in self.source.frames(needs):
             if f.index > self.n:
                 return
             yield f

@@ -24,7 +24,7 @@ from .pipeline import FrontEnd, Lane, Sink
 from .results_writer import ResultsWriter
 from .recording import RecordingFile, RecordingOptions, RecordingSink
 from .runner import SourcePlan, lane_tracker, plan_source
-from .sources.frames import Frame, Offers, SequenceInfo
+from .sources.frames import EVERYTHING, Frame, FrameNeeds, Offers, SequenceInfo
 from .sources.calibration import camera_from_cam_para, camera_from_json, read_image_motion
 
 #: ``update``'s return columns
@@ -42,7 +42,7 @@ class _Stream:
     def offers(self) -> Offers:
         return Offers(detections=True, images=False, depth=self.depth, live=True)
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:
         return iter(())
 
 

@@ -25,7 +25,7 @@ from .detectors import Detector
 from .lane_tracker import LaneTracker
 from .replay import ResultsLane
 from .sink import Sink
-from .sources.frames import Frame, SequenceInfo, Source
+from .sources.frames import EVERYTHING, Frame, FrameNeeds, SequenceInfo, Source
 
 
 #: Pipeline stages timed per run (seconds in total).
@@ -123,8 +123,9 @@ class FrontEnd:
     """
 
     def __init__(self, source: Source, depth: DepthSource | None, detector: Detector | None, estimate_motion: bool,
-                 progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None) -> None:
-        self.frames = iter(source.frames() if progress is None else progress(source.frames()))
+                 progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None, needs: FrameNeeds = EVERYTHING) -> None:
+        frames = source.frames(needs)
+        self.frames = iter(frames if progress is None else progress(frames))
         self.depth, self.detector = depth, detector
         self.motion = ImageMotionEstimator() if estimate_motion else None
         self.map_depth = MapDepth("gt", camera=source.info.camera)  # the frame's own depth map, when it has one
@@ -181,6 +182,20 @@ class FrontEnd:
         return Perceived(shown, desc, view)
 
 
+def frame_needs(source: Source, depth: DepthSource | None, detector: Detector | None, estimate_motion: bool,
+                sinks: Sequence[Sink]) -> FrameNeeds:
+    """What of each frame a run reads: the pictures for a detector, for image motion the source does not give,
+    for a depth model or a recording of frames; the depth maps for map depth (the default where a frame has
+    one) or a recording of them. The source may leave out the rest (a sweep over public detections decodes no JPEG)."""
+    pictures = FrameNeeds(images=True, depth=False)
+    needs = getattr(depth, "needs", EVERYTHING) if depth is not None else FrameNeeds(images=False, depth=True)
+    if detector is not None or (estimate_motion and not source.offers.image_motion):
+        needs |= pictures
+    for sink in sinks:
+        needs |= sink.needs
+    return needs
+
+
 class _Ahead:
     """The front end's sensing (read, detect, depth) run one frame ahead in a second thread, so detection,
     which leaves Python's lock, overlaps the tracking and the sinks; frames still come out in order, and
@@ -223,8 +238,9 @@ def run_lanes(
     threads really run side by side (without images the two threads only take turns, and lose).
     Sinks are always closed.
     """
-    front = FrontEnd(source, depth, detector, estimate_motion, progress)
-    overlap = (detector is not None or source.offers.images) if overlap is None else overlap
+    needs = frame_needs(source, depth, detector, estimate_motion, [s for lane in lanes for s in lane.sinks])
+    front = FrontEnd(source, depth, detector, estimate_motion, progress, needs)
+    overlap = (detector is not None or (source.offers.images and needs.images)) if overlap is None else overlap
     # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
     # numbers (a results lane) is matched as written.
     analyses = [EventDetector(exact_boxes=isinstance(lane.tracker, ResultsLane)) for lane in lanes]

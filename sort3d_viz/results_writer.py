@@ -16,7 +16,7 @@ from .camera import PinholeCamera
 from .interpolation import interpolate_rows, unreported_matches
 from .outputs import OutputError, StagedFile
 from .sink import Sink
-from .sources.frames import Frame
+from .sources.frames import NOTHING, Frame
 from .sources.kitti import kitti_result_rows
 from .sources.results import result_rows
 
@@ -28,6 +28,8 @@ class ResultsWriter(Sink):
     Rows go to a file of their own beside ``path``, renamed over it when the run completes (see
     ``outputs.StagedFile``), so a failed run never leaves a half-written results file at ``path``.
     """
+
+    needs = NOTHING  # rows come from the record alone
 
     path: Path
     fmt: str = "mot"

@@ -19,7 +19,7 @@ from tracker import StepRecord
 
 from .evaluation import EvaluationError, benchmark_kind, score_sequences
 from .sink import Sink
-from .sources.frames import Frame, Source
+from .sources.frames import NOTHING, Frame, Source
 from .sources.motchallenge import write_seqinfo
 
 #: the scores a run's table shows
@@ -29,6 +29,8 @@ RUN_SCORES = ("HOTA", "MOTA", "IDF1")
 @dataclass
 class TruthRows(Sink):
     """A sink gathering the ground truth that comes with each frame, as MOTChallenge ``gt.txt`` rows."""
+
+    needs = NOTHING  # the truth comes with every frame
 
     lines: list[str] = field(default_factory=list)
 

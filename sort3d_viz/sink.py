@@ -8,7 +8,7 @@ import numpy as np
 
 from tracker import StepRecord
 
-from .sources.frames import Frame
+from .sources.frames import EVERYTHING, Frame, FrameNeeds
 
 if TYPE_CHECKING:  # events.py does not import sinks
     from .events import EventDetector
@@ -21,6 +21,9 @@ class Sink:
     ``finish`` is called after the last frame of a complete run, while a failure can still fail the run;
     both do nothing unless a sink needs them.
     """
+
+    #: what of each frame this sink uses (all of it unless it says less: the source then reads what is asked)
+    needs: FrameNeeds = EVERYTHING
 
     def start(self, analysis: EventDetector) -> None:
         """The lane's analysis against ground truth, fed before each frame reaches the sink."""

@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from sort3d_viz.pipeline import DetectionError, run_tracker
+from sort3d_viz.recording import RecordingOptions, RecordingSink
+from sort3d_viz.results_writer import ResultsWriter
 from sort3d_viz.runner import plan
-from sort3d_viz.sources.frames import Offers
+from sort3d_viz.sources.frames import EVERYTHING, FrameNeeds, Offers
+from sort3d_viz.sources.motchallenge import MOTSequence
 from sort3d_viz.sources.synthetic import SyntheticSource
 
 from .sinks import CallSink
@@ -26,8 +29,8 @@ class Altered:
     def offers(self) -> Offers:
         return self._offers or self.inner.offers
 
-    def frames(self):
-        for f in self.inner.frames():
+    def frames(self, needs=EVERYTHING):
+        for f in self.inner.frames(needs):
             yield self.edit(f)
 
 
@@ -89,3 +92,51 @@ def test_an_interrupt_ahead_ends_the_run_as_interrupted():
     with pytest.raises(KeyboardInterrupt):
         run_tracker(src, p.tracker, [sink], p.depth, overlap=True)
     assert indices == list(range(1, 12)) and sink.outcome == "interrupted"
+
+
+class Asked:
+    """A real MOTChallenge sequence that remembers what each run asked its frames for."""
+
+    def __init__(self, folder) -> None:
+        self.inner = MOTSequence(folder)
+        self.info, self.asked = self.inner.info, []
+
+    @property
+    def offers(self) -> Offers:
+        return self.inner.offers
+
+    def frames(self, needs=EVERYTHING):
+        self.asked.append(needs)
+        return self.inner.frames(needs)
+
+
+def _results(source, tracker: str, depth: str, path, sinks=()) -> str:
+    p = plan(source, tracker, {}, depth=depth)
+    run_tracker(source, p.tracker, [ResultsWriter(path), *sinks], p.depth, p.detector)
+    return path.read_text()
+
+
+@pytest.mark.parametrize("tracker, depth", [("depth", "geometry"), ("depth", "sensor"), ("sort2d", "none")])
+def test_a_run_reads_only_what_it_uses_and_decides_the_same(scene_folder, tmp_path, tracker, depth):
+    """A sequence with frames, depth maps and gmc.txt: a run that writes results only reads no JPEG (and no
+    depth map unless its depth is the map), and its rows are those of a run handed every frame whole."""
+    seq = Asked(scene_folder("panning", tmp_path / "panning"))
+    lean = _results(seq, tracker, depth, tmp_path / "lean.txt")
+    assert seq.asked == [FrameNeeds(images=False, depth=depth == "sensor")]
+    whole = _results(seq, tracker, depth, tmp_path / "whole.txt", [CallSink(lambda *a: None)])
+    assert seq.asked[1] == EVERYTHING and lean == whole and lean.count("\n") > 100
+    frame = next(iter(seq.inner.frames(FrameNeeds(images=False, depth=False))))
+    assert frame.image is None and frame.image_jpeg is None and frame.depth is None and len(frame.detections)
+
+
+def test_images_are_read_for_the_image_motion_a_sequence_does_not_give(scene_folder, tmp_path):
+    seq = scene_folder("panning", tmp_path / "panning")
+    (seq / "gmc.txt").unlink()
+    src = Asked(seq)
+    _results(src, "sort2d", "none", tmp_path / "r.txt")
+    assert src.asked == [FrameNeeds(images=True, depth=False)]
+    recorded = Asked(scene_folder("panning", tmp_path / "with-gmc"))
+    p = plan(recorded, "depth", {}, depth="geometry")
+    options = RecordingOptions(log_images=False, log_depth=True)
+    run_tracker(recorded, p.tracker, [RecordingSink(tmp_path / "r.rrd", recorded.info, "depth", options)], p.depth, p.detector)
+    assert recorded.asked == [FrameNeeds(images=False, depth=True)]  # a recording of depth maps without the frames

@@ -12,6 +12,7 @@ from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.columns import METRE_STEP, PIXEL_STEP
 from sort3d_viz.recording.geometry import ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
+from sort3d_viz.sources.frames import EVERYTHING
 from sort3d_viz.sources.synthetic import SyntheticSource
 from tracker import make_tracker
 
@@ -158,8 +159,8 @@ class Interrupted:
     def offers(self):
         return self.inner.offers
 
-    def frames(self):
-        for f in self.inner.frames():
+    def frames(self, needs=EVERYTHING):
+        for f in self.inner.frames(needs):
             if f.index > self.stop:
                 raise KeyboardInterrupt
             yield f

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..camera import PinholeCamera
 from ..descriptors import DescriptorConfig, depth_range
-from ..sources.frames import Frame, SequenceInfo
+from ..sources.frames import NOTHING, Frame, FrameNeeds, SequenceInfo
 from .estimate import DepthError, DepthEstimate, DepthSource, camera_pose
 from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
 
@@ -40,6 +40,7 @@ class NoDepth:
     name = "none"
     noise_relative = 0.0
     position = "ground"
+    needs = NOTHING
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate:
         return DepthEstimate(np.full((len(dets), 2), np.nan))
@@ -49,6 +50,7 @@ class MapDepth:
     """A metric depth map that comes with each frame (``gt`` for synthetic scenes, ``sensor`` otherwise)."""
 
     position = "camera"
+    needs = FrameNeeds(images=False, depth=True)
 
     def __init__(self, name: str, config: DescriptorConfig = DescriptorConfig(), noise_relative: float = 0.05,
                  camera: PinholeCamera | None = None) -> None:
@@ -67,6 +69,7 @@ class DetectionDepth:
     name = "detections"
     noise_relative = 0.02
     position = "camera"
+    needs = NOTHING
 
     def __init__(self, camera: PinholeCamera | None = None) -> None:
         self.camera = camera
@@ -95,6 +98,8 @@ class GeometryDepth:
         self.fit = GroundPlaneFit(focal=focal or (info.camera.fy if info.camera else float(width)))
         self.min_score = min_score
         self.info = info
+        #: the boxes alone; the frame only sizes the display map where the sequence does not say its size
+        self.needs = FrameNeeds(images=not (info.width and info.height), depth=False)
         self._map = calibrated_depth_map(info.camera) if info.camera is not None else None
         self._ground = info.camera.ground_plane() if info.camera is not None else None
 

@@ -11,7 +11,7 @@ from tracker.view import CameraPose, GroundPlane
 
 from ..errors import UserError
 from ..camera import PinholeCamera
-from ..sources.frames import Frame
+from ..sources.frames import Frame, FrameNeeds
 
 
 class DepthError(UserError):
@@ -32,6 +32,8 @@ class DepthSource(Protocol):
     noise_relative: float
     #: where the depth tracker locates people with this source: ``ground`` (feet) or ``camera`` (3D)
     position: str
+    #: what of each frame it reads (the source may leave out the rest)
+    needs: FrameNeeds
 
     def estimate(self, frame: Frame, dets: np.ndarray) -> DepthEstimate: ...
 

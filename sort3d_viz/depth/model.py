@@ -18,7 +18,7 @@ import onnxruntime as ort
 
 from ..detectors import session_options
 from ..descriptors import DescriptorConfig, depth_range
-from ..sources.frames import Frame
+from ..sources.frames import Frame, FrameNeeds
 from .estimate import DepthError, DepthEstimate, camera_pose
 
 #: MiDaS preprocessing: RGB/255 normalised with ImageNet statistics.
@@ -118,6 +118,11 @@ class ModelDepth:
         out = np.asarray(self.session.run(None, {self.input_name: x})[0], np.float32)
         out = out.reshape(out.shape[-2], out.shape[-1])
         return cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
+
+    @property
+    def needs(self) -> FrameNeeds:
+        """The picture, and what its reference depth reads."""
+        return FrameNeeds(images=True, depth=False) | self.reference.needs
 
     def estimate(self, frame: Frame, dets: np.ndarray):
         if frame.image is None:

@@ -20,7 +20,7 @@ from ..interpolation import interpolate_rows, unreported_matches
 from ..events import Event, EventDetector
 from ..outputs import OutputError
 from ..sink import Sink
-from ..sources.frames import Frame, SequenceInfo
+from ..sources.frames import Frame, FrameNeeds, SequenceInfo
 from . import layout as L
 from .columns import Strips, colours_array, xyxy
 from .cost_table import cost_markdown
@@ -69,6 +69,11 @@ class RecordingSink(Sink):
         self._reported: list[np.ndarray] = []  #: with ``options.interpolate``: each frame's reported rows (frame, id, x, y, w, h)
         self._held: list[np.ndarray] = []  #: ... and its matches not reported (``interpolation.unreported_matches``)
         self._log_static()
+
+    @property
+    def needs(self) -> FrameNeeds:  # type: ignore[override]
+        """The frames and depth maps, where the recording stores them."""
+        return FrameNeeds(images=self.options.log_images, depth=self.options.log_depth)
 
     def start(self, analysis: EventDetector) -> None:
         """Draw the events of the lane's analysis, which the pipeline feeds before each frame reaches us."""

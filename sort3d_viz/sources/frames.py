@@ -64,6 +64,22 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class FrameNeeds:
+    """What of each frame a run will use, so a source may leave out what it would decode only to throw away
+    (a sweep over public detections reads no JPEGs). A source may always give more than is asked."""
+
+    images: bool = True  #: the frame's picture (a detector, a depth model, image motion from frames, a recording of frames)
+    depth: bool = True  #: its depth map (sensor or ground-truth depth, a recording of depth maps)
+
+    def __or__(self, other: FrameNeeds) -> FrameNeeds:
+        return FrameNeeds(self.images or other.images, self.depth or other.depth)
+
+
+EVERYTHING = FrameNeeds()
+NOTHING = FrameNeeds(images=False, depth=False)
+
+
+@dataclass(frozen=True)
 class Offers:
     """What a source brings to a run, so that planning never asks what class it is."""
 
@@ -74,6 +90,8 @@ class Offers:
     results_format: str = "mot"  #: how its results are written: ``mot`` or ``kitti``
     #: a camera or stream: no known length, and stopping it (Ctrl-C) is how it ends
     live: bool = False
+    #: every frame comes with its image motion (``gmc.txt``), so none is estimated from the images
+    image_motion: bool = False
 
 
 class Source(Protocol):
@@ -84,7 +102,7 @@ class Source(Protocol):
     @property
     def offers(self) -> Offers: ...
 
-    def frames(self) -> Iterator[Frame]: ...
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]: ...
 
 
 class FrameRows:

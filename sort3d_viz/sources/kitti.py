@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from ..camera import PinholeCamera
-from .frames import Frame, GroundTruth, Offers, SequenceInfo
+from .frames import EVERYTHING, Frame, FrameNeeds, GroundTruth, Offers, SequenceInfo
 from ..errors import SequenceError
 from .text import check_table, read_text
 from .calibration import read_poses
@@ -126,7 +126,8 @@ class KittiSequence:
         images = self._img_dir.is_dir() and any(self._img_dir.glob("*.png"))
         return Offers(detections=True, images=images, depth="detections", truth=self._labels is not None, results_format="kitti")
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:
+        """Each frame's 3D detections and labels; its image is read only where ``needs`` asks."""
         for k in range(self.info.length):
             d = self._dets[self._dets[:, 0] == k]
             boxes = d[:, 2:7]
@@ -134,7 +135,7 @@ class KittiSequence:
             z = d[:, 12]
             image = None
             img_path = self._img_dir / f"{k:06d}.png"
-            if img_path.exists():
+            if needs.images and img_path.exists():
                 bgr = cv2.imread(str(img_path))
                 if bgr is None:
                     raise SequenceError(f"{img_path}: unreadable image (frame {k})")

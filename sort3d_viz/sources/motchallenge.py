@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .frames import Frame, FrameRows, GroundTruth, Offers, SequenceInfo, Source
+from .frames import EVERYTHING, Frame, FrameNeeds, FrameRows, GroundTruth, Offers, SequenceInfo, Source
 from ..errors import SequenceError
 from .calibration import (CAM_PARA, GMC_FILE, POSES_FILE, camera_from_cam_para, camera_from_json, camera_to_json, read_image_motion,
                           read_poses)
@@ -221,7 +221,9 @@ class MOTSequence:
     @property
     def offers(self) -> Offers:
         sensor = self.depth_dir.is_dir() and any(self.depth_dir.iterdir())
-        return Offers(detections=self.has_detections, images=self.has_images, depth="sensor" if sensor else "geometry", truth=self._gt is not None)
+        every_motion = all(k in self.image_motion for k in range(1, self.info.length + 1))
+        return Offers(detections=self.has_detections, images=self.has_images, depth="sensor" if sensor else "geometry",
+                      truth=self._gt is not None, image_motion=every_motion)
 
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:
@@ -278,12 +280,14 @@ class MOTSequence:
                                 f"{self.info.width}x{self.info.height} (frame {k})")
         return depth
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:
+        """Each frame's detections and truth; its JPEG and depth map are read only where ``needs`` asks."""
         for k in range(1, self.info.length + 1):
             d = self._dets.rows(k)
             boxes = np.stack([d[:, 2], d[:, 3], d[:, 2] + d[:, 4], d[:, 3] + d[:, 5], d[:, 6]], axis=1)
-            image, jpeg = self._image(k)
-            yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=self._depth(k), truth=self._gt_frame(k),
+            image, jpeg = self._image(k) if needs.images else (None, None)
+            depth = self._depth(k) if needs.depth else None
+            yield Frame(index=k, detections=boxes, image=image, image_jpeg=jpeg, depth=depth, truth=self._gt_frame(k),
                         image_motion=self.image_motion.get(k), camera_to_world=None if self.poses is None else self.poses[k - 1])
 
 

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from ..errors import SequenceError
-from .frames import Frame, Offers, SequenceInfo
+from .frames import EVERYTHING, Frame, FrameNeeds, Offers, SequenceInfo
 
 WEBCAM_PREFIX = "webcam:"
 _NO_DETECTIONS = np.empty((0, 5))
@@ -49,7 +49,7 @@ class StreamSource:
     def offers(self) -> Offers:
         return Offers(detections=False, images=True, depth="geometry", live=True)
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:  # the pictures are the source
         try:
             bgr, k = self._first, 1
             while bgr is not None:

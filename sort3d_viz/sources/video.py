@@ -12,7 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .frames import Frame, Offers, SequenceInfo
+from .frames import EVERYTHING, Frame, FrameNeeds, Offers, SequenceInfo
 from ..errors import SequenceError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
@@ -40,7 +40,7 @@ class VideoSource:
     def offers(self) -> Offers:
         return Offers(detections=False, images=True, depth="geometry")
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:  # the pictures are the source
         cap = cv2.VideoCapture(str(self.path))
         try:
             for k in range(1, self.info.length + 1):
@@ -73,7 +73,7 @@ class ImageFolderSource:
     def offers(self) -> Offers:
         return Offers(detections=False, images=True, depth="geometry")
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:  # the pictures are the source
         for k, path in enumerate(self.paths, 1):
             bgr = cv2.imread(str(path))
             if bgr is None:

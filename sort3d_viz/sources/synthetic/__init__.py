@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..frames import Frame, GroundTruth, Offers, SequenceInfo
+from ..frames import EVERYTHING, Frame, FrameNeeds, GroundTruth, Offers, SequenceInfo
 from .render import RenderedFrame, Renderer
 from .scenarios import DEFAULT_SCENARIO, SCENARIOS, DetectorNoise, Scenario, scenario
 
@@ -59,7 +59,7 @@ class SyntheticSource:
     def offers(self) -> Offers:
         return Offers(detections=True, images=True, depth="gt", truth=True)
 
-    def frames(self) -> Iterator[Frame]:
+    def frames(self, needs: FrameNeeds = EVERYTHING) -> Iterator[Frame]:  # rendered whole: the detections need the picture
         sc = self.scenario
         for k in range(1, sc.length + 1):
             r = self._renderer.render(k)
