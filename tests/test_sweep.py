@@ -140,16 +140,19 @@ def test_a_local_worker_killed_mid_sweep_loses_no_run(tmp_path, scene_folder):
     import time
 
     seq = _crossing_without_depth_maps(tmp_path, scene_folder)
-    grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [1.0, 1.5, 2.0, 3.0]\n'))
+    ages = ", ".join(str(1.0 + 0.25 * k) for k in range(8))  # 8 runs of about 0.3 s each
+    grid = load_grid(_grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "depth"\nmax_age_seconds = [{ages}]\n'))
     clean = run_sweep(grid, tmp_path / "clean", workers=1)
     before = {p.pid for p in multiprocessing.active_children()}
     outcome: dict = {}
     sweep = threading.Thread(target=lambda: outcome.update(result=run_sweep(grid, tmp_path / "pool", workers=2)))
     sweep.start()
     deadline = time.monotonic() + 60
-    while not (workers := [p for p in multiprocessing.active_children() if p.pid not in before]) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)  # the pool's workers have jobs in hand
+    # a results file (staged or renamed into place) means a worker has a run in hand; a fixed wait lost the race
+    # on an idle machine, the four runs it had done before the kill
+    while not list((tmp_path / "pool").glob("results/*/*.txt")) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    workers = [p for p in multiprocessing.active_children() if p.pid not in before]
     os.kill(workers[0].pid, signal.SIGKILL)
     sweep.join(timeout=240)
     assert not sweep.is_alive()
