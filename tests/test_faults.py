@@ -57,11 +57,19 @@ def _start(folder: Path) -> subprocess.Popen:
     )
 
 
+def _started(folder: Path, run: subprocess.Popen) -> None:
+    """Wait for the run's start-up to end: its own results file appears as it tracks the first frame."""
+    deadline = time.monotonic() + 60
+    while not list(folder.glob(f"x.partial.{run.pid}-*.txt")) and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_run_killed_at_a_random_moment_keeps_the_earlier_outputs_and_whole_rows(tmp_path, seed):
     before = _earlier_run(tmp_path)
     run = _start(tmp_path)
-    time.sleep(float(np.random.default_rng(seed).uniform(4.0, 12.0)))  # start-up takes a few seconds, then frames at 10/s
+    _started(tmp_path, run)
+    time.sleep(float(np.random.default_rng(seed).uniform(0.0, 6.0)))  # then frames at 10/s: anywhere in its first 60
     run.send_signal(signal.SIGKILL)
     run.communicate(timeout=30)
     assert {name: _digest(tmp_path / name) for name in before} == before
@@ -75,7 +83,8 @@ def test_a_run_killed_at_a_random_moment_keeps_the_earlier_outputs_and_whole_row
 def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path):
     before = _earlier_run(tmp_path)
     run = _start(tmp_path)
-    time.sleep(7.0)
+    _started(tmp_path, run)
+    time.sleep(2.0)
     run.send_signal(signal.SIGTERM)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 130, err
