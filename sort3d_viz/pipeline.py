@@ -25,7 +25,7 @@ from .detectors import Detector
 from .lane_tracker import LaneTracker
 from .replay import ResultsLane
 from .sink import Sink
-from .sources.frames import EVERYTHING, Frame, FrameNeeds, SequenceInfo, Source
+from .sources.frames import EVERYTHING, PICTURES, Frame, FrameNeeds, SequenceInfo, Source
 
 
 #: Pipeline stages timed per run (seconds in total).
@@ -187,10 +187,10 @@ def frame_needs(source: Source, depth: DepthSource | None, detector: Detector | 
     """What of each frame a run reads: the pictures for a detector, for image motion the source does not give,
     for a depth model or a recording of frames; the depth maps for map depth (the default where a frame has
     one) or a recording of them. The source may leave out the rest (a sweep over public detections decodes no JPEG)."""
-    pictures = FrameNeeds(images=True, depth=False)
-    needs = getattr(depth, "needs", EVERYTHING) if depth is not None else FrameNeeds(images=False, depth=True)
+    # without a depth source the front end reads the frame's own map (``FrontEnd.map_depth``)
+    needs = getattr(depth, "needs", EVERYTHING) if depth is not None else MapDepth.needs
     if detector is not None or (estimate_motion and not source.offers.image_motion):
-        needs |= pictures
+        needs |= PICTURES
     for sink in sinks:
         needs |= sink.needs
     return needs

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..camera import PinholeCamera
 from ..descriptors import DescriptorConfig, depth_range
-from ..sources.frames import NOTHING, Frame, FrameNeeds, SequenceInfo
+from ..sources.frames import DEPTH_MAPS, NOTHING, PICTURES, Frame, SequenceInfo
 from .estimate import DepthError, DepthEstimate, DepthSource, camera_pose
 from .geometry import GroundPlaneFit, calibrated_depth_map, calibrated_foot_depth
 
@@ -50,7 +50,7 @@ class MapDepth:
     """A metric depth map that comes with each frame (``gt`` for synthetic scenes, ``sensor`` otherwise)."""
 
     position = "camera"
-    needs = FrameNeeds(images=False, depth=True)
+    needs = DEPTH_MAPS
 
     def __init__(self, name: str, config: DescriptorConfig = DescriptorConfig(), noise_relative: float = 0.05,
                  camera: PinholeCamera | None = None) -> None:
@@ -99,7 +99,7 @@ class GeometryDepth:
         self.min_score = min_score
         self.info = info
         #: the boxes alone; the frame only sizes the display map where the sequence does not say its size
-        self.needs = FrameNeeds(images=not (info.width and info.height), depth=False)
+        self.needs = PICTURES if not (info.width and info.height) else NOTHING
         self._map = calibrated_depth_map(info.camera) if info.camera is not None else None
         self._ground = info.camera.ground_plane() if info.camera is not None else None
 

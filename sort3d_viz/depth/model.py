@@ -18,7 +18,7 @@ import onnxruntime as ort
 
 from ..detectors import session_options
 from ..descriptors import DescriptorConfig, depth_range
-from ..sources.frames import Frame, FrameNeeds
+from ..sources.frames import PICTURES, Frame, FrameNeeds
 from .estimate import DepthError, DepthEstimate, camera_pose
 
 #: MiDaS preprocessing: RGB/255 normalised with ImageNet statistics.
@@ -122,7 +122,7 @@ class ModelDepth:
     @property
     def needs(self) -> FrameNeeds:
         """The picture, and what its reference depth reads."""
-        return FrameNeeds(images=True, depth=False) | self.reference.needs
+        return PICTURES | self.reference.needs
 
     def estimate(self, frame: Frame, dets: np.ndarray):
         if frame.image is None:

@@ -77,6 +77,8 @@ class FrameNeeds:
 
 EVERYTHING = FrameNeeds()
 NOTHING = FrameNeeds(images=False, depth=False)
+PICTURES = FrameNeeds(images=True, depth=False)
+DEPTH_MAPS = FrameNeeds(images=False, depth=True)
 
 
 @dataclass(frozen=True)

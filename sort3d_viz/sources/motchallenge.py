@@ -211,6 +211,7 @@ class MOTSequence:
         self._gt_of = FrameRows(self._gt) if self._gt is not None else None
         gmc = self.folder / GMC_FILE
         self.image_motion = read_image_motion(gmc, info.length) if gmc.exists() else {}
+        self._every_motion = all(k in self.image_motion for k in range(1, info.length + 1))
         poses = self.folder / POSES_FILE
         self.poses = read_poses(poses) if poses.exists() else None
         if self.poses is not None:
@@ -221,9 +222,8 @@ class MOTSequence:
     @property
     def offers(self) -> Offers:
         sensor = self.depth_dir.is_dir() and any(self.depth_dir.iterdir())
-        every_motion = all(k in self.image_motion for k in range(1, self.info.length + 1))
         return Offers(detections=self.has_detections, images=self.has_images, depth="sensor" if sensor else "geometry",
-                      truth=self._gt is not None, image_motion=every_motion)
+                      truth=self._gt is not None, image_motion=self._every_motion)
 
     def _gt_frame(self, k: int) -> GroundTruth | None:
         if self._gt is None:
