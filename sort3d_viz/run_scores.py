@@ -50,7 +50,7 @@ class RunScoring:
 
     def __init__(self, source: Source, kind: str, truth: TruthRows | None) -> None:
         self.source, self.kind, self.truth = source, kind, truth
-        self.workdir = Path(tempfile.mkdtemp(prefix="sort3d-score-"))
+        self._workdir: Path | None = None
         self.seq = str(getattr(source, "seq", None) or (source.folder.name if hasattr(source, "folder") else source.info.name))
 
     @classmethod
@@ -64,6 +64,14 @@ class RunScoring:
         if source.info.name.startswith("synthetic-"):
             return cls(source, "MOT17", TruthRows())
         return None
+
+    @property
+    def workdir(self) -> Path:
+        """A temporary folder of the scoring's own, made when first needed: a run whose rows all go to the user's
+        files, scored against a sequence's own ``gt/``, makes none (and a run killed outright leaves none behind)."""
+        if self._workdir is None:
+            self._workdir = Path(tempfile.mkdtemp(prefix="sort3d-score-"))
+        return self._workdir
 
     def results_path(self, lane: str) -> Path:
         """A results file for a lane the user asked no ``--results`` of."""
@@ -91,4 +99,5 @@ class RunScoring:
         return folder
 
     def cleanup(self) -> None:
-        shutil.rmtree(self.workdir, ignore_errors=True)
+        if self._workdir is not None:
+            shutil.rmtree(self._workdir, ignore_errors=True)

@@ -6,6 +6,7 @@ import base64
 import json
 import shutil
 import subprocess
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -25,9 +26,10 @@ class Browser:
         import websocket  # websocket-client, a test dependency
 
         port = free_port()
+        self.profile = tempfile.TemporaryDirectory(prefix="chromium-")  # its own profile, gone when it closes
         self.proc = subprocess.Popen(
             [chromium(), "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             f"--remote-debugging-port={port}", f"--window-size={width},{height}", "--user-data-dir=" + str(Path("/tmp") / f"chromium-{port}"), "about:blank"],
+             f"--remote-debugging-port={port}", f"--window-size={width},{height}", f"--user-data-dir={self.profile.name}", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )
         deadline = time.time() + 30
@@ -62,3 +64,4 @@ class Browser:
     def close(self) -> None:
         self.proc.kill()
         self.proc.wait()
+        self.profile.cleanup()

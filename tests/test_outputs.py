@@ -85,3 +85,23 @@ def test_the_detector_is_part_of_the_default_name(tmp_path, monkeypatch):
     r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--detector", "nanodet", "--no-images", "--no-depth"])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "recordings" / "synthetic-crossing-sort2d-det_nanodet.rrd").is_file()
+
+
+def test_scoring_leaves_no_folder_of_its_own_behind(no_depth_sequence, tmp_path, monkeypatch):
+    """A run scored against a sequence's ``gt/`` keeps its scoring rows in a temporary folder only when the user
+    asked for no results file, and removes it; with ``--results`` it makes none at all."""
+    import tempfile
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    made: list[str] = []
+    real = tempfile.mkdtemp
+    monkeypatch.setattr(tempfile, "mkdtemp", lambda *a, **k: made.append(k.get("prefix", "")) or real(*a, **k))
+    args = ["run", str(no_depth_sequence), "-t", "sort2d", "--depth", "none", "--no-images"]
+    r = runner.invoke(app, [*args, "-o", str(tmp_path / "a.rrd"), "--results", str(tmp_path / "a.txt")])
+    assert r.exit_code == 0 and "HOTA" in r.output, r.output
+    assert "sort3d-score-" not in made
+    r = runner.invoke(app, [*args, "-o", str(tmp_path / "b.rrd")])
+    assert r.exit_code == 0 and "HOTA" in r.output, r.output
+    assert "sort3d-score-" in made and not list(scratch.glob("sort3d-score-*"))
