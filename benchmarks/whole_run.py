@@ -1,10 +1,12 @@
-"""Whole runs, start to finish of the frames: with the recording (as ``sort3d-viz run SEQ --no-images``) and without
-it (as a ``sweep`` or ``bench`` job: the results file only), frames/s per core and what the recording costs.
+"""Whole runs, start to finish of the frames: with the recording (as ``sort3d-viz run SEQ --no-images``), the same
+run without it, and as a ``sweep`` or ``bench`` job runs it (the results file only, no event analysis: TrackEval
+scores the rows), frames/s per core and what the recording costs.
 
 Each sequence runs the way a sweep job runs it (``sort3d_viz.bench``: the sequence's plan, public detections,
-its depth and image motion, a results file), once with a ``RecordingSink`` without frames or depth maps beside
-the results and once without; the two take turns, best of ``--repeats``. Reading the detections is timed (it
-is part of a run); opening the sequence and TrackEval's scoring are not. One core, one BLAS thread.
+its depth and image motion, a results file), with a ``RecordingSink`` without frames or depth maps beside the
+results, without it (the event analysis kept, so the ratio is the recording's own cost), and as the job; the
+three take turns, best of ``--repeats``. Reading the detections is timed (it is part of a run); opening the
+sequence and TrackEval's scoring are not. One core, one BLAS thread.
 Run: python -m benchmarks.whole_run [--tracker depth] [--repeats 2] [FOLDER ...]
 """
 
@@ -41,8 +43,12 @@ def sequences(folders: list[str]) -> list[Path]:
     return found
 
 
-def one_run(folder: Path, tracker: str, record: bool, out: Path) -> tuple[int, float]:
-    """Frames and seconds of one whole run of ``folder``, with or without the recording."""
+#: the three ways a sequence runs: (recorded, analysed)
+KINDS = {"recorded": (True, True), "not recorded": (False, True), "sweep job": (False, False)}
+
+
+def one_run(folder: Path, tracker: str, record: bool, out: Path, analyse: bool = True) -> tuple[int, float]:
+    """Frames and seconds of one whole run of ``folder``, with or without the recording and the event analysis."""
     src = MOTSequence(folder)
     p = plan(src, tracker, {}, "auto", "auto")
     sinks: list = [ResultsWriter(out / f"{folder.name}.txt", p.results_format, src.info.camera)]
@@ -50,7 +56,7 @@ def one_run(folder: Path, tracker: str, record: bool, out: Path) -> tuple[int, f
         options = RecordingOptions(log_images=False, log_depth=False)
         sinks.append(RecordingSink(out / f"{folder.name}.rrd", src.info, tracker, options))
     t = time.perf_counter()
-    summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector)
+    summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector, analyse=analyse)
     return summary.frames, time.perf_counter() - t
 
 
@@ -67,22 +73,23 @@ def main() -> None:
         raise SystemExit("no sequences found (a folder with det/det.txt, or ../shared/data)")
     with tempfile.TemporaryDirectory() as tmp:
         one_run(seqs[0], args.tracker, True, Path(tmp))  # compiles or loads the kernels once, outside the timings
-        print(f"| sequence | frames | recorded, frames/s | not recorded, frames/s | recorded / not |")
-        print("|---|---|---|---|---|")
-        totals = {True: 0.0, False: 0.0}
+        print("| sequence | frames | recorded, frames/s | not recorded, frames/s | recorded / not | sweep job, frames/s |")
+        print("|---|---|---|---|---|---|")
+        totals = dict.fromkeys(KINDS, 0.0)
         total_frames = 0
         for folder in seqs:
-            best = {True: float("inf"), False: float("inf")}
+            best = dict.fromkeys(KINDS, float("inf"))
             for _ in range(args.repeats):
-                for record in (True, False):
-                    frames, s = one_run(folder, args.tracker, record, Path(tmp))
-                    best[record] = min(best[record], s)
+                for kind, (record, analyse) in KINDS.items():
+                    frames, s = one_run(folder, args.tracker, record, Path(tmp), analyse)
+                    best[kind] = min(best[kind], s)
             total_frames += frames
-            for record in best:
-                totals[record] += best[record]
-            print(f"| {folder.name} | {frames} | {frames / best[True]:,.0f} | {frames / best[False]:,.0f} | {best[True] / best[False]:.2f}x |")
-        print(f"| all {len(seqs)} | {total_frames} | {total_frames / totals[True]:,.0f} | {total_frames / totals[False]:,.0f} "
-              f"| {totals[True] / totals[False]:.2f}x |")
+            for kind in best:
+                totals[kind] += best[kind]
+            print(f"| {folder.name} | {frames} | {frames / best['recorded']:,.0f} | {frames / best['not recorded']:,.0f} "
+                  f"| {best['recorded'] / best['not recorded']:.2f}x | {frames / best['sweep job']:,.0f} |")
+        print(f"| all {len(seqs)} | {total_frames} | {total_frames / totals['recorded']:,.0f} | {total_frames / totals['not recorded']:,.0f} "
+              f"| {totals['recorded'] / totals['not recorded']:.2f}x | {total_frames / totals['sweep job']:,.0f} |")
 
 
 if __name__ == "__main__":

@@ -157,7 +157,8 @@ def _run_job(job: Job) -> JobResult:
         from .recording import RecordingSink  # only runs that record need the Rerun sink
 
         sinks.append(RecordingSink(Path(job.recording), src.info, job.variant.label))
-    summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector)
+    # TrackEval scores the rows; the event analysis is for a recording's events alone (a fifth of the run's time)
+    summary = run_tracker(src, p.tracker, sinks, p.depth, p.detector, analyse=bool(job.recording))
     return JobResult(job.variant.label, job_key(job), out.read_text(), summary)
 
 

@@ -42,8 +42,8 @@ class RunSummary:
     frames: int
     tracks: int
     completed: bool
-    #: the lane's analysis against ground truth: its events, switches and fragmentations
-    analysis: EventDetector
+    #: the lane's analysis against ground truth: its events, switches and fragmentations (None: not asked for)
+    analysis: EventDetector | None
     timings: dict[str, float] = field(default_factory=dict)  #: seconds per stage (see STAGES), and ``waited``
     #: the shared stages ran a frame ahead in their own thread; ``waited`` is how long the lanes waited for them
     overlapped: bool = False
@@ -54,8 +54,8 @@ class RunSummary:
 
     @property
     def id_switches(self) -> int | None:
-        """ID switches of the lane (TrackEval's IDSW), None without ground truth."""
-        return self.analysis.id_switches
+        """ID switches of the lane (TrackEval's IDSW), None without ground truth or without the analysis."""
+        return self.analysis.id_switches if self.analysis is not None else None
 
     def ms_per_frame(self, stage: str) -> float:
         return 1000.0 * self.timings.get(stage, 0.0) / max(self.frames, 1)
@@ -91,9 +91,10 @@ def run_tracker(
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
     estimate_motion: bool = True,
     overlap: bool | None = None,
+    analyse: bool = True,
 ) -> RunSummary:
     """Track every frame of ``source`` with one tracker; always closes the sinks."""
-    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress, estimate_motion, overlap)[0]
+    return run_lanes(source, [Lane(tracker, sinks)], depth, detector, progress, estimate_motion, overlap, analyse)[0]
 
 
 @dataclass
@@ -227,6 +228,7 @@ def run_lanes(
     progress: Callable[[Iterable[Frame]], Iterable[Frame]] | None = None,
     estimate_motion: bool = True,
     overlap: bool | None = None,
+    analyse: bool = True,
 ) -> list[RunSummary]:
     """Track every frame of ``source`` with each lane's tracker on the same detections and depth.
 
@@ -236,17 +238,20 @@ def run_lanes(
     and measures depth a frame ahead in a second thread; the results are the same either way. By
     default it does when there are images: decoding and detecting them leave Python's lock, so the
     threads really run side by side (without images the two threads only take turns, and lose).
-    Sinks are always closed.
+    ``analyse`` matches each lane's tracks to the ground truth every frame (its events and switches); a job
+    whose rows TrackEval scores afterwards leaves it out. Sinks are always closed.
     """
     needs = frame_needs(source, depth, detector, estimate_motion, [s for lane in lanes for s in lane.sinks])
     front = FrontEnd(source, depth, detector, estimate_motion, progress, needs)
     overlap = (detector is not None or (source.offers.images and needs.images)) if overlap is None else overlap
     # One analysis per lane; sinks that draw it are handed it. A lane whose boxes are a file's own
-    # numbers (a results lane) is matched as written.
-    analyses = [EventDetector(exact_boxes=isinstance(lane.tracker, ResultsLane)) for lane in lanes]
+    # numbers (a results lane) is matched as written. Without ``analyse`` (a sweep job: TrackEval scores
+    # its rows) there is none, and a sink that draws events keeps its own.
+    analyses = [EventDetector(exact_boxes=isinstance(lane.tracker, ResultsLane)) if analyse else None for lane in lanes]
     for lane, analysis in zip(lanes, analyses):
         for sink in lane.sinks:
-            sink.start(analysis)
+            if analysis is not None:
+                sink.start(analysis)
     frames = detections = 0
     reported = [0] * len(lanes)
     on_detections = [0] * len(lanes)
@@ -272,7 +277,8 @@ def run_lanes(
                 t5 = clock()
                 record = lane.tracker.step(desc, frame=shown.index, view=view)
                 t6 = clock()
-                analyses[k].update(shown, desc, record)
+                if analyses[k] is not None:
+                    analyses[k].update(shown, desc, record)
                 t7 = clock()
                 for sink in lane.sinks:
                     sink.on_frame(shown, desc, record)

@@ -140,3 +140,19 @@ def test_images_are_read_for_the_image_motion_a_sequence_does_not_give(scene_fol
     options = RecordingOptions(log_images=False, log_depth=True)
     run_tracker(recorded, p.tracker, [RecordingSink(tmp_path / "r.rrd", recorded.info, "depth", options)], p.depth, p.detector)
     assert recorded.asked == [FrameNeeds(images=False, depth=True)]  # a recording of depth maps without the frames
+
+
+def test_a_sweep_job_skips_the_event_analysis_and_writes_the_same_rows(scene_folder, tmp_path):
+    """A job whose rows TrackEval scores afterwards leaves the per-frame event analysis out: the same rows,
+    no analysis in its summary; a recorded job keeps it for the recording's events."""
+    from sort3d_viz.bench import Job, Variant, run_job
+
+    seq = scene_folder("crowd", tmp_path / "crowd")
+    analysed = _results(MOTSequence(seq), "depth", "auto", tmp_path / "analysed.txt")
+    job = Job("mot", str(seq), "", Variant("depth"), "auto", str(tmp_path / "job.txt"))
+    done = run_job(job)
+    assert done.error == "" and done.summary.analysis is None and done.summary.id_switches is None
+    assert done.results == analysed and analysed.count("\n") > 100
+    recorded = run_job(dataclasses.replace(job, out=str(tmp_path / "rec.txt"), recording=str(tmp_path / "rec.rrd")))
+    assert recorded.summary.analysis is not None and recorded.summary.id_switches is not None
+    assert recorded.results == analysed
