@@ -130,7 +130,7 @@ class DepthModel:
         z[:, 0], z[:, 1], z[:, 2], z[:, 3] = u, (dets[:, 1] + dets[:, 4]) / 2.0, w, h
         R = np.zeros((m, self.dim_z, self.dim_z))
         idx = np.arange(4)
-        R[:, idx, idx] = np.stack(image_std(w, h, c.std_position), axis=1) ** 2
+        R[:, idx, idx] = np.stack(image_std(w, h, c.std_position), axis=1) ** 2 * self.noise.measurement_scale
         if k and m:
             R[:, self._m, self._m] = np.eye(k)  # a placeholder where the position stays unknown (NaN in z)
             pos, cov = self.place.locate(dets, u, h, view)
@@ -300,13 +300,24 @@ class DepthModel:
         return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}{overlap}; not located: IoU >= {iou_threshold:g}{fast}"
 
     def _adapt_noise(self, pred: Predicted, dets: np.ndarray, meas: Measurement, stage: StageMatch) -> None:
-        """After the first stage: confident one-frame matches tell the noise how well the model fits."""
-        if not self.metric_dim or self.config.noise_adaptation <= 0 or stage.record.name != "confirmed" or len(stage.track_rows) == 0:
+        """After the first stage: confident one-frame matches tell the noise how well the model fits, the image
+        measurement noise by their boxes and the acceleration noise by their metric positions."""
+        c = self.config
+        metric = self.metric_dim and c.noise_adaptation > 0
+        if stage.record.name != "confirmed" or len(stage.track_rows) == 0 or not (metric or c.measurement_noise_adaptation > 0):
             return
         rows, cols = stage.track_rows, stage.det_cols
         iou = costs.iou_2d_pairs(pred.boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX])
         sure = (pred.time_since_update[rows] == 1) & (iou >= 0.5)
         r, k = rows[sure], cols[sure]
+        if c.measurement_noise_adaptation > 0 and len(r) >= c.measurement_noise_min_matches:
+            img = slice(0, 4)
+            R = meas.noise(k)
+            R = R[None] if R.ndim == 2 else R
+            nis, _ = costs.mahalanobis_logdet(meas.z[k][:, img] - pred.x[r][:, img], pred.P[r][:, img, img] + R[:, img, img])
+            self.noise.adapt_measurement(nis)
+        if not metric:
+            return
         m = self._m
         valid = located(pred.P[r]) & np.isfinite(meas.z[k][:, m]).all(axis=1)
         if valid.any():
@@ -330,9 +341,16 @@ class DepthModel:
         _, free_dets = StageMatch.left_over(len(pred.ids), len(dets), done)
         return Association.cascade(
             done, np.flatnonzero(free_dets & (score >= c.low_score)), births=np.flatnonzero(free_dets & (score >= c.birth_score)),
-            diagnostics={"motion_noise_scale": self.noise.scale} if self.metric_dim else None,
+            diagnostics=self._diagnostics(),
             memory=self._remember(pred, done),
         )
+
+    def _diagnostics(self) -> dict[str, float] | None:
+        """The adaptive noise scales, for the debugger's plots."""
+        out = {"motion_noise_scale": self.noise.scale} if self.metric_dim else {}
+        if self.config.measurement_noise_adaptation > 0:
+            out["measurement_noise_scale"] = self.noise.measurement_scale
+        return out or None
 
     def _remember(self, pred: Predicted, done: list[StageMatch]) -> np.ndarray | None:
         """A matched track's last score becomes its score before; unmatched tracks keep theirs."""

@@ -26,8 +26,10 @@ class DepthConfig:
     pedestrians and the synthetic scenes. Nothing in it names a dataset: the frame rate, the geometry and the
     depth source's noise come from the sequence.
 
-    Measured with these values (HOTA, TrackEval, ``sort3d-viz sweep``, 2026-12-23): DanceTrack 60.52, MOT15
-    42.59, MOT17 FRCNN 50.78, MOT17 YOLOX 75.68, its val half 71.30, KITTI val 46.64, synthetic 60.74. Milder
+    The adaptive image measurement noise was chosen on the synthetic scenes.
+
+    Measured with these values (HOTA, TrackEval, ``sort3d-viz sweep``, 2026-12-24): DanceTrack 60.78, MOT15
+    42.76, MOT17 FRCNN 50.78, MOT17 YOLOX 75.68, its val half 71.30, KITTI val 46.63, synthetic 61.27. Milder
     modes (onset 0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives
     DanceTrack 60.28 but every other group less: no setting tried was better everywhere.
     """
@@ -138,6 +140,21 @@ class DepthConfig:
     #: it is what lets a car-mounted camera's sequence (MOT15 KITTI-13) keep its metric gate
     noise_adaptation: float = 0.3
     max_noise_scale: float = 1e4  #: the adaptive acceleration variance grows at most this many times
+    #: how fast the image measurement noise (box centre and size) follows confident one-frame matches whose
+    #: median NIS in a frame exceeds a consistent model's (chi-square, 4 dof): a step of ``(median / expected)
+    #: ** rate`` a frame, never below the configured noise (0: fixed). Where the detector's boxes jitter more
+    #: than ``std_position`` says (the synthetic detector: median NIS about twice the expected; PETS09 1.5),
+    #: the filter smooths them more; where they fit (MOT17's median NIS is 0.02-0.14 of the expected,
+    #: DanceTrack's 0.1-0.4) it stays as it was. The rate is the acceleration noise's own (``noise_adaptation``).
+    #: Added 2026-12-24 (issue 22), chosen on the synthetic scenes (HOTA 60.74 -> 61.27, each of the 12 scenes
+    #: up 0.2-1.1; a cap of 2: 61.21), checked on every other group: MOT15 42.59 -> 42.76, DanceTrack val
+    #: 60.52 -> 60.78 (AssA 47.10 -> 47.70), KITTI val 46.64 -> 46.63, MOT17 FRCNN, YOLOX and val half
+    #: unchanged (their boxes fit: it never grows)
+    measurement_noise_adaptation: float = 0.3
+    max_measurement_noise_scale: float = 4.0  #: the adaptive image measurement variance grows at most this many times
+    #: frames with fewer confident matches leave it as it is: the median of a few NIS wanders (chosen on DanceTrack
+    #: val, four dancers to a scene in some: 1 -> 4 took its change from -0.21 to +0.26 HOTA)
+    measurement_noise_min_matches: int = 4
     foot_noise: float = 0.05  #: pixel noise of a box's foot (or centre) point, a fraction of its height (UCMCTrack)
     depth_noise_relative: float = 0.05  #: measured depth's std as a fraction of depth (the depth source's)
     depth_noise_absolute: float = 0.10  #: measured depth's std floor, metres

@@ -40,6 +40,8 @@ class MotionNoise:
         # Per-frame units: velocities in metres per frame, so the acceleration variance is per frame^4.
         self.acc_var = (config.acceleration_std * dt * dt) ** 2
         self.scale = 1.0  #: current multiplier of the acceleration variance (adaptive)
+        self.measurement_scale = 1.0  #: current multiplier of the image measurement variance (adaptive)
+        self._median_image_nis = costs.chi2_quantile(0.5, 4)  #: a consistent image model's median NIS (u, v, w, h)
         self._median_nis = costs.chi2_quantile(0.5, max(metric_dim, 1))  #: what a consistent model's median NIS is
         self.modes = self._modes(config, dt) if metric_dim else None
 
@@ -84,3 +86,12 @@ class MotionNoise:
         for v in nis.tolist():  # multiplicative steps towards the expected value, one per match (plain floats: fast)
             scale = min(max(scale * (min(v, 50.0) / expected) ** rate, 1.0), top)
         self.scale = scale
+
+    def adapt_measurement(self, nis: np.ndarray) -> None:
+        """Scale the image measurement noise by one step so that a frame's confident matches (their image NIS)
+        fit as well as the model says; never below the configured noise."""
+        c = self.config
+        if len(nis) < c.measurement_noise_min_matches:
+            return
+        step = (float(np.median(nis)) / self._median_image_nis) ** c.measurement_noise_adaptation
+        self.measurement_scale = min(max(self.measurement_scale * step, 1.0), c.max_measurement_noise_scale)

@@ -52,7 +52,7 @@ def make_config(name: str, **overrides: Any) -> Any:
 _SHARE_SUFFIXES = ("_threshold", "_score", "_iou", "_iou_untrusted", "metric_weight", "depth_reference", "manoeuvre_initial",
                    "noise_adaptation")
 #: settings that must be above zero (a gate, a rate, a scale); every other number must not be negative
-_POSITIVE = ("metric_gate", "frame_rate", "max_distance", "max_noise_scale")
+_POSITIVE = ("metric_gate", "frame_rate", "max_distance", "max_noise_scale", "max_measurement_noise_scale")
 
 
 def check_settings(config: Any) -> None:
