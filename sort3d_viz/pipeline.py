@@ -249,8 +249,8 @@ def run_lanes(
     # its rows) there is none, and a sink that draws events keeps its own.
     analyses = [EventDetector(exact_boxes=isinstance(lane.tracker, ResultsLane)) if analyse else None for lane in lanes]
     for lane, analysis in zip(lanes, analyses):
-        for sink in lane.sinks:
-            if analysis is not None:
+        if analysis is not None:
+            for sink in lane.sinks:
                 sink.start(analysis)
     frames = detections = 0
     reported = [0] * len(lanes)

@@ -310,11 +310,9 @@ class DepthModel:
         iou = costs.iou_2d_pairs(pred.boxes[rows][:, IMAGE_BOX], dets[cols][:, IMAGE_BOX])
         sure = (pred.time_since_update[rows] == 1) & (iou >= 0.5)
         r, k = rows[sure], cols[sure]
-        if c.measurement_noise_adaptation > 0 and len(r) >= c.measurement_noise_min_matches:
+        if self.noise.adapts_measurement(len(r)):
             img = slice(0, 4)
-            R = meas.noise(k)
-            R = R[None] if R.ndim == 2 else R
-            nis, _ = costs.mahalanobis_logdet(meas.z[k][:, img] - pred.x[r][:, img], pred.P[r][:, img, img] + R[:, img, img])
+            nis, _ = costs.mahalanobis_logdet(meas.z[k][:, img] - pred.x[r][:, img], pred.P[r][:, img, img] + meas.noise(k)[:, img, img])
             self.noise.adapt_measurement(nis)
         if not metric:
             return

@@ -145,7 +145,8 @@ class DepthConfig:
     #: ** rate`` a frame, never below the configured noise (0: fixed). Where the detector's boxes jitter more
     #: than ``std_position`` says (the synthetic detector: median NIS about twice the expected; PETS09 1.5),
     #: the filter smooths them more; where they fit (MOT17's median NIS is 0.02-0.14 of the expected,
-    #: DanceTrack's 0.1-0.4) it stays as it was. The rate is the acceleration noise's own (``noise_adaptation``).
+    #: DanceTrack's 0.1-0.4) it stays as it was. The rate, 0.3, is the acceleration noise's
+    #: (``noise_adaptation``), not tuned.
     #: Added 2026-12-24 (issue 22), chosen on the synthetic scenes (HOTA 60.74 -> 61.27, each of the 12 scenes
     #: up 0.2-1.1; a cap of 2: 61.21), checked on every other group: MOT15 42.59 -> 42.76, DanceTrack val
     #: 60.52 -> 60.78 (AssA 47.10 -> 47.70), KITTI val 46.64 -> 46.63, MOT17 FRCNN, YOLOX and val half

@@ -87,11 +87,17 @@ class MotionNoise:
             scale = min(max(scale * (min(v, 50.0) / expected) ** rate, 1.0), top)
         self.scale = scale
 
+    def adapts_measurement(self, matches: int) -> bool:
+        """Whether a frame with this many confident matches moves the image measurement noise (enough of them
+        for their median to say something, and the adaptation on)."""
+        c = self.config
+        return c.measurement_noise_adaptation > 0 and matches >= c.measurement_noise_min_matches
+
     def adapt_measurement(self, nis: np.ndarray) -> None:
         """Scale the image measurement noise by one step so that a frame's confident matches (their image NIS)
         fit as well as the model says; never below the configured noise."""
         c = self.config
-        if len(nis) < c.measurement_noise_min_matches:
+        if not self.adapts_measurement(len(nis)):
             return
         step = (float(np.median(nis)) / self._median_image_nis) ** c.measurement_noise_adaptation
         self.measurement_scale = min(max(self.measurement_scale * step, 1.0), c.max_measurement_noise_scale)
