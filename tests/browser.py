@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -26,12 +28,13 @@ class Browser:
         import websocket  # websocket-client, a test dependency
 
         port = free_port()
-        self.profile = tempfile.TemporaryDirectory(prefix="chromium-")  # its own profile, gone when it closes
+        self.profile = tempfile.mkdtemp(prefix="chromium-")  # its own profile, removed when it closes
         self.proc = subprocess.Popen(
             [chromium(), "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-             f"--remote-debugging-port={port}", f"--window-size={width},{height}", f"--user-data-dir={self.profile.name}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+             f"--remote-debugging-port={port}", f"--window-size={width},{height}", f"--user-data-dir={self.profile}", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,  # its helpers in one group
         )
+        self.ws = None
         deadline = time.time() + 30
         while True:
             try:
@@ -62,6 +65,25 @@ class Browser:
         return path
 
     def close(self) -> None:
-        self.proc.kill()
+        """Ask Chromium to quit, then end its whole process group: its helper processes write to the profile
+        after the main one is killed, and the profile can only be removed once they are gone."""
+        if self.ws is not None:
+            try:
+                self.ws.send(json.dumps({"id": self._id + 1, "method": "Browser.close"}))
+                self.proc.wait(timeout=10)
+            except Exception:
+                pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
         self.proc.wait()
-        self.profile.cleanup()
+        for _ in range(50):  # a helper that outlived the group signal still has to notice it
+            try:
+                shutil.rmtree(self.profile)
+                return
+            except FileNotFoundError:
+                return
+            except OSError:
+                time.sleep(0.1)
+        shutil.rmtree(self.profile, ignore_errors=True)
