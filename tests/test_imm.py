@@ -108,3 +108,25 @@ def test_the_compiled_mixing_and_combination_equal_the_numpy_references(n_tracks
         np.testing.assert_allclose(ours, ref, rtol=1e-9, atol=1e-12)
     x0, P0, _ = imm.mix(x, P, mu, T)
     assert not np.allclose(x0, x) and np.allclose(P0, np.swapaxes(P0, -1, -2))  # mixed, and still symmetric
+
+
+def test_a_track_likelier_manoeuvring_passes_the_ground_veto_at_less_overlap():
+    """On the ground plane the metric gate vetoes a pair only below an overlap; that overlap falls with the track's
+    predicted probability of manoeuvring (a dancer's kick moves the foot point), never below the stage's own IoU."""
+    from tracker.association import Predicted
+
+    model = DepthModel(DepthConfig(position="ground"))
+    prior = np.array([[1.0, 0.0], [0.75, 0.25], [0.5, 0.5], [0.1, 0.9]])
+    n = len(prior)
+    pred = Predicted(np.arange(n), np.zeros((n, 1)), np.zeros((n, 1, 1)), np.zeros((n, 6)), np.ones(n, int), np.ones(n, bool),
+                     mode_prior=prior)
+    rows = np.arange(n)
+    np.testing.assert_allclose(model._veto_iou(pred, rows, 0.2), [0.5, 0.45, 0.4, 0.4])
+    np.testing.assert_allclose(model._veto_iou(pred, rows[::-1], 0.2), [0.4, 0.4, 0.45, 0.5])
+    assert np.all(model._veto_iou(pred, rows, 0.5) == 0.5)  # the low-score stage asks 0.5 of every pair
+    assert "0.4 for a track as likely manoeuvring" in model._gate(0.2, None)
+    same = DepthModel(DepthConfig(position="ground", metric_veto_max_iou_manoeuvring=None))
+    assert same._veto_iou(pred, rows, 0.2) == 0.5 and "manoeuvring" not in same._gate(0.2, None)
+    assert DepthModel(DepthConfig(position="camera"))._veto_iou(pred, rows, 0.2) == np.inf  # measured depth vetoes at any overlap
+    with pytest.raises(Exception, match="must not exceed"):
+        DepthConfig(metric_veto_max_iou_manoeuvring=0.6)

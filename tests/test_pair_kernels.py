@@ -65,7 +65,8 @@ def test_cost_and_gate_equals_the_reference(seed, terms):
         d2 = np.where(rng.random((n, m)) < 0.2, np.inf, rng.uniform(0, 30, (n, m)))
         logdet = rng.uniform(-8, 3, (n, m))
         kw.update(metric=(d2, logdet, rng.random((n, m)) < 0.7), min_iou=0.2, veto_iou=0.5, weight=0.8, gate=10.0)
-    if terms == "all":
+    if terms == "all":  # each track its own veto overlap (a manoeuvring track's is lower)
+        kw.update(veto_iou=rng.uniform(0.3, 0.6, n))
         kw.update(score_gap=rng.uniform(0, 0.5, (n, m)), score_weight=1.0, agreement=rng.uniform(-0.5, 0.5, (n, m)),
                   det_scores=rng.uniform(0.1, 1, m), direction_weight=0.25, speed=rng.uniform(0, 0.06, n), min_speed=0.03)
     terms = pair_kernels.PairTerms(**kw)

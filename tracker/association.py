@@ -35,6 +35,8 @@ class Predicted:
     #: running test of its innovations; (N, 0) for a model that keeps nothing
     memory: np.ndarray | None = None
     last_scores: np.ndarray | None = None  #: (N,) the confidence of each track's last matched detection
+    #: (N, r) each track's predicted motion-mode probabilities (IMM, the modes in the model's order); None with one mode
+    mode_prior: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

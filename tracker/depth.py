@@ -259,7 +259,7 @@ class DepthModel:
             x = pred.x[rows]
             speed = np.hypot(x[:, vu], x[:, vv]) / x[:, h]
         return pair_kernels.cost_and_gate(iou, similar, iou_threshold, pair_kernels.PairTerms(
-            metric=metric, min_iou=min_iou, veto_iou=self._veto_max_iou, weight=c.metric_weight, gate=c.metric_gate,
+            metric=metric, min_iou=min_iou, veto_iou=self._veto_iou(pred, rows, iou_threshold), weight=c.metric_weight, gate=c.metric_gate,
             score_gap=gap, score_weight=c.score_weight, agreement=agree, det_scores=dets[cols, 6],
             direction_weight=c.direction_weight, speed=speed, min_speed=min_speed))
 
@@ -276,6 +276,16 @@ class DepthModel:
         c = self.config
         lo, hi = c.recovery_metric_min_iou, c.recovery_metric_min_iou_untrusted
         return lo + (hi - lo) * (1.0 - 1.0 / max(self.noise.scale, 1.0))
+
+    def _veto_iou(self, pred: Predicted, rows: np.ndarray, iou_threshold: float) -> float | np.ndarray:
+        """The overlap above which tracks ``rows`` pass the metric gate whatever the metres say: lower for a track
+        as it is likelier manoeuvring (the last motion mode), whose foot point moves though its feet may not; never
+        below what the stage asks of any pair (``iou_threshold``)."""
+        v, low = self._veto_max_iou, self.config.metric_veto_max_iou_manoeuvring
+        if low is None or not np.isfinite(v) or pred.mode_prior is None:
+            return v
+        low = min(v, max(low, iou_threshold))
+        return v - (v - low) * np.minimum(2.0 * pred.mode_prior[rows, -1], 1.0)
 
     def _label(self, buffer: float = 0.0) -> str:
         """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
@@ -297,6 +307,9 @@ class DepthModel:
         c = self.config
         min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
         overlap = f", or IoU >= {self._veto_max_iou:g}" if np.isfinite(self._veto_max_iou) else ""
+        low = c.metric_veto_max_iou_manoeuvring
+        if overlap and low is not None and self.noise_modes is not None and max(low, iou_threshold) < self._veto_max_iou:
+            overlap += f" ({max(low, iou_threshold):g} for a track as likely manoeuvring as not)"
         return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}{overlap}; not located: IoU >= {iou_threshold:g}{fast}"
 
     def _adapt_noise(self, pred: Predicted, dets: np.ndarray, meas: Measurement, stage: StageMatch) -> None:

@@ -26,10 +26,11 @@ class DepthConfig:
     pedestrians and the synthetic scenes. Nothing in it names a dataset: the frame rate, the geometry and the
     depth source's noise come from the sequence.
 
-    The adaptive image measurement noise was chosen on the synthetic scenes.
+    The adaptive image measurement noise was chosen on the synthetic scenes, the manoeuvring tracks' lower veto
+    overlap on DanceTrack.
 
-    Measured with these values (HOTA, TrackEval, ``sort3d-viz sweep``, 2026-12-24): DanceTrack 60.78, MOT15
-    42.76, MOT17 FRCNN 50.78, MOT17 YOLOX 75.68, its val half 71.30, KITTI val 46.63, synthetic 61.27. Milder
+    Measured with these values (HOTA, TrackEval, ``sort3d-viz sweep``, 2026-12-24): DanceTrack 62.56, MOT15
+    42.63, MOT17 FRCNN 50.72, MOT17 YOLOX 75.50, its val half 71.19, KITTI val 46.63, synthetic 61.27. Milder
     modes (onset 0.05/s) keep MOT15 and YOLOX high but give DanceTrack 56.7; a wider gate (12.5) gives
     DanceTrack 60.28 but every other group less: no setting tried was better everywhere.
     """
@@ -69,6 +70,18 @@ class DepthConfig:
     #: by another's); DanceTrack: ID switches 915 -> 695. Measured depth (``camera`` positions) vetoes at any
     #: overlap: synthetic +0.2, KITTI +0.2 HOTA over vetoing there too
     metric_veto_max_iou: float = 0.5
+    #: ... and a track that may be manoeuvring (the IMM's manoeuvring mode) is vetoed below less: the overlap it needs
+    #: falls from ``metric_veto_max_iou`` in proportion to that mode's predicted probability, to this once the track
+    #: is as likely manoeuvring as not (0.5), never below the stage's own IoU threshold. A dancer's turn or kick moves
+    #: the foot point a box gives though the feet stay; a steady walker's foot point stays trustworthy. Added
+    #: 2026-12-24 (issue 22), chosen on DanceTrack val (0.4 reached at probability 0.5: 62.56 HOTA, AssA 50.45,
+    #: against 60.78 and 47.70 without it; reached at 1.0 / 0.33: 60.64 / 62.10; down to 0.3: 60.93, to the stage's
+    #: IoU: 61.75; one lower veto for every track, 0.45-0.48: 60.72-60.82), checked on every other group: MOT15
+    #: 42.76 -> 42.63 (265 -> 262 switches), MOT17 FRCNN 50.78 -> 50.72, YOLOX 75.68 -> 75.50, val half 71.30 ->
+    #: 71.19, KITTI val and synthetic unchanged (measured depth vetoes at any overlap). The losses are MOT17-02
+    #: (YOLOX -0.85), MOT17-09 (FRCNN -0.92) and TUD-Stadtmitte (-1.47): crowds, where less overlap is as often a
+    #: person at another distance. ``None``: the same veto for every track
+    metric_veto_max_iou_manoeuvring: float | None = 0.4
     #: Hybrid-SORT's tracklet confidence: a pair costs this much more per unit of difference between the
     #: detection's score and the track's score extrapolated from its last two (in units of ``1 - IoU``):
     #: a person stepping behind another loses score as they go, the one in front keeps it (Hybrid-SORT's 1)
@@ -173,6 +186,8 @@ class DepthConfig:
             raise TrackerInputError(f"position must be 'ground' or 'camera', got {self.position!r}")
         if self.report_box not in ("filtered", "detection"):
             raise TrackerInputError(f"report_box must be 'filtered' or 'detection', got {self.report_box!r}")
+        if self.metric_veto_max_iou_manoeuvring is not None and self.metric_veto_max_iou_manoeuvring > self.metric_veto_max_iou:
+            raise TrackerInputError("metric_veto_max_iou_manoeuvring must not exceed metric_veto_max_iou")
         if not self.low_score <= self.high_score <= self.birth_score:
             raise TrackerInputError("scores must satisfy low_score <= high_score <= birth_score")
         if self.frame_rate <= 0:

@@ -25,10 +25,10 @@ class PairTerms:
 
     #: ``(d2, log det, valid)`` of the pairs in metres: the placed pairs (valid) cost ``(1 - weight)(1 - similar)
     #: + weight clip(d, -gate, gate) / gate`` (d = d2 + log det) and pass when ``d <= gate`` with ``min_iou``,
-    #: or when they overlap ``veto_iou``
+    #: or when they overlap ``veto_iou`` (one for every track, or ``(N,)``: each track's own)
     metric: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     min_iou: float = 0.0
-    veto_iou: float = np.inf
+    veto_iou: float | np.ndarray = np.inf
     weight: float = 0.0
     gate: float = 1.0
     #: Hybrid-SORT's tracklet-confidence term, ``(N, M)``, weighted like the image part of the cost
@@ -78,7 +78,9 @@ def cost_and_gate_reference(iou: np.ndarray, similar: np.ndarray, iou_threshold:
         dist = d2 + logdet
         hybrid = (1.0 - t.weight) * (1.0 - similar) + t.weight * np.clip(dist, -t.gate, t.gate) / t.gate
         cost = np.where(valid, hybrid, cost)
-        allowed = np.where(valid, ((dist <= t.gate) & (iou >= t.min_iou)) | (iou >= t.veto_iou), allowed)
+        veto = np.asarray(t.veto_iou, dtype=float)
+        veto = veto[:, None] if veto.ndim == 1 else veto
+        allowed = np.where(valid, ((dist <= t.gate) & (iou >= t.min_iou)) | (iou >= veto), allowed)
     if t.score_gap is not None:
         cost = cost + t.score_weight * np.where(valid, 1.0 - t.weight, 1.0) * t.score_gap
     if t.agreement is not None:
@@ -124,9 +126,10 @@ def cost_and_gate(iou: np.ndarray, similar: np.ndarray, iou_threshold: float, te
     none2, none1 = np.empty((0, 0)), np.empty(0)
     d2, logdet, valid = t.metric if t.metric is not None else (none2, none2, np.empty((0, 0), np.bool_))
     cost, allowed = np.empty((n, m)), np.empty((n, m), np.bool_)
+    veto = c(np.broadcast_to(np.asarray(t.veto_iou, dtype=float), (n,)))
     _kernels["cost_and_gate"](
         c(iou, dtype=float), c(similar, dtype=float), float(iou_threshold), t.metric is not None, c(d2, dtype=float),
-        c(logdet, dtype=float), c(valid, dtype=np.bool_), float(t.min_iou), float(t.veto_iou), float(t.weight), float(t.gate),
+        c(logdet, dtype=float), c(valid, dtype=np.bool_), float(t.min_iou), veto, float(t.weight), float(t.gate),
         t.score_gap is not None, none2 if t.score_gap is None else c(t.score_gap, dtype=float), float(t.score_weight),
         t.agreement is not None, none2 if t.agreement is None else c(t.agreement, dtype=float),
         none1 if t.det_scores is None else c(t.det_scores, dtype=float), float(t.direction_weight),
@@ -205,7 +208,7 @@ def _compile() -> dict:
                     elif clipped > gate:
                         clipped = gate
                     value = (1.0 - weight) * (1.0 - similar[i, j]) + weight * clipped / gate
-                    ok = ((dist <= gate) and (iou[i, j] >= min_iou)) or (iou[i, j] >= veto_iou)
+                    ok = ((dist <= gate) and (iou[i, j] >= min_iou)) or (iou[i, j] >= veto_iou[i])
                 else:
                     value = 1.0 - similar[i, j]
                     ok = iou[i, j] >= iou_threshold

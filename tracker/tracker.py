@@ -235,7 +235,8 @@ class Tracker:
         mode_prior = ((self.modes.prior.copy(), self.modes.modes.names)
                       if self.modes is not None and len(self.modes.prior) == len(c.ids) else None)
         pred = Predicted(c.ids.copy(), self.x.copy(), self.P.copy(), pred_boxes, c.time_since_update.copy(), c.confirmed.copy(),
-                         self.last_dets[:, :6].copy(), self.memory.copy(), self.last_dets[:, 6].copy())
+                         self.last_dets[:, :6].copy(), self.memory.copy(), self.last_dets[:, 6].copy(),
+                         None if mode_prior is None else mode_prior[0])
         located = model.camera_points(pred.x, pred.P, view)
         gates = model.gate_regions(pred, view)
 
