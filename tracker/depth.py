@@ -102,6 +102,7 @@ class DepthModel:
         self.memory_names = (("score_before",) if c.score_weight > 0 else ()) + (direction.NAMES if c.direction_weight > 0 else ())
         self._history = slice(int(c.score_weight > 0), len(self.memory_names))
         self.stages = stages(c, self._recovery_min_iou)
+        self._stage_texts: dict[StageSpec, tuple[str, str]] = {}  #: each stage's cost label and gate text (``_texts``)
         #: feet on the ground plane are vetoed only below this overlap; measured depth vetoes at any overlap
         self._veto_max_iou = c.metric_veto_max_iou if c.position == "ground" else np.inf
 
@@ -287,6 +288,16 @@ class DepthModel:
         low = min(v, max(low, iou_threshold))
         return v - (v - low) * np.minimum(2.0 * pred.mode_prior[rows, -1], 1.0)
 
+    def _texts(self, spec: StageSpec, min_iou: float | None) -> tuple[str, str]:
+        """A stage's cost label and gate as the debugger shows them, made once per stage and kept (the settings are
+        frozen); a stage whose IoU floor moves with the noise has its gate written each frame."""
+        if callable(spec.metric_min_iou) or spec not in self._stage_texts:
+            texts = self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou, spec.min_speed)
+            if callable(spec.metric_min_iou):
+                return texts
+            self._stage_texts[spec] = texts
+        return self._stage_texts[spec]
+
     def _label(self, buffer: float = 0.0) -> str:
         """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
         c = self.config
@@ -346,7 +357,7 @@ class DepthModel:
         def stage_costs(spec: StageSpec, rows: np.ndarray, cols: np.ndarray, boxes: np.ndarray | None):
             min_iou = spec.metric_min_iou() if callable(spec.metric_min_iou) else spec.metric_min_iou
             cost, allowed = self._costs(pred, rows, dets, meas, cols, spec.iou_threshold, boxes, min_iou, spec.buffer, spec.min_speed)
-            return cost, allowed, self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou, spec.min_speed)
+            return (cost, allowed, *self._texts(spec, min_iou))
 
         done = run_cascade(self.stages, pred, high, low, stage_costs, after=lambda s: self._adapt_noise(pred, dets, meas, s))
         _, free_dets = StageMatch.left_over(len(pred.ids), len(dets), done)
