@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -134,10 +135,21 @@ def test_live_whose_viewer_cannot_start_says_why(tmp_path, monkeypatch):
     assert r.exit_code == 2 and "--live: the viewer exited before it could be streamed to" in r.output, r.output
 
 
+def _kill_group(pgid: int) -> None:
+    """Kill every process of the group ``pgid`` (none left: nothing to do)."""
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
 def test_a_viewer_that_goes_away_mid_run_leaves_the_file_complete(tmp_path):
     """A real gRPC server (Rerun's own, no GPU needed) killed while the run streams to it: the run finishes its file."""
     port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-grpc", "--port", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # ``python -m rerun`` runs the server as a child binary: in a session of its own, the whole group is killed
+    # (killing the wrapper alone left one server running after every test run)
+    server = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-grpc", "--port", str(port)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
@@ -154,10 +166,11 @@ def test_a_viewer_that_goes_away_mid_run_leaves_the_file_complete(tmp_path):
             time.sleep(0.1)
         time.sleep(0.5)
         assert run.poll() is None
-        server.kill()  # the viewer goes away mid-run
+        _kill_group(server.pid)  # the viewer goes away mid-run
         stdout, stderr = run.communicate(timeout=300)
     finally:
-        server.kill()
+        _kill_group(server.pid)
+        server.wait()
     assert run.returncode == 0 and "cannot be written" not in stderr, stderr  # (when Rerun notices, one note says so)
     assert "went away" not in stderr or f"{out} is still written" in stderr
     plain = tmp_path / "plain.rrd"
