@@ -78,12 +78,8 @@ class Browser:
         except ProcessLookupError:
             pass
         self.proc.wait()
-        for _ in range(50):  # a helper that outlived the group signal still has to notice it
-            try:
-                shutil.rmtree(self.profile)
+        for _ in range(50):  # a helper that outlived the group signal may still be writing for a moment
+            shutil.rmtree(self.profile, ignore_errors=True)
+            if not os.path.exists(self.profile):
                 return
-            except FileNotFoundError:
-                return
-            except OSError:
-                time.sleep(0.1)
-        shutil.rmtree(self.profile, ignore_errors=True)
+            time.sleep(0.1)

@@ -114,6 +114,7 @@ def test_a_track_likelier_manoeuvring_passes_the_ground_veto_at_less_overlap():
     """On the ground plane the metric gate vetoes a pair only below an overlap; that overlap falls with the track's
     predicted probability of manoeuvring (a dancer's kick moves the foot point), never below the stage's own IoU."""
     from tracker.association import Predicted
+    from tracker.errors import TrackerInputError
 
     model = DepthModel(DepthConfig(position="ground"))
     prior = np.array([[1.0, 0.0], [0.75, 0.25], [0.5, 0.5], [0.1, 0.9]])
@@ -128,5 +129,5 @@ def test_a_track_likelier_manoeuvring_passes_the_ground_veto_at_less_overlap():
     same = DepthModel(DepthConfig(position="ground", metric_veto_max_iou_manoeuvring=None))
     assert same._veto_iou(pred, rows, 0.2) == 0.5 and "manoeuvring" not in same._gate(0.2, None)
     assert DepthModel(DepthConfig(position="camera"))._veto_iou(pred, rows, 0.2) == np.inf  # measured depth vetoes at any overlap
-    with pytest.raises(Exception, match="must not exceed"):
+    with pytest.raises(TrackerInputError, match="must not exceed"):
         DepthConfig(metric_veto_max_iou_manoeuvring=0.6)

@@ -102,9 +102,12 @@ class DepthModel:
         self.memory_names = (("score_before",) if c.score_weight > 0 else ()) + (direction.NAMES if c.direction_weight > 0 else ())
         self._history = slice(int(c.score_weight > 0), len(self.memory_names))
         self.stages = stages(c, self._recovery_min_iou)
-        self._stage_texts: dict[StageSpec, tuple[str, str]] = {}  #: each stage's cost label and gate text (``_texts``)
         #: feet on the ground plane are vetoed only below this overlap; measured depth vetoes at any overlap
         self._veto_max_iou = c.metric_veto_max_iou if c.position == "ground" else np.inf
+        #: each stage's cost label and gate text, written once (the settings are frozen); a stage whose IoU floor
+        #: moves with the noise has its gate written when it runs
+        self._stage_texts = {spec: (self._label(spec.buffer), self._gate(spec.iou_threshold, spec.metric_min_iou, spec.min_speed))
+                             for spec in self.stages if not callable(spec.metric_min_iou)}
 
     @property
     def noise_scale(self) -> float:
@@ -278,25 +281,26 @@ class DepthModel:
         lo, hi = c.recovery_metric_min_iou, c.recovery_metric_min_iou_untrusted
         return lo + (hi - lo) * (1.0 - 1.0 / max(self.noise.scale, 1.0))
 
+    def _manoeuvring_veto(self, iou_threshold: float) -> float | None:
+        """The veto overlap of a track as likely manoeuvring as not, in a stage asking ``iou_threshold`` of every
+        pair (never below it); None where every track has the same veto (no modes, measured depth, off, or no lower)."""
+        low = self.config.metric_veto_max_iou_manoeuvring
+        if low is None or self.noise_modes is None or not np.isfinite(self._veto_max_iou):
+            return None
+        low = max(low, iou_threshold)
+        return low if low < self._veto_max_iou else None
+
     def _veto_iou(self, pred: Predicted, rows: np.ndarray, iou_threshold: float) -> float | np.ndarray:
         """The overlap above which tracks ``rows`` pass the metric gate whatever the metres say: lower for a track
-        as it is likelier manoeuvring (the last motion mode), whose foot point moves though its feet may not; never
-        below what the stage asks of any pair (``iou_threshold``)."""
-        v, low = self._veto_max_iou, self.config.metric_veto_max_iou_manoeuvring
-        if low is None or not np.isfinite(v) or pred.mode_prior is None:
+        as it is likelier manoeuvring (the last motion mode), whose foot point moves though its feet may not."""
+        v, low = self._veto_max_iou, self._manoeuvring_veto(iou_threshold)
+        if low is None or pred.mode_prior is None:
             return v
-        low = min(v, max(low, iou_threshold))
         return v - (v - low) * np.minimum(2.0 * pred.mode_prior[rows, -1], 1.0)
 
     def _texts(self, spec: StageSpec, min_iou: float | None) -> tuple[str, str]:
-        """A stage's cost label and gate as the debugger shows them, made once per stage and kept (the settings are
-        frozen); a stage whose IoU floor moves with the noise has its gate written each frame."""
-        if callable(spec.metric_min_iou) or spec not in self._stage_texts:
-            texts = self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou, spec.min_speed)
-            if callable(spec.metric_min_iou):
-                return texts
-            self._stage_texts[spec] = texts
-        return self._stage_texts[spec]
+        """A stage's cost label and gate as the debugger shows them."""
+        return self._stage_texts.get(spec) or (self._label(spec.buffer), self._gate(spec.iou_threshold, min_iou, spec.min_speed))
 
     def _label(self, buffer: float = 0.0) -> str:
         """What a cost value means (pairs without a metric position on both sides cost ``1 - IoU``)."""
@@ -318,9 +322,9 @@ class DepthModel:
         c = self.config
         min_iou = c.metric_min_iou if metric_min_iou is None else metric_min_iou
         overlap = f", or IoU >= {self._veto_max_iou:g}" if np.isfinite(self._veto_max_iou) else ""
-        low = c.metric_veto_max_iou_manoeuvring
-        if overlap and low is not None and self.noise_modes is not None and max(low, iou_threshold) < self._veto_max_iou:
-            overlap += f" ({max(low, iou_threshold):g} for a track as likely manoeuvring as not)"
+        low = self._manoeuvring_veto(iou_threshold)
+        if low is not None:
+            overlap += f" ({low:g} for a track as likely manoeuvring as not)"
         return f"in metres d <= {c.metric_gate:g} and IoU >= {min_iou:g}{overlap}; not located: IoU >= {iou_threshold:g}{fast}"
 
     def _adapt_noise(self, pred: Predicted, dets: np.ndarray, meas: Measurement, stage: StageMatch) -> None:
