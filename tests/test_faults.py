@@ -199,3 +199,18 @@ def test_events_and_diff_read_a_recording_cut_off_mid_run(tmp_path, shared):
         d = CliRunner().invoke(app, ["diff", str(cut), "--lane-a", "sort2d", "--lane-b", "depth"])
         assert d.exit_code == 0, (share, d.output)
     assert len(listed(tmp_path / "cut90.rrd")) > len(whole) / 2  # most of the run is in 90 % of the file
+
+
+def test_events_reads_a_recording_under_a_temporary_folder_too_deep_for_a_unix_socket(tmp_path):
+    """The reading child's fork server binds a socket under TMPDIR; past AF_UNIX's 107 bytes it cannot, and the
+    command read nothing and printed a traceback. It now spawns the child instead and reads the file."""
+    rec = tmp_path / "x.rrd"
+    r = runner.invoke(app, ["run", "synthetic:crossing", "-t", "sort2d", "--no-images", "--no-depth", "-o", str(rec)])
+    assert r.exit_code == 0, r.output
+    temp = tmp_path / ("t" * 120)
+    temp.mkdir()
+    done = subprocess.run([sys.executable, "-m", "sort3d_viz.cli", "events", str(rec), "--json"], capture_output=True,
+                          text=True, env={**os.environ, "TMPDIR": str(temp)}, timeout=120)
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    listed = CliRunner().invoke(app, ["events", str(rec), "--json"])
+    assert done.stdout == listed.stdout and done.stdout.count("{") > 0

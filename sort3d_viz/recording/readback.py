@@ -146,6 +146,21 @@ def _no_code_from_the_working_folder() -> Iterator[None]:
             os.environ["PYTHONSAFEPATH"] = before
 
 
+def _started_child(read: Callable[[Path], T], path: str, send: Any) -> multiprocessing.process.BaseProcess:
+    """The reading child, from the fork server; spawned afresh where the server cannot start (its socket lives
+    under TMPDIR, and a path there longer than AF_UNIX's 107 bytes cannot be bound)."""
+    server = multiprocessing.get_context("forkserver")
+    server.set_forkserver_preload([__name__])
+    with _no_code_from_the_working_folder():
+        child = server.Process(target=_child, args=(read, path, send), daemon=True)
+        try:
+            child.start()
+        except OSError:
+            child = multiprocessing.get_context("spawn").Process(target=_child, args=(read, path, send), daemon=True)
+            child.start()
+    return child
+
+
 def read_isolated(read: Callable[[Path], T], path: Path) -> T:
     """``read(path)`` (a module-level function) in a child process, its result sent back.
 
@@ -158,12 +173,8 @@ def read_isolated(read: Callable[[Path], T], path: Path) -> T:
         whole = readable(Path(path))
     except OSError:  # no room for the copy: the child reads the file as it is
         whole = Path(path)
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload([__name__])
-    receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(read, str(whole.absolute()), send), daemon=True)
-    with _no_code_from_the_working_folder():
-        child.start()
+    receive, send = multiprocessing.Pipe(duplex=False)
+    child = _started_child(read, str(whole.absolute()), send)
     send.close()
     try:
         answer = receive.recv()
