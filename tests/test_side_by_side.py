@@ -98,21 +98,27 @@ def test_jobs_must_not_be_negative(three):
 
 @pytest.fixture(scope="module")
 def long_three(tmp_path_factory, scene_folder) -> Path:
-    """Three sequences of the crowd chained 20 times: long enough to be stopped part-way."""
-    return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], scene_folder, repeat=20)
+    """Three sequences of the crowd chained 60 times: long enough to be stopped part-way however slowly the
+    workers start (on a loaded machine, 20 let one finish before the second had begun)."""
+    return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], scene_folder, repeat=60)
 
 
 def _started(seqs: Path, rec: Path) -> subprocess.Popen:
-    """``run`` on two workers in its own process group, returned once both have begun their recordings."""
+    """``run`` on two workers in its own process group, returned once both are writing their recordings."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "sort3d_viz.cli", "run", str(seqs), "--jobs", "2", "--no-depth", "-o", str(rec)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     deadline = time.monotonic() + 120
-    while len(list(rec.glob("*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    time.sleep(1.0)
+    while len(list(rec.glob("*.partial.*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(1.0)  # a few hundred frames into each
     return proc
+
+
+def _sequences_begun(rec: Path) -> set[str]:
+    """The sequences with a recording in ``rec``, whole, partial or interrupted."""
+    return {p.name.split(".")[0] for p in rec.glob("*.rrd")}
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="process groups and POSIX signals")
@@ -120,6 +126,7 @@ def _started(seqs: Path, rec: Path) -> subprocess.Popen:
 def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(long_three, tmp_path, how):
     rec = tmp_path / "rec"
     proc = _started(long_three, rec)
+    begun = _sequences_begun(rec)
     if how == "ctrl-c":
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
     else:
@@ -127,12 +134,15 @@ def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(lo
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
+    length = MOTSequence(long_three / "crowd-1").info.length
     kept = sorted(rec.glob("*.interrupted.rrd"))
-    assert len(kept) == 2, (err, sorted(p.name for p in rec.iterdir()))
+    # both were running when the signal came (a first one may still have ended in the moment before it)
+    assert 1 <= len(kept) <= 2 and len(begun) == 2, (err, begun, sorted(p.name for p in rec.iterdir()))
     for path in kept:
         frames = component_by_frame(path, L.TRACKS_2D, "Boxes2D:class_ids")
-        assert 0 < max(frames) < 3000
-    assert len(list(rec.glob("crowd-3*"))) == 0  # the third never began
+        assert 0 < max(frames) < length
+    assert _sequences_begun(rec) == begun  # none began after the signal
+    assert not list(rec.glob("*.partial.*"))
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL")
