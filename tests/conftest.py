@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import glob
 import shutil
+import signal
 import socket
 import sys
 from collections.abc import Callable, Iterator
@@ -62,6 +63,12 @@ def scene_folder(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path
         return dest
 
     return make
+
+
+def ctrl_c_reaches() -> None:
+    """``preexec_fn`` of a command a test will Ctrl-C: SIGINT at its default, as a terminal's foreground command
+    has it. Started from a shell's ``&``, the tests inherit it ignored, and so would every command they start."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def free_port() -> int:

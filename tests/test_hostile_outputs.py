@@ -17,6 +17,8 @@ from sort3d_viz.outputs import OutputError, StagedFile, safe_component
 from sort3d_viz.recording.readback import component_by_frame, entity_paths
 from sort3d_viz.recording import layout as L
 
+from .conftest import ctrl_c_reaches
+
 runner = CliRunner()
 
 HOSTILE = ["../../../../escaped", "/tmp/sort3d-abs-escape", "a/../../b", "..", ".hidden", "x\\..\\y", "nul\0/../name"]
@@ -249,7 +251,7 @@ def test_ctrl_c_while_the_command_is_still_loading_is_one_line(tmp_path, delay):
     script = Path(sys.executable).parent / "sort3d-viz"
     p = subprocess.Popen([str(script), "run", "-t", "sort2d", "--no-images", "-o", str(tmp_path / "r.rrd")],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # a shell's & ignores it
+                         preexec_fn=ctrl_c_reaches)
     time.sleep(delay)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)

@@ -19,7 +19,7 @@ from sort3d_viz.recording.readback import component_rows
 from sort3d_viz.sources import open_sources
 from sort3d_viz.sources.synthetic import SyntheticSource
 
-from .conftest import free_port
+from .conftest import ctrl_c_reaches, free_port
 
 runner = CliRunner()
 _TIMELINES = ("frame", "time", "log_time", "log_tick")
@@ -98,8 +98,11 @@ def test_a_stream_runs_until_ctrl_c_and_its_recording_is_complete(tmp_path, shar
     assert source.offers.live and source.info.length == 0 and source.info.width > 0
     out = tmp_path / "cam.rrd"
     run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", url, "-t", "sort2d", "--realtime", "-o", str(out), "--results", str(tmp_path / "cam.txt")],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)  # start-up, then a few frames at the stream's rate
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_reaches)
+    deadline = time.monotonic() + 60  # start-up: its results file appears as it tracks the first frame
+    while not list(tmp_path.glob("cam.partial.*.txt")) and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # a few frames at the stream's rate
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 0, err

@@ -22,6 +22,8 @@ from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.readback import component_by_frame
 from sort3d_viz.sources.motchallenge import MOTSequence
 
+from .conftest import ctrl_c_reaches
+
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -107,7 +109,7 @@ def _started(seqs: Path, rec: Path) -> subprocess.Popen:
     """``run`` on two workers in its own process group, returned once both are writing their recordings."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "sort3d_viz.cli", "run", str(seqs), "--jobs", "2", "--no-depth", "-o", str(rec)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=ctrl_c_reaches,
     )
     deadline = time.monotonic() + 120
     while len(list(rec.glob("*.partial.*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:

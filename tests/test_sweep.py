@@ -4,6 +4,8 @@ import pytest
 
 from sort3d_viz.sweep import Grid, SweepError, load_grid, run_sweep
 
+from .conftest import ctrl_c_reaches
+
 
 def _grid(tmp_path, text):
     path = tmp_path / "grid.toml"
@@ -197,22 +199,22 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path, s
     import time
 
     seq = _crossing_without_depth_maps(tmp_path, scene_folder)
-    values = ", ".join(str(k) for k in range(1, 13))
+    values = ", ".join(str(k) for k in range(1, 25))
     grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\nmax_age = [{values}]\n')
     out = tmp_path / "out"
     out.mkdir()
     (out / "sweep.md").write_text("an earlier sweep's table\n")  # an interrupted sweep leaves it as it was
     run = subprocess.Popen([sys.executable, "-m", "sort3d_viz", "sweep", str(grid), "--workers", "2", "-o", str(out)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, preexec_fn=ctrl_c_reaches)
     seen = ""
     deadline = time.monotonic() + 120
-    while "[2/12" not in seen and run.poll() is None and time.monotonic() < deadline:  # two runs are in
+    while "[2/24" not in seen and run.poll() is None and time.monotonic() < deadline:  # two runs are in
         seen += run.stderr.readline()
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, seen + err
-    assert "interrupted after" in err and "of 12 runs; the tables hold those" in err, err
+    assert "interrupted after" in err and "of 24 runs; the tables hold those" in err, err
     rows = [r for r in csv.DictReader(open(out / "sweep.interrupted.csv")) if not r["sequence"].endswith("combined")]
-    assert 2 <= len(rows) < 12 and all(r["HOTA"] not in ("", "failed") for r in rows), rows
+    assert 2 <= len(rows) < 24 and all(r["HOTA"] not in ("", "failed") for r in rows), rows
     assert (out / "sweep.interrupted.md").read_text().strip()
     assert (out / "sweep.md").read_text() == "an earlier sweep's table\n"
