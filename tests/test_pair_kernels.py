@@ -95,3 +95,26 @@ def test_a_whole_run_on_the_kernels_equals_the_references(seq, shared):
         assert record_differences(a, b) == [], f"{seq[-1]} frame {a.frame}"
     assert ours_rows == ref_rows
     assert any(s.cost.size for r in ours for s in r.stages[1:])  # the later stages had pairs to score too
+
+
+def test_every_kernel_a_run_uses_compiles_once(tmp_path):
+    """Each kernel is compiled for one signature: a read-only view among its arguments (a single track's veto,
+    broadcast) made numba compile ``cost_and_gate`` a second time, half a second of a fresh install's first run."""
+    import json
+    import subprocess
+    import sys
+
+    code = f"""
+import json
+from sort3d_viz.cli import app
+from tracker import direction, imm, kalman, pair_kernels, sort_kernels
+app(["run", "synthetic:crossing", "-t", "sort2d,depth", "--no-images", "--no-depth", "-o", {str(tmp_path / "x.rrd")!r}],
+    standalone_mode=False)
+print(json.dumps({{f"{{m.__name__}}.{{name}}": len(k.signatures) for m in (direction, imm, kalman, pair_kernels, sort_kernels)
+                  for name, k in (m._kernels._kernels or {{}}).items()}}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    compiled = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "tracker.pair_kernels.cost_and_gate" in compiled and "tracker.sort_kernels.predict" in compiled, compiled
+    assert {name: n for name, n in compiled.items() if n != 1} == {}

@@ -126,7 +126,7 @@ def cost_and_gate(iou: np.ndarray, similar: np.ndarray, iou_threshold: float, te
     none2, none1 = np.empty((0, 0)), np.empty(0)
     d2, logdet, valid = t.metric if t.metric is not None else (none2, none2, np.empty((0, 0), np.bool_))
     cost, allowed = np.empty((n, m)), np.empty((n, m), np.bool_)
-    veto = c(np.broadcast_to(np.asarray(t.veto_iou, dtype=float), (n,)))
+    veto = np.array(np.broadcast_to(np.asarray(t.veto_iou, dtype=float), (n,)))  # a copy: never a read-only view (one more compile)
     _kernels["cost_and_gate"](
         c(iou, dtype=float), c(similar, dtype=float), float(iou_threshold), t.metric is not None, c(d2, dtype=float),
         c(logdet, dtype=float), c(valid, dtype=np.bool_), float(t.min_iou), veto, float(t.weight), float(t.gate),
