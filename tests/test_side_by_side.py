@@ -105,11 +105,16 @@ def long_three(tmp_path_factory, scene_folder) -> Path:
     return _sequences(tmp_path_factory.mktemp("long"), [("crowd", 1), ("crowd", 2), ("crowd", 3)], scene_folder, repeat=60)
 
 
-def _started(seqs: Path, rec: Path) -> subprocess.Popen:
+def _ignore_ctrl_c() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a shell's & starts a command
+
+
+def _started(seqs: Path, rec: Path, ctrl_c: bool = True) -> subprocess.Popen:
     """``run`` on two workers in its own process group, returned once both are writing their recordings."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "sort3d_viz.cli", "run", str(seqs), "--jobs", "2", "--no-depth", "-o", str(rec)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=ctrl_c_reaches,
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=ctrl_c_reaches if ctrl_c else _ignore_ctrl_c,
     )
     deadline = time.monotonic() + 120
     while len(list(rec.glob("*.partial.*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
@@ -145,6 +150,21 @@ def test_ctrl_c_keeps_each_running_sequence_as_interrupted_and_starts_no_more(lo
         assert 0 < max(frames) < length
     assert _sequences_begun(rec) == begun  # none began after the signal
     assert not list(rec.glob("*.partial.*"))
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="process groups and POSIX signals")
+def test_a_ctrl_c_the_command_was_started_ignoring_stays_ignored_in_its_workers(long_three, tmp_path):
+    """As a single run does: the workers took Ctrl-C whatever the command's own, so they ended as interrupted while
+    the command went on and started the next sequence. SIGTERM still ends them all."""
+    rec = tmp_path / "rec"
+    proc = _started(long_three, rec, ctrl_c=False)
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(1.0)
+    assert proc.poll() is None and not list(rec.glob("*.interrupted.rrd")), sorted(p.name for p in rec.iterdir())
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert len(list(rec.glob("*.interrupted.rrd"))) == 2 and _sequences_begun(rec) == {"crowd-1-depth", "crowd-2-depth"}
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL")

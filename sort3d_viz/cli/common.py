@@ -163,14 +163,17 @@ def progress_bar(label: str, length: int, pace_fps: float | None = None, stop: t
 @contextlib.contextmanager
 def stop_on_signal() -> Iterator[threading.Event]:
     """Ctrl-C (or SIGTERM) sets the event instead of interrupting, so a live run ends after the frame in
-    hand with its outputs complete; a second Ctrl-C interrupts as usual."""
+    hand with its outputs complete; a second Ctrl-C interrupts as usual. A Ctrl-C the command was started
+    ignoring (a shell's ``&``) stays ignored; SIGTERM still ends the run."""
     stop = threading.Event()
 
     def handler(signum: int, frame: Any) -> None:
         stop.set()
         signal.signal(signal.SIGINT, previous_int)
 
-    previous_int = signal.signal(signal.SIGINT, handler)
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is not signal.SIG_IGN:
+        signal.signal(signal.SIGINT, handler)
     previous_term = signal.signal(signal.SIGTERM, handler)
     try:
         yield stop

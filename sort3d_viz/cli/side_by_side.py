@@ -31,6 +31,7 @@ _START = "fork" if sys.platform.startswith("linux") else "spawn"
 _done_frames: Any = None  #: in a worker: the shared count of frames tracked, for the progress bar
 _stopping: Any = None  #: in a worker: set once no further sequence is to start
 _interrupting: Any = None  #: in a worker: set once the running sequences are to end as interrupted
+_ctrl_c = True  #: in a worker: whether a Ctrl-C ends its run (not where the command was started with it ignored)
 
 
 @dataclass(frozen=True)
@@ -58,10 +59,11 @@ def side_by_side(jobs: int, sources: list, streaming: bool) -> int:
     return workers
 
 
-def _start_worker(done_frames: Any, stopping: Any, interrupting: Any) -> None:
-    """A worker ignores Ctrl-C while idle (it would die with a traceback); each run takes it again."""
-    global _done_frames, _stopping, _interrupting
-    _done_frames, _stopping, _interrupting = done_frames, stopping, interrupting
+def _start_worker(done_frames: Any, stopping: Any, interrupting: Any, ctrl_c: bool) -> None:
+    """A worker ignores Ctrl-C while idle (it would die with a traceback); each run takes it again, unless the
+    command itself ignores it (started by a shell's ``&``), as a single run would."""
+    global _done_frames, _stopping, _interrupting, _ctrl_c
+    _done_frames, _stopping, _interrupting, _ctrl_c = done_frames, stopping, interrupting, ctrl_c
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -82,7 +84,7 @@ def _track(track_source: Callable[..., None], src: Any, request: Any) -> Outcome
     if _stopping.value:
         return Outcome("", "", 130)
     code = 0
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM) if _ctrl_c else (signal.SIGTERM,):
         signal.signal(sig, _interrupt_once)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -132,7 +134,9 @@ def run_side_by_side(sources: list, request: Any, workers: int, track_source: Ca
     total = sum(max(src.info.length, 0) for src in sources)
     failure = 0
     previous_term = signal.getsignal(signal.SIGTERM)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(done_frames, stopping, interrupting))
+    ctrl_c = signal.getsignal(signal.SIGINT) is not signal.SIG_IGN
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
+                               initargs=(done_frames, stopping, interrupting, ctrl_c))
 
     def stop_starting(code: int) -> None:
         nonlocal failure
