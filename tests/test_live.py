@@ -99,10 +99,16 @@ def test_a_stream_runs_until_ctrl_c_and_its_recording_is_complete(tmp_path, shar
     out = tmp_path / "cam.rrd"
     run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", url, "-t", "sort2d", "--realtime", "-o", str(out), "--results", str(tmp_path / "cam.txt")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_reaches)
-    deadline = time.monotonic() + 60  # start-up: its results file appears as it tracks the first frame
-    while not list(tmp_path.glob("cam.partial.*.txt")) and run.poll() is None and time.monotonic() < deadline:
+    def rows_written() -> int | None:  # None until the run tracks its first frame and its results file appears
+        partial = list(tmp_path.glob("cam.partial.*.txt"))
+        return partial[0].read_text().count("\n") if partial else None
+
+    deadline = time.monotonic() + 60
+    while rows_written() is None and run.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(1.0)  # a few frames at the stream's rate
+    time.sleep(1.0)  # a few frames at the stream's rate; with PETS09's walkers, until some rows are in
+    while real and (rows_written() or 0) <= 20 and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 0, err
@@ -188,3 +194,22 @@ def test_a_camera_that_is_not_there_prints_our_line_alone(tmp_path):
                        capture_output=True, text=True, timeout=120, cwd=tmp_path)
     lines = [x for x in (r.stdout + r.stderr).splitlines() if x.strip()]
     assert r.returncode == 2 and lines == ["error: webcam:7: OpenCV cannot open this camera or stream"], lines
+
+
+def test_a_live_run_started_with_ctrl_c_ignored_keeps_ignoring_it_and_ends_on_sigterm():
+    """A live run turns Ctrl-C into "stop after this frame"; where the command was started ignoring Ctrl-C (a
+    shell's ``&``) it stays ignored, as everywhere else in the command, and SIGTERM still stops the run."""
+    from sort3d_viz.cli.common import stop_on_signal
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with stop_on_signal() as stop:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            os.kill(os.getpid(), signal.SIGTERM)
+            deadline = time.monotonic() + 5
+            while not stop.is_set() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert stop.is_set()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
