@@ -99,6 +99,7 @@ def test_a_stream_runs_until_ctrl_c_and_its_recording_is_complete(tmp_path, shar
     out = tmp_path / "cam.rrd"
     run = subprocess.Popen([sys.executable, "-m", "sort3d_viz.cli", "run", url, "-t", "sort2d", "--realtime", "-o", str(out), "--results", str(tmp_path / "cam.txt")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_reaches)
+
     def rows_written() -> int | None:  # None until the run tracks its first frame and its results file appears
         partial = list(tmp_path.glob("cam.partial.*.txt"))
         return partial[0].read_text().count("\n") if partial else None

@@ -199,7 +199,8 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path, s
     import time
 
     seq = _crossing_without_depth_maps(tmp_path, scene_folder)
-    values = ", ".join(str(k) for k in range(1, 25))
+    runs = 24  # enough that two workers are still at it when the test has read two
+    values = ", ".join(str(k) for k in range(1, runs + 1))
     grid = _grid(tmp_path, f'sources = ["{seq}"]\n[[trackers]]\nname = "sort2d"\nmax_age = [{values}]\n')
     out = tmp_path / "out"
     out.mkdir()
@@ -208,13 +209,13 @@ def test_ctrl_c_on_a_sweep_keeps_the_table_of_the_runs_that_finished(tmp_path, s
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, preexec_fn=ctrl_c_reaches)
     seen = ""
     deadline = time.monotonic() + 120
-    while "[2/24" not in seen and run.poll() is None and time.monotonic() < deadline:  # two runs are in
+    while f"[2/{runs}" not in seen and run.poll() is None and time.monotonic() < deadline:  # two runs are in
         seen += run.stderr.readline()
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, seen + err
-    assert "interrupted after" in err and "of 24 runs; the tables hold those" in err, err
+    assert "interrupted after" in err and f"of {runs} runs; the tables hold those" in err, err
     rows = [r for r in csv.DictReader(open(out / "sweep.interrupted.csv")) if not r["sequence"].endswith("combined")]
-    assert 2 <= len(rows) < 24 and all(r["HOTA"] not in ("", "failed") for r in rows), rows
+    assert 2 <= len(rows) < runs and all(r["HOTA"] not in ("", "failed") for r in rows), rows
     assert (out / "sweep.interrupted.md").read_text().strip()
     assert (out / "sweep.md").read_text() == "an earlier sweep's table\n"
