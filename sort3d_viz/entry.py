@@ -6,6 +6,8 @@ from __future__ import annotations
 import signal
 import sys
 
+from . import interrupts
+
 _interrupted = False  #: a Ctrl-C came while the libraries loaded
 
 
@@ -34,6 +36,7 @@ def main() -> None:
                 signal.signal(signal.SIGINT, previous)
         if _interrupted:  # a library took the Ctrl-C for a failed optional import and carried on: it was still a Ctrl-C
             raise KeyboardInterrupt
+        interrupts.install()  # from here a Ctrl-C is held while numba compiles, and raised at the next frame
         app()
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)

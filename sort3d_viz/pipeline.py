@@ -16,6 +16,7 @@ import numpy as np
 
 from tracker.view import View
 
+from . import interrupts
 from .errors import UserError
 from .camera_motion import ImageMotionEstimator
 from .depth import DepthEstimate, DepthSource, MapDepth, NoDepth
@@ -266,6 +267,7 @@ def run_lanes(
         ahead = _Ahead(front) if overlap else None
         sense = ahead.next if ahead is not None else front.sense
         while True:
+            interrupts.check()  # a Ctrl-C that came while numba compiled (or in a finaliser) ends the run here
             t0 = clock()
             sensed = sense()
             waited += clock() - t0
@@ -291,6 +293,7 @@ def run_lanes(
                 on_detections[k] += int((on >= 0).sum()) if len(on) == len(record.output_ids) else len(record.output_ids)  # unknown: on
             frames += 1
             detections += len(desc)
+        interrupts.check()
         for lane in lanes:  # what sinks still hold goes out now, while a failure can still fail the run
             for sink in lane.sinks:
                 sink.finish()

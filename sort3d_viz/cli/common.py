@@ -16,6 +16,7 @@ import typer
 
 from tracker import TRACKERS
 
+from .. import interrupts
 from ..sources.frames import Frame
 
 
@@ -199,15 +200,9 @@ def settings_for(names: list[str], settings: list[str]) -> dict[str, dict[str, A
 
 
 @contextlib.contextmanager
-
-
 def sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a run as Ctrl-C does: the outputs are kept under their interrupted names."""
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = signal.signal(signal.SIGTERM, interrupts.on_signal)
     try:
         yield
     finally:

@@ -24,6 +24,8 @@ from typing import Any
 
 import typer
 
+from .. import interrupts
+
 #: On Linux workers are forked: this process has only opened the sources (no recording exists here, and
 #: Rerun forgets its globals in a forked child), and a fork server would import everything again in each
 #: worker, 1.2 s before the first frame. Elsewhere (macOS frameworks are not fork-safe) they are spawned.
@@ -65,6 +67,7 @@ def _start_worker(done_frames: Any, stopping: Any, interrupting: Any, ctrl_c: bo
     global _done_frames, _stopping, _interrupting, _ctrl_c
     _done_frames, _stopping, _interrupting, _ctrl_c = done_frames, stopping, interrupting, ctrl_c
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    interrupts.install(ctrl_c=False)  # an interrupt that lands in a finaliser is held for the next frame
 
 
 def _counted(frames: Iterable) -> Iterator:
@@ -104,7 +107,7 @@ def _interrupt_once(signum: int, frame: Any) -> None:
     outputs are completed under their interrupted names."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
-    raise KeyboardInterrupt
+    interrupts.interrupt()  # (held while numba compiles, then raised at the next frame)
 
 
 def _show(outcome: Outcome, bar: Any) -> None:
