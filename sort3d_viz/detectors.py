@@ -12,6 +12,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 import onnxruntime as ort
+from scipy.special import softmax
 
 from .errors import UserError
 
@@ -50,20 +51,12 @@ def _session(path: Path) -> ort.InferenceSession:
 
 
 def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
-    """Indices kept by greedy non-maximum suppression, best first."""
-    order = np.argsort(-scores, kind="stable")
-    keep = []
-    areas = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-    while order.size:
-        i = order[0]
-        keep.append(i)
-        rest = order[1:]
-        w = np.maximum(0, np.minimum(boxes[i, 2], boxes[rest, 2]) - np.maximum(boxes[i, 0], boxes[rest, 0]))
-        h = np.maximum(0, np.minimum(boxes[i, 3], boxes[rest, 3]) - np.maximum(boxes[i, 1], boxes[rest, 1]))
-        inter = w * h
-        iou = inter / np.maximum(areas[i] + areas[rest] - inter, 1e-9)
-        order = rest[iou <= iou_threshold]
-    return np.array(keep, dtype=np.intp)
+    """Indices of ``[x1, y1, x2, y2]`` boxes kept by greedy non-maximum suppression, best first (OpenCV's)."""
+    if len(boxes) == 0:
+        return np.empty(0, dtype=np.intp)
+    xywh = np.column_stack([boxes[:, :2], boxes[:, 2:4] - boxes[:, :2]]).astype(np.float64)
+    keep = cv2.dnn.NMSBoxes(xywh, np.asarray(scores, dtype=np.float32), 0.0, float(iou_threshold))
+    return np.asarray(keep, dtype=np.intp).ravel()
 
 
 def _finish(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float, width: int, height: int) -> np.ndarray:
@@ -124,9 +117,7 @@ class NanoDetDetector:
             g = self.size // s
             cx = (keep % g + 0.5) * s
             cy = (keep // g + 0.5) * s
-            logits = reg[keep].reshape(-1, 4, self.bins)
-            p = np.exp(logits - logits.max(axis=2, keepdims=True))
-            p /= p.sum(axis=2, keepdims=True)
+            p = softmax(reg[keep].reshape(-1, 4, self.bins), axis=2)
             dist = (p * np.arange(self.bins)).sum(axis=2) * s
             b = np.stack([cx - dist[:, 0], cy - dist[:, 1], cx + dist[:, 2], cy + dist[:, 3]], axis=1)
             boxes.append(b * [w / self.size, h / self.size, w / self.size, h / self.size])

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.special import expit
 
 from ..camera import PinholeCamera
 from .frames import EVERYTHING, Frame, FrameNeeds, GroundTruth, Offers, SequenceInfo
@@ -86,7 +87,7 @@ class KittiSequence:
             raise SequenceError(f"{det_file}: no 3D detections for sequence {self.seq}")
         dets = read_rows(det_file, 15)
         check_table(det_file, dets, slice(2, 15), first_frame=0)
-        dets[:, 6] = 1.0 / (1.0 + np.exp(-dets[:, 6]))
+        dets[:, 6] = expit(dets[:, 6])
         self._dets = dets[(dets[:, 1] == 1) & (dets[:, 6] >= self.min_score)]
         label_file = self.root / "label_02" / f"{self.seq}.txt"
         self._labels = read_labels(label_file) if label_file.exists() else None
