@@ -10,7 +10,7 @@ from sort3d_viz.pipeline import run_tracker
 from sort3d_viz.recording import RecordingOptions, RecordingSink
 from sort3d_viz.recording import layout as L
 from sort3d_viz.recording.columns import METRE_STEP, PIXEL_STEP
-from sort3d_viz.recording.geometry import ellipsoid_axes
+from sort3d_viz.recording.geometry import chi_scale, ellipsoid_axes
 from sort3d_viz.recording.readback import component_by_frame, component_rows, entity_paths
 from sort3d_viz.sources.frames import EVERYTHING
 from sort3d_viz.sources.synthetic import SyntheticSource
@@ -180,14 +180,18 @@ def test_an_interrupted_run_keeps_its_frames_beside_the_earlier_recording(tmp_pa
     assert not (tmp_path / "cut.partial.rrd").exists()
 
 
-def test_quaternions_of_ellipsoid_axes_match_scipy():
+def test_ellipsoid_axes_rebuild_the_covariance_they_came_from():
+    """Semi-axes along the rotation of the quaternion give back the covariance (tilted, axis-aligned, and with
+    eigenvectors that needed a flip to make a proper rotation)."""
     from scipy.spatial.transform import Rotation
 
-    from sort3d_viz.recording.geometry import quaternions_xyzw
-
-    R = Rotation.random(500, random_state=3).as_matrix()
-    R = np.concatenate([R, np.eye(3)[None], np.diag([1.0, -1, -1])[None], np.diag([-1.0, 1, -1])[None], np.diag([-1.0, -1, 1])[None]])
-    np.testing.assert_allclose(Rotation.from_quat(quaternions_xyzw(R)).as_matrix(), R, atol=1e-12)
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(300, 3, 3))
+    covs = np.concatenate([A @ np.swapaxes(A, 1, 2) + 0.01 * np.eye(3), np.diag([0.2, 0.2, 0.3])[None], np.diag([3.0, 1.0, 2.0])[None]])
+    half, quats = ellipsoid_axes(covs, 0.95)
+    R = Rotation.from_quat(quats).as_matrix()
+    sigma = half / chi_scale(0.95, 3)
+    np.testing.assert_allclose(R @ (sigma[:, :, None] ** 2 * np.swapaxes(R, 1, 2)), covs, rtol=1e-9, atol=1e-12)
 
 
 def test_trails_follow_each_live_track_over_the_last_frames_and_leave_with_it(crossing_run):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from tracker.costs import chi2_quantile
 from tracker.view import back_project
@@ -62,39 +63,13 @@ def ellipsoid_axes(covs: np.ndarray, confidence: float) -> tuple[np.ndarray, np.
         return np.empty((0, 3)), np.empty((0, 4))
     vals, vecs = np.linalg.eigh(covs)
     flip = np.linalg.det(vecs) < 0
-    vecs[flip, :, 0] *= -1  # a proper rotation
-    return np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3), quaternions_xyzw(vecs)
+    vecs[flip, :, 0] *= -1  # a proper rotation, orthonormal already: scipy need not orthogonalise it again
+    return np.sqrt(np.clip(vals, 0.0, None)) * chi_scale(confidence, 3), Rotation.from_matrix(vecs, assume_valid=True).as_quat()
 
 
 def ellipse_half_sizes(covs_uv: np.ndarray, confidence: float) -> np.ndarray:
     """Axis-aligned half sizes of 2D confidence ellipses (the image models keep u and v independent)."""
     return np.sqrt(np.stack([covs_uv[:, 0, 0], covs_uv[:, 1, 1]], axis=1)) * chi_scale(confidence, 2)
-
-
-def quaternions_xyzw(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions ``(N, 4)`` as ``xyzw`` of proper rotation matrices ``(N, 3, 3)``.
-
-    Shepperd's method, vectorised without branches: all four candidate quaternions are formed and,
-    per matrix, the one built from the largest component is kept, so nothing divides by a small
-    number. For the few matrices drawn per frame this is far cheaper than scipy's conversion.
-    """
-    R = np.asarray(R, float).reshape(-1, 3, 3)
-    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
-    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
-    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
-    tr = r00 + r11 + r22
-    # cand[:, k]: the quaternion (x, y, z, w) scaled by 4 * q_k, computed from the component q_k.
-    n = len(R)
-    cand = np.empty((n, 4, 4))
-    sx, sy, sz = r21 - r12, r02 - r20, r10 - r01
-    pxy, pxz, pyz = r01 + r10, r02 + r20, r12 + r21
-    cand[:, 0, 0], cand[:, 0, 1], cand[:, 0, 2], cand[:, 0, 3] = 1 + 2 * r00 - tr, pxy, pxz, sx
-    cand[:, 1, 0], cand[:, 1, 1], cand[:, 1, 2], cand[:, 1, 3] = pxy, 1 + 2 * r11 - tr, pyz, sy
-    cand[:, 2, 0], cand[:, 2, 1], cand[:, 2, 2], cand[:, 2, 3] = pxz, pyz, 1 + 2 * r22 - tr, sz
-    cand[:, 3, 0], cand[:, 3, 1], cand[:, 3, 2], cand[:, 3, 3] = sx, sy, sz, 1 + tr
-    best = np.argmax(np.stack([r00, r11, r22, tr], axis=1), axis=1)
-    q = cand[np.arange(n), best]
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 #: Ellipsoids whose near side comes closer to the camera than this (metres) are not drawn.
