@@ -32,11 +32,16 @@ def on_signal(signum: int, frame: Any) -> None:
 
 
 def check() -> None:
-    """Raise the interrupt held since the last check, if one is (called once a frame, and where a command ends)."""
+    """Raise the interrupt held since the last check, if one is (a run checks before each frame and after the last)."""
     global _held
     if _held:
         _held = False
         raise KeyboardInterrupt
+
+
+def ctrl_c_ignored() -> bool:
+    """True where the command was started with Ctrl-C ignored (a shell's ``&``): it then stays ignored everywhere."""
+    return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 def install(ctrl_c: bool = True) -> None:

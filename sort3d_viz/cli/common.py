@@ -173,7 +173,7 @@ def stop_on_signal() -> Iterator[threading.Event]:
         signal.signal(signal.SIGINT, previous_int)
 
     previous_int = signal.getsignal(signal.SIGINT)
-    if previous_int is not signal.SIG_IGN:
+    if not interrupts.ctrl_c_ignored():
         signal.signal(signal.SIGINT, handler)
     previous_term = signal.signal(signal.SIGTERM, handler)
     try:

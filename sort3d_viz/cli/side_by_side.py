@@ -137,7 +137,7 @@ def run_side_by_side(sources: list, request: Any, workers: int, track_source: Ca
     total = sum(max(src.info.length, 0) for src in sources)
     failure = 0
     previous_term = signal.getsignal(signal.SIGTERM)
-    ctrl_c = signal.getsignal(signal.SIGINT) is not signal.SIG_IGN
+    ctrl_c = not interrupts.ctrl_c_ignored()
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
                                initargs=(done_frames, stopping, interrupting, ctrl_c))
 
