@@ -107,14 +107,15 @@ def test_every_kernel_a_run_uses_compiles_once(tmp_path):
     code = f"""
 import json
 from sort3d_viz.cli import app
-from tracker import direction, imm, kalman, pair_kernels, sort_kernels
+from tracker import direction, imm, input_check, kalman, pair_kernels, sort_assignment_kernels, sort_kernels
 app(["run", "synthetic:crossing", "-t", "sort2d,depth", "--no-images", "--no-depth", "-o", {str(tmp_path / "x.rrd")!r}],
     standalone_mode=False)
-print(json.dumps({{f"{{m.__name__}}.{{name}}": len(k.signatures) for m in (direction, imm, kalman, pair_kernels, sort_kernels)
+print(json.dumps({{f"{{m.__name__}}.{{name}}": len(k.signatures) for m in (direction, imm, input_check, kalman, pair_kernels, sort_assignment_kernels, sort_kernels)
                   for name, k in (m._kernels._kernels or {{}}).items()}}))
 """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     compiled = json.loads(done.stdout.strip().splitlines()[-1])
     assert "tracker.pair_kernels.cost_and_gate" in compiled and "tracker.sort_kernels.predict" in compiled, compiled
+    assert "tracker.input_check.fit" in compiled and "tracker.sort_assignment_kernels.shortcut" in compiled, compiled
     assert {name: n for name, n in compiled.items() if n != 1} == {}

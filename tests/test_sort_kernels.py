@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tracker import sort_kernels as K
+from tracker import sort_assignment_kernels, sort_kernels as K
 
 
 def _columns(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -34,11 +34,15 @@ def test_predict_and_boxes_equal_the_reference_bit_for_bit(n):
     np.testing.assert_array_equal(ours, ref)
     if n:
         assert (ours[6, : n // 4] == q[6, 0]).all()  # the shrinking areas' velocity was zeroed first
-    boxes = K.box_rows(ours)
-    np.testing.assert_array_equal(boxes, K.box_rows_reference(ref))
-    assert np.isnan(boxes[[2, 5]]).all()
+    boxes, finite = K.predicted_boxes(ours)
+    np.testing.assert_array_equal(boxes, K.box_rows_reference(ref).T)
+    np.testing.assert_array_equal(boxes, K.boxes_reference(ref, np.arange(n)))
+    assert np.isnan(boxes[:, [2, 5]]).all()
+    assert finite is K.boxes_finite_reference(boxes) is (n == 0)
     if n:
-        assert np.isnan(boxes[:, -1]).all()  # s r < 0: no box
+        assert np.isnan(boxes[-1]).all()  # s r < 0: no box
+        _, finite = K.predicted_boxes(np.ascontiguousarray(ours[:, :-1]))  # without that column every box is finite
+        assert finite is K.boxes_finite_reference(boxes[:-1]) is True
 
 
 @pytest.mark.parametrize("n, m", [(0, 3), (3, 0), (1, 1), (9, 6), (30, 45)])
@@ -51,12 +55,16 @@ def test_iou_block_equals_the_reference_bit_for_bit(n, m):
 
     t, d = boxes(n), boxes(m)
     d[:, : m // 2] = t[:, : m // 2] if n >= m // 2 else d[:, : m // 2]  # identical boxes: IoU exactly 1
-    ours = K.iou_rows(t, d)
+    # as the step holds them: predicted descriptor boxes (N, 6) and detection descriptor rows (M, 7)
+    track_rows = np.full((n, 6), np.nan)
+    track_rows[:, [0, 1, 3, 4]] = t.T
+    dets = np.column_stack([d[0], d[1], np.full(m, np.nan), d[2], d[3], np.full(m, np.nan), rng.uniform(0, 1, m)])
+    ours = K.iou_boxes(track_rows, dets)
+    np.testing.assert_array_equal(ours, K.iou_boxes_reference(track_rows, dets))
     np.testing.assert_array_equal(ours, K.iou_rows_reference(t, d))
     assert ours.shape == (n, m) and ((ours >= 0) & (ours <= 1)).all()
-    # a detection box given as a transposed view (how the step passes it) gives the same block
-    rows = np.ascontiguousarray(d.T)
-    np.testing.assert_array_equal(K.iou_rows(t, rows.T), ours)
+    if n and m // 2:
+        assert (np.diag(ours[: m // 2, : m // 2]) == 1.0).all()
 
 
 def test_measurements_and_update_equal_the_reference_bit_for_bit():
@@ -76,6 +84,35 @@ def test_measurements_and_update_equal_the_reference_bit_for_bit():
     untouched = np.setdiff1d(np.arange(20), rows)
     np.testing.assert_array_equal(ours[:, untouched], T[:, untouched])
     assert not np.array_equal(ours[:, rows], T[:, rows])
+    # the whole of a match: the same update, with the counters and the last detections
+    I = rng.integers(0, 9, (5, 20))
+    D = rng.uniform(0, 1, (20, 7))
+    both = [(T.copy(), I.copy(), D.copy()) for _ in range(2)]
+    K.matched(*both[0], rows, z, cols, r, dets)
+    K.matched_reference(*both[1], rows, z, cols, r, dets)
+    for a, b in zip(*both):
+        np.testing.assert_array_equal(a, b)
+    Tm, Im, Dm = both[0]
+    np.testing.assert_array_equal(Tm, ours)
+    assert (Im[4, rows] == 0).all() and (Im[2:4, rows] == I[2:4, rows] + 1).all() and (Im[:, untouched] == I[:, untouched]).all()
+    np.testing.assert_array_equal(Dm[rows], dets[cols])
+    np.testing.assert_array_equal(Dm[untouched], D[untouched])
+
+
+@pytest.mark.parametrize("n", [0, 1, 9])
+def test_covariances_and_reported_boxes_equal_the_reference_bit_for_bit(n):
+    rng = np.random.default_rng(20 + n)
+    T = _columns(rng, n) if n else np.zeros((K.HEIGHT, 0))
+    P = K.covariances(T)
+    np.testing.assert_array_equal(P, K.covariances_reference(T))
+    assert P.shape == (n, 7, 7)
+    if n:  # the blocks where they belong: u's variance, u-du's covariance both ways, the ratio uncoupled
+        assert (P[:, 0, 0] == T[8]).all() and (P[:, 0, 4] == T[12]).all() and (P[:, 4, 0] == T[12]).all()
+        assert (P[:, 3, 3] == T[11]).all() and (P[:, 3, 4:] == 0).all() and np.array_equal(P, P.transpose(0, 2, 1))
+    order = np.ascontiguousarray(rng.permutation(n)[: max(n - 2, 0)][::-1])  # some tracks, newest first
+    boxes = K.boxes(T, order)
+    np.testing.assert_array_equal(boxes, K.boxes_reference(T, order))
+    np.testing.assert_array_equal(boxes, K.predicted_boxes(T)[0][order])
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -96,13 +133,13 @@ def test_sort_assignment_equals_the_reference_on_both_of_its_paths(seed):
     }
     paths = set()
     for name, iou in cases.items():
-        ours, ref = K.sort_assignment(iou, 0.3), sort_assignment(iou, 0.3)
+        ours, ref = sort_assignment_kernels.sort_assignment(iou, 0.3), sort_assignment(iou, 0.3)
         for field in ("track_rows", "det_cols", "unmatched_tracks", "unmatched_dets"):
             np.testing.assert_array_equal(getattr(ours, field), getattr(ref, field), err_msg=f"{name}: {field}")
             assert getattr(ours, field).dtype == np.intp
         paths.add(name)
     assert len(paths) == 6
-    rejected = K.sort_assignment(cases["rejected"], 0.3)
+    rejected = sort_assignment_kernels.sort_assignment(cases["rejected"], 0.3)
     assert rejected.unmatched_tracks.tolist() == [2] and rejected.unmatched_dets.tolist() == [2]
 
 

@@ -32,10 +32,12 @@ def stage_record(
 ) -> StageRecord:
     """The one way a stage is recorded: its matrix over ``track_ids`` x ``det_indices`` and the pairs
     chosen, given as ``rows`` and ``cols`` positions in that matrix."""
-    return StageRecord(
+    record = object.__new__(StageRecord)  # every field, without the frozen __init__'s per-field setattr (as step_record)
+    record.__dict__.update(
         name=name, cost_label=cost_label, track_ids=track_ids, det_indices=det_indices, cost=cost, allowed=allowed,
         gate=gate, matched_track_ids=track_ids[rows], matched_det_indices=det_indices[cols], matched_costs=cost[rows, cols],
     )
+    return record
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ import numpy as np
 
 from .boxes import IMAGE_BOX
 from . import costs, sort_kernels as kernels
+from .sort_assignment_kernels import sort_assignment
 from .lifecycle import Counters
 from .record import Death, StepRecord, stage_record
 from .association import Predicted, iou_box_stage
@@ -25,9 +26,6 @@ from .view import View
 # [u, v, s, r, du, dv, ds, 0] (r has no velocity: a zero row), then the covariance blocks per
 # measured component: position variance, position-velocity, velocity variance.
 _X, _V, _PP, _PV, _VV, _HEIGHT = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), slice(16, 20), kernels.HEIGHT
-#: a flattened 7x7 covariance gathered from a column: its entries (positions, both cross terms, velocities) and their rows
-_COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
-_COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])
 # One column of integers per track: id, age, hits, hit streak, frames since the last update.
 _ID, _AGE, _HITS, _STREAK, _SINCE = range(5)
 _BOX_COLUMNS = IMAGE_BOX  #: the image box in a descriptor row (or rows of descriptor boxes)
@@ -58,13 +56,6 @@ def _columns(a: np.ndarray, which: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a[:, which])
 
 
-def _covariances(cols: np.ndarray) -> np.ndarray:
-    """Full ``(N, 7, 7)`` covariances of track columns, from their blocks."""
-    flat = np.zeros((cols.shape[1], 49))
-    flat[:, _COV_AT] = cols[_COV_FROM].T
-    return flat.reshape(-1, 7, 7)
-
-
 class FusedSortTracker(Tracker):
     """``sort2d`` with its step fused (see the module docstring); the same ``StepRecord`` as ``Tracker(Sort2DModel())``.
 
@@ -72,6 +63,8 @@ class FusedSortTracker(Tracker):
     Only SORT's counters are kept (ids, age, hits, hit streak, frames since the last update,
     confirmation); ``x``, ``P`` and ``counters`` are built from them when asked.
     """
+
+    compiled_input_check = True  #: its whole step is about 0.1 ms: the kernel's 6 microseconds count here
 
     def __init__(self, model: Sort2DModel, name: str = "") -> None:
         self._q, self._r, self._born = _block_structure(model)
@@ -98,7 +91,7 @@ class FusedSortTracker(Tracker):
     @property
     def P(self) -> np.ndarray:  # type: ignore[override]
         """Track covariances ``(N, 7, 7)``, from the blocks."""
-        return _covariances(self._cols)
+        return kernels.covariances(self._cols)
 
     @P.setter
     def P(self, value: np.ndarray) -> None:
@@ -136,23 +129,21 @@ class FusedSortTracker(Tracker):
         if T.shape[1]:  # predict: x' = F x, P' = F P F^T + Q block by block, in filterpy's order of sums
             kernels.predict(T, self._q)  # in place; a shrinking box's area never goes negative (SORT)
             kernels.age(I)
-        b6 = kernels.box_rows(T)
-        b4 = b6[_BOX_COLUMNS]
-        if not np.isfinite(b4).all():
-            valid = np.isfinite(b4).all(axis=0)
+        pred_boxes, finite = kernels.predicted_boxes(T)
+        if not finite:
+            valid = np.isfinite(pred_boxes[:, _BOX_COLUMNS]).all(axis=1)
             deaths += [Death(int(I[_ID, i]), "invalid_prediction", int(I[_AGE, i]), int(I[_HITS, i])) for i in np.nonzero(~valid)[0]]
-            T, I, B, D, b4, b6 = _columns(T, valid), _columns(I, valid), _columns(B, valid), D[valid], b4[:, valid], b6[:, valid]
+            T, I, B, D, pred_boxes = _columns(T, valid), _columns(I, valid), _columns(B, valid), D[valid], pred_boxes[valid]
         pred_ids = I[_ID].copy()
-        pred_boxes = b6.T.copy()
         pred_means = T[:7].T.copy()
-        pred_covs = _covariances(T)
+        pred_covs = kernels.covariances(T)
 
         # Associate: SORT's IoU stage, dense at these sizes (the shared stage, sparse, for crowds).
         n, m = len(pred_ids), len(dets)
         threshold = model.config.iou_threshold
         if n * m <= costs.SPARSE_PAIRS or threshold <= 0:
-            iou = kernels.iou_rows(b4, dets[:, _BOX_COLUMNS].T)
-            a = kernels.sort_assignment(iou, threshold)
+            iou = kernels.iou_boxes(pred_boxes, dets)
+            a = sort_assignment(iou, threshold)
             rows, cols, born = a.track_rows, a.det_cols, a.unmatched_dets
             stage = stage_record("iou", "1 - IoU", f"IoU >= {threshold:g}", pred_ids, np.arange(m), 1.0 - iou, iou >= threshold, rows, cols)
             matched_costs = stage.matched_costs
@@ -165,11 +156,8 @@ class FusedSortTracker(Tracker):
         k = len(born)
         if len(rows) or k:
             z = kernels.measurements(dets)  # SORT's convert_bbox_to_z
-        if len(rows):
-            kernels.update(T, rows, z, cols, self._r)
-            I[_SINCE, rows] = 0
-            I[_HITS:_SINCE, rows] += 1  # hits and hit streak
-            D[rows] = dets[cols]
+        if len(rows):  # the filter, the counters (hits, hit streak, frames since) and the last detections
+            kernels.matched(T, I, D, rows, z, cols, self._r, dets)
         is_missed = np.ones(n, bool)
         is_missed[rows] = False
 
@@ -189,7 +177,7 @@ class FusedSortTracker(Tracker):
         # Report (SORT's rule), then delete what has expired.
         order, confirmations, gone = kernels.report(I, B, self.frame_count > life.min_hits, life.min_hits, life.max_age)
         out_ids = I[_ID, order]
-        out_boxes = kernels.box_rows(_columns(T, order)).T.copy()
+        out_boxes = kernels.boxes(T, order)
         out_scores = D[order, 6]
         n_tracks = I.shape[1]  # rows before deletions, births last
         if gone.any():

@@ -3,8 +3,8 @@
 The fused SORT step (``sort_fused``) keeps every track as one column of floats: state ``[u, v, s, r, du,
 dv, ds, 0]`` and, per measured component, the covariance blocks position variance, position-velocity and
 velocity variance. At MOT15's six boxes a frame its numpy calls cost more than their arithmetic, so each
-concept of a frame — predict and the counters' ageing, the predicted boxes, the IoU block, SORT's assignment
-bookkeeping (the solver stays ``lap`` / scipy), the measurements and the Kalman update, the report — is one
+concept of a frame — predict and the counters' ageing, the predicted boxes, the IoU block, the measurements and
+what a match changes (the Kalman update, the counters, the last detection), the covariances, the report — is one
 numba kernel (``cache=True``, compiled on first use) doing the reference's arithmetic in the reference's
 order, track by track: ``tests/test_sort_kernels.py`` holds them equal to the last bit.
 """
@@ -14,12 +14,17 @@ from __future__ import annotations
 import numpy as np
 
 from .assignment import Assignment, sort_solver_pairs
+from .boxes import IMAGE_BOX
 from .assignment import sort_assignment as sort_assignment_reference
 from .costs import iou_2d_rows as iou_rows_reference  # IoU of coordinate rows (4, N) x (4, M): the reference as it is
 from .kernels import LazyKernels, jit
 
 _NAN = float("nan")
 HEIGHT = 20  #: floats per track column
+#: a flattened 7x7 covariance gathered from a track column: its entries (positions, both cross terms, velocities)
+#: and the column's rows they come from
+_COV_AT = np.array([0, 8, 16, 24, 4, 12, 20, 28, 36, 44, 32, 40, 48])
+_COV_FROM = np.array([8, 9, 10, 11, 12, 13, 14, 12, 13, 14, 16, 17, 18])
 
 
 # -- the numpy references ------------------------------------------------------------------------
@@ -52,6 +57,22 @@ def box_rows_reference(T: np.ndarray) -> np.ndarray:
     return out
 
 
+def boxes_reference(T: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """Descriptor boxes ``(R, 6)`` of the track columns ``which``, in :func:`box_rows_reference`'s arithmetic."""
+    return box_rows_reference(T[:, which]).T.copy()
+
+
+def boxes_finite_reference(boxes: np.ndarray) -> bool:
+    """Whether every image coordinate of descriptor boxes ``(N, 6)`` is finite (the depth columns aside)."""
+    return bool(np.isfinite(boxes[:, IMAGE_BOX]).all())
+
+
+def iou_boxes_reference(boxes: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """IoU (N, M) of descriptor boxes ``boxes`` (N, 6) and descriptor rows ``dets`` (M, 7): their image boxes,
+    in :func:`tracker.costs.iou_2d_rows`' arithmetic."""
+    return iou_rows_reference(boxes[:, IMAGE_BOX].T, dets[:, IMAGE_BOX].T)
+
+
 def measurements_reference(dets: np.ndarray) -> np.ndarray:
     """SORT's ``convert_bbox_to_z`` of descriptor rows (M, 7): ``[u, v, s, r]`` as rows (4, M)."""
     e = dets.T
@@ -63,6 +84,23 @@ def measurements_reference(dets: np.ndarray) -> np.ndarray:
     np.divide(w, h, out=h)
     w *= e[4] - e[1]
     return z
+
+
+def matched_reference(T: np.ndarray, I: np.ndarray, D: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray,
+                      r: np.ndarray, dets: np.ndarray) -> None:
+    """What a match changes, in place: the Kalman update of track columns ``rows`` (:func:`update_reference`), their
+    counters (no frame since the update, one more hit and hit-streak frame) and last detections ``D[rows] = dets[cols]``."""
+    update_reference(T, rows, z, cols, r)
+    I[4, rows] = 0
+    I[2:4, rows] += 1
+    D[rows] = dets[cols]
+
+
+def covariances_reference(T: np.ndarray) -> np.ndarray:
+    """Full ``(N, 7, 7)`` covariances of track columns ``T``, from their blocks (zero where the blocks couple nothing)."""
+    flat = np.zeros((T.shape[1], 49))
+    flat[:, _COV_AT] = T[_COV_FROM].T
+    return flat.reshape(-1, 7, 7)
 
 
 def update_reference(T: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray, r: np.ndarray) -> None:
@@ -110,17 +148,24 @@ def predict(T: np.ndarray, q: np.ndarray) -> None:
     _kernels["predict"](T, q[:, 0])
 
 
-def box_rows(T: np.ndarray) -> np.ndarray:
-    """:func:`box_rows_reference`, compiled."""
-    out = np.empty((6, T.shape[1]))
-    _kernels["box_rows"](T, out)
+def boxes(T: np.ndarray, which: np.ndarray) -> np.ndarray:
+    """:func:`boxes_reference`, compiled (no gathered copy of the columns)."""
+    out = np.empty((len(which), 6))
+    _kernels["boxes"](T, which, out)
     return out
 
 
-def iou_rows(tracks: np.ndarray, dets: np.ndarray) -> np.ndarray:
-    """:func:`iou_rows_reference`, compiled."""
-    out = np.empty((tracks.shape[1], dets.shape[1]))
-    _kernels["iou_rows"](tracks, dets, out)
+def predicted_boxes(T: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Every track's descriptor box ``(N, 6)`` (:func:`boxes_reference`) and whether all are finite
+    (:func:`boxes_finite_reference`), in one compiled pass."""
+    out = np.empty((T.shape[1], 6))
+    return out, _kernels["boxes"](T, np.arange(T.shape[1]), out)
+
+
+def iou_boxes(boxes: np.ndarray, dets: np.ndarray) -> np.ndarray:
+    """:func:`iou_boxes_reference`, compiled (the image columns read in place: no gathered copies)."""
+    out = np.empty((boxes.shape[0], dets.shape[0]))
+    _kernels["iou_boxes"](boxes, dets, out)
     return out
 
 
@@ -136,6 +181,19 @@ def update(T: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray, r: 
     _kernels["update"](T, rows, z, cols, r[:, 0])
 
 
+def matched(T: np.ndarray, I: np.ndarray, D: np.ndarray, rows: np.ndarray, z: np.ndarray, cols: np.ndarray,
+            r: np.ndarray, dets: np.ndarray) -> None:
+    """:func:`matched_reference`, compiled: the update, the counters and the last detections in one pass."""
+    _kernels["matched"](T, I, D, rows, z, cols, r[:, 0], dets)
+
+
+def covariances(T: np.ndarray) -> np.ndarray:
+    """:func:`covariances_reference`, compiled."""
+    out = np.zeros((T.shape[1], 7, 7))
+    _kernels["covariances"](T, out, _COV_AT, _COV_FROM)
+    return out
+
+
 def age(I: np.ndarray) -> None:
     """:func:`age_reference`, compiled."""
     _kernels["age"](I)
@@ -147,24 +205,6 @@ def report(I: np.ndarray, B: np.ndarray, rule: bool, min_hits: int, max_age: int
     order, confirmations, gone = np.empty(n, np.intp), np.empty(n, np.int64), np.empty(n, np.bool_)
     n_order, n_conf = _kernels["report"](I, B, rule, min_hits, max_age, order, confirmations, gone, np.empty(n, np.bool_))
     return order[:n_order], confirmations[:n_conf], gone
-
-
-def sort_assignment(iou: np.ndarray, iou_threshold: float) -> Assignment:
-    """:func:`tracker.assignment.sort_assignment` (its reference) with its bookkeeping compiled: SORT's
-    shortcut test and pairs, and the split of the solver's pairs at the threshold; the solver is the same."""
-    n_trk, n_det = iou.shape
-    if n_trk == 0 or n_det == 0:
-        return sort_assignment_reference(iou, iou_threshold)
-    k = _kernels
-    det, trk = np.empty(n_det * n_trk, np.intp), np.empty(n_det * n_trk, np.intp)
-    free_trk, free_det = np.empty(n_trk, np.intp), np.empty(n_det, np.intp)
-    n, nt, nd = k["shortcut"](iou, iou_threshold, det, trk, free_trk, free_det)
-    if n > 0:
-        return Assignment(trk[:n], det[:n], free_trk[:nt], free_det[:nd])
-    det, trk = sort_solver_pairs(-iou.T)
-    rows, cols = np.empty(len(det), np.intp), np.empty(len(det), np.intp)
-    n, nt, nd = k["split"](np.asarray(det, np.intp), np.asarray(trk, np.intp), iou, iou_threshold, rows, cols, free_trk, free_det)
-    return Assignment(rows[:n], cols[:n], free_trk[:nt], free_det[:nd])
 
 
 def _compile() -> dict:
@@ -185,32 +225,38 @@ def _compile() -> dict:
                 T[i, j] += q[i]
 
     @compiled
-    def box_rows_k(T, out):  # pragma: no cover
-        for j in range(T.shape[1]):
+    def boxes_k(T, which, out):  # pragma: no cover
+        finite = True
+        for n in range(which.shape[0]):
+            j = which[n]
             s = T[2, j]
             sr = s * T[3, j]
             w = np.sqrt(sr) if sr >= 0 else np.nan
             h = s / w
             w /= 2.0
             h /= 2.0
-            out[0, j] = T[0, j] - w
-            out[1, j] = T[1, j] - h
-            out[3, j] = T[0, j] + w
-            out[4, j] = T[1, j] + h
-            out[2, j] = np.nan
-            out[5, j] = np.nan
+            out[n, 0] = T[0, j] - w
+            out[n, 1] = T[1, j] - h
+            out[n, 3] = T[0, j] + w
+            out[n, 4] = T[1, j] + h
+            out[n, 2] = np.nan
+            out[n, 5] = np.nan
+            for i in (0, 1, 3, 4):
+                finite = finite and np.isfinite(out[n, i])
+        return finite
 
     @compiled
-    def iou_rows_k(t, d, out):  # pragma: no cover
-        for a in range(t.shape[1]):
-            area_t = (t[2, a] - t[0, a]) * (t[3, a] - t[1, a])
-            for b in range(d.shape[1]):
-                w = np.minimum(t[2, a], d[2, b]) - np.maximum(t[0, a], d[0, b])
-                h = np.minimum(t[3, a], d[3, b]) - np.maximum(t[1, a], d[1, b])
+    def iou_boxes_k(t, d, out):  # pragma: no cover
+        # iou_rows_reference's arithmetic on descriptor rows: columns 0, 1, 3, 4 of both
+        for a in range(t.shape[0]):
+            area_t = (t[a, 3] - t[a, 0]) * (t[a, 4] - t[a, 1])
+            for b in range(d.shape[0]):
+                w = np.minimum(t[a, 3], d[b, 3]) - np.maximum(t[a, 0], d[b, 0])
+                h = np.minimum(t[a, 4], d[b, 4]) - np.maximum(t[a, 1], d[b, 1])
                 w = np.maximum(w, 0.0)
                 h = np.maximum(h, 0.0)
                 inter = w * h
-                union = area_t + (d[2, b] - d[0, b]) * (d[3, b] - d[1, b])
+                union = area_t + (d[b, 3] - d[b, 0]) * (d[b, 4] - d[b, 1])
                 out[a, b] = inter / (union - inter)
 
     @compiled
@@ -239,50 +285,21 @@ def _compile() -> dict:
                 T[8 + i, j] = k_pos * r[i]
 
     @compiled
-    def shortcut_k(iou, thr, det, trk, free_trk, free_det):  # pragma: no cover
-        # SORT's pairs above the threshold, detection-major as np.nonzero(iou.T > thr) gives them; taken as
-        # they are when each detection and each track has at most one (else 0 pairs: the solver decides)
-        n_trk, n_det = iou.shape
-        used_t, used_d = np.zeros(n_trk, np.bool_), np.zeros(n_det, np.bool_)
-        n = 0
-        for d in range(n_det):
-            for t in range(n_trk):
-                if iou[t, d] > thr:
-                    if used_t[t] or used_d[d]:
-                        return 0, 0, 0
-                    used_t[t], used_d[d] = True, True
-                    det[n], trk[n] = d, t
-                    n += 1
-        nt = nd = 0
-        for i in range(max(n_trk, n_det)):  # the tracks and detections left, ascending
-            if i < n_trk and not used_t[i]:
-                free_trk[nt], nt = i, nt + 1
-            if i < n_det and not used_d[i]:
-                free_det[nd], nd = i, nd + 1
-        return n, nt, nd
+    def matched_k(T, I, D, rows, z, cols, r, dets):  # pragma: no cover
+        update_k(T, rows, z, cols, r)
+        for n in range(rows.shape[0]):
+            j, c = rows[n], cols[n]
+            I[4, j] = 0
+            I[2, j] += 1
+            I[3, j] += 1
+            for i in range(D.shape[1]):
+                D[j, i] = dets[c, i]
 
     @compiled
-    def split_k(det, trk, iou, thr, rows, cols, free_trk, free_det):  # pragma: no cover
-        # the solver's pairs kept when not below the threshold; unmatched: never assigned first, then rejected
-        n_trk, n_det = iou.shape
-        used_t, used_d = np.zeros(n_trk, np.bool_), np.zeros(n_det, np.bool_)
-        for i in range(len(det)):
-            used_t[trk[i]], used_d[det[i]] = True, True
-        n = nt = nd = 0
-        for i in range(max(n_trk, n_det)):  # never assigned first, ascending
-            if i < n_trk and not used_t[i]:
-                free_trk[nt], nt = i, nt + 1
-            if i < n_det and not used_d[i]:
-                free_det[nd], nd = i, nd + 1
-        for i in range(len(det)):
-            if iou[trk[i], det[i]] < thr:
-                free_trk[nt], free_det[nd] = trk[i], det[i]
-                nt += 1
-                nd += 1
-            else:
-                rows[n], cols[n] = trk[i], det[i]
-                n += 1
-        return n, nt, nd
+    def covariances_k(T, out, at, source):  # pragma: no cover
+        for j in range(T.shape[1]):
+            for k in range(at.shape[0]):
+                out[j, at[k] // 7, at[k] % 7] = T[source[k], j]
 
     @compiled
     def age_k(I):  # pragma: no cover
@@ -312,7 +329,7 @@ def _compile() -> dict:
                 n_order += 1
         return n_order, n_conf
 
-    return {"age": age_k, "report": report_k, "shortcut": shortcut_k, "split": split_k, "predict": predict_k, "box_rows": box_rows_k, "iou_rows": iou_rows_k, "measurements": measurements_k, "update": update_k}
+    return {"age": age_k, "report": report_k, "predict": predict_k, "boxes": boxes_k, "iou_boxes": iou_boxes_k, "measurements": measurements_k, "update": update_k, "matched": matched_k, "covariances": covariances_k}
 
 
 _kernels = LazyKernels(_compile)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import TrackerInputError
 from .boxes import IMAGE_BOX
-from . import imm, kalman
+from . import imm, input_check, kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
 from .association import Association, Measurement, Predicted, StageMatch  # noqa: F401  (the loop's inputs and outputs)
@@ -133,6 +133,9 @@ class KalmanFilter(Protocol):
 class Tracker:
     """Multi-object tracker; feed it one frame of descriptors at a time with ``step``."""
 
+    #: whether each frame's descriptors are tested by the compiled kernel (``input_check``) or its numpy reference
+    compiled_input_check = False
+
     def __init__(self, model: TrackModel, name: str = "", kalman_filter: KalmanFilter | None = None) -> None:
         self.model = model
         self.name = name
@@ -171,17 +174,15 @@ class Tracker:
         return self.counters.ids.copy()
 
     def _validate(self, dets: np.ndarray, frame: int) -> np.ndarray:
-        dets = np.asarray(dets, dtype=float)
+        dets = np.ascontiguousarray(dets, dtype=float)
         if dets.size == 0:
             return np.empty((0, 7))
         if dets.ndim != 2 or dets.shape[1] != 7:
             raise TrackerInputError(f"frame {frame}: detections must be (M, 7) descriptors {DESCRIPTOR_COLUMNS}, got {dets.shape}")
-        lo, hi = dets[:, 0:2], dets[:, 3:5]
-        # The good path in a few reductions: NaN fails every comparison, and a box with hi > lo lies within
-        # the bound when its largest hi and smallest lo do; the checks below find the row only when not.
-        if (hi > lo).all() and hi.max() <= MAX_COORDINATE and lo.min() >= -MAX_COORDINATE and (
-            not self.model.uses_depth or (np.abs(dets[:, 2:6:3]).max() <= MAX_COORDINATE and (dets[:, 2] + dets[:, 5]).min() > 0)
-        ):
+        # The good path in one test (compiled where the step is fast enough for it to count); the checks below
+        # find the row and say why only when it fails.
+        fit = input_check.descriptors_fit if self.compiled_input_check else input_check.descriptors_fit_reference
+        if fit(dets, self.model.uses_depth, MAX_COORDINATE):
             return dets
         size = np.abs(dets[:, _CHECKED_DEPTH if self.model.uses_depth else _CHECKED_2D])
         largest = size.max()  # NaN and inf make the largest non-finite
