@@ -3,6 +3,8 @@ fading markers above the people, the "Why" text of the events on screen, and the
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import rerun as rr
 
@@ -20,6 +22,21 @@ from .track_life import TRACKS, TrackLives, link_tracks
 EVENT_FIELDS = ("kind", "gt_id", "track", "old_track", "other_gt", "cause", "u", "v")
 
 
+class _MarkerLayout(NamedTuple):
+    """The markers of the events on screen, laid out once for as long as those events stay."""
+
+    events: list[Event]  #: each person's most telling event (it gives the marker's colour and age)
+    labels: list[str]
+    points: np.ndarray  #: (K, 2) label positions in the image
+    with_depth: np.ndarray  #: (K,) which markers have a 3D place ...
+    points_3d: np.ndarray  #: ... and those places, camera metres
+
+
+def _same_events(a: list[Event], b: list[Event]) -> bool:
+    """Whether two lists hold the very same event objects in the same order (the events on screen have not changed)."""
+    return len(a) == len(b) and all(x is y for x, y in zip(a, b))
+
+
 class EventLayer:
     """Events of one lane's analysis (its own, or the pipeline's fed before each frame: ``start``)."""
 
@@ -34,6 +51,8 @@ class EventLayer:
         self.recent: list[Event] = []  #: events of the last ``marker_frames`` frames, fragmentations included
         self._markers_shown = False
         self._last_why = ""  #: the "Why" text last stored
+        self._laid_out: list[Event] = []  #: the events on screen when the markers were last laid out ...
+        self._layout = _MarkerLayout([], [], np.empty((0, 2)), np.zeros(0, bool), np.empty((0, 3)))  #: ... and where they went
 
     def start(self, analysis: EventDetector) -> None:
         self.analysis, self._fed_analysis = analysis, True
@@ -59,26 +78,35 @@ class EventLayer:
         self._markers = [e for e in self.recent if e.kind != "fragmentation"]
         if self.recent or self._markers_shown:  # once they are gone, one empty row clears them
             self._markers_shown = bool(self.recent)
-            why = link_tracks(why_markdown(self.recent), out.path(TRACKS))  # each #id opens its track's life
-            if why != self._last_why:  # the viewer shows the last one until the events on screen change
-                self._last_why = why
-                out.add(L.EVENT_NOW, rr.TextDocument, 1, text=[why], media_type=["text/markdown"])
+            if not _same_events(self.recent, self._laid_out):  # the text and the labels' places change with the events only
+                self._laid_out = list(self.recent)
+                self._layout = self._lay_out()
+                why = link_tracks(why_markdown(self.recent), out.path(TRACKS))  # each #id opens its track's life
+                if why != self._last_why:  # the viewer shows the last one until the events on screen change
+                    self._last_why = why
+                    out.add(L.EVENT_NOW, rr.TextDocument, 1, text=[why], media_type=["text/markdown"])
             self._log_markers(frame.index)
 
-    def _log_markers(self, now: int) -> None:
-        """One marker per person above the head, naming every event of theirs on screen, labels kept apart."""
-        fade = self.options.marker_frames
+    def _lay_out(self) -> _MarkerLayout:
+        """Where the markers of the events on screen go: one per person, labels kept apart, 3D where there is depth."""
         marks = person_marks(self._markers)
-        colours = np.array(
-            [(*L.MARKER_COLOURS.get(e.kind, (255, 255, 255)), int(255 * (1 - (now - e.frame) / fade))) for e, _ in marks], np.uint8
-        ).reshape(-1, 4)
         labels = [label for _, label in marks]
         pts = label_positions(np.array([[e.u, e.v] for e, _ in marks]).reshape(-1, 2), labels, self.camera.width)
-        self.out.add(L.MARKERS_2D, rr.Points2D, len(pts), positions=pts, colors=colours, labels=labels)
         with_depth = np.array([np.isfinite(e.depth) for e, _ in marks], bool)
         m = [e for (e, _), ok in zip(marks, with_depth) if ok]
         p3 = self.camera.backproject(np.array([e.u for e in m]), np.array([e.v for e in m]), np.array([e.depth for e in m])).reshape(-1, 3)
-        self.out.add(L.MARKERS_3D, rr.Points3D, len(m), positions=p3, colors=colours[with_depth] if len(m) else colours[:0], labels=[lab for lab, ok in zip(labels, with_depth) if ok])
+        return _MarkerLayout([e for e, _ in marks], labels, pts, with_depth, p3)
+
+    def _log_markers(self, now: int) -> None:
+        """One marker per person above the head, naming every event of theirs on screen, fading with its age."""
+        fade, lay = self.options.marker_frames, self._layout
+        colours = np.array(
+            [(*L.MARKER_COLOURS.get(e.kind, (255, 255, 255)), int(255 * (1 - (now - e.frame) / fade))) for e in lay.events], np.uint8
+        ).reshape(-1, 4)
+        self.out.add(L.MARKERS_2D, rr.Points2D, len(lay.points), positions=lay.points, colors=colours, labels=lay.labels)
+        n3 = len(lay.points_3d)
+        self.out.add(L.MARKERS_3D, rr.Points3D, n3, positions=lay.points_3d, colors=colours[lay.with_depth] if n3 else colours[:0],
+                     labels=[lab for lab, ok in zip(lay.labels, lay.with_depth) if ok])
 
     def mark_avoided(self, switches: list[tuple[Event, list[str]]]) -> None:
         """Mark this lane's ID switches that other trackers avoided, at the frames they happened (the buffer sent first)."""
