@@ -114,3 +114,24 @@ def test_the_fused_step_refuses_a_model_it_does_not_reproduce():
     model.motion = coupled
     with pytest.raises(ValueError, match="diagonal Q"):
         FusedSortTracker(model)
+
+
+def test_a_track_whose_prediction_has_no_box_dies_the_same_way_in_the_fused_step_and_the_loop():
+    """A track whose state gives no box (``s r < 0``) is removed as ``invalid_prediction`` before association,
+    by both steps, and the others go on the same; the fused step's kernel reports it, the loop finds it."""
+    ours, loop = make_tracker("sort2d"), Tracker(Sort2DModel(), name="sort2d")
+    boxes = np.array([[10.0, 10.0, 40.0, 90.0, 0.9], [200.0, 20.0, 240.0, 110.0, 0.8], [400.0, 30.0, 430.0, 100.0, 0.7]])
+    for k in range(1, 4):
+        desc = build_descriptors(boxes + [2.0 * k, 0, 2.0 * k, 0, 0], None)
+        _same_records(ours.step(desc, frame=k), loop.step(desc, frame=k), f"frame {k}")
+    # the second track's aspect turned negative: no box can be drawn from its state
+    ours._cols[3, 1] = -0.5
+    x = loop.x
+    x[1, 3] = -0.5
+    loop.x = x
+    desc = build_descriptors(boxes + [8.0, 0, 8.0, 0, 0], None)
+    a, b = ours.step(desc, frame=4), loop.step(desc, frame=4)
+    _same_records(a, b, "frame 4")
+    assert [(d.track_id, d.reason) for d in a.deaths] == [(2, "invalid_prediction")]
+    assert a.predicted_ids.tolist() == [1, 3] and np.isfinite(a.predicted_boxes[:, [0, 1, 3, 4]]).all()
+    assert a.births.tolist() == [4]  # its detection starts a new track
