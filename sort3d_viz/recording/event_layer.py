@@ -47,7 +47,6 @@ class EventLayer:
         self._fed_analysis = False
         self._facts_logged: bool | None = None  #: run facts logged yet (None), and whether they said there was ground truth
         self._counts = dict.fromkeys(L.EVENT_COUNTERS, 0)
-        self._markers: list[Event] = []
         self.recent: list[Event] = []  #: events of the last ``marker_frames`` frames, fragmentations included
         self._markers_shown = False
         self._last_why = ""  #: the "Why" text last stored
@@ -75,11 +74,10 @@ class EventLayer:
         # Markers fade out over a few frames so a user stepping through sees where it happened.
         fade = self.options.marker_frames
         self.recent = [e for e in self.recent if frame.index - e.frame < fade] + list(new)
-        self._markers = [e for e in self.recent if e.kind != "fragmentation"]
         if self.recent or self._markers_shown:  # once they are gone, one empty row clears them
             self._markers_shown = bool(self.recent)
             if not _same_events(self.recent, self._laid_out):  # the text and the labels' places change with the events only
-                self._laid_out = list(self.recent)
+                self._laid_out = self.recent  # (a new list each frame, never changed in place)
                 self._layout = self._lay_out()
                 why = link_tracks(why_markdown(self.recent), out.path(TRACKS))  # each #id opens its track's life
                 if why != self._last_why:  # the viewer shows the last one until the events on screen change
@@ -89,7 +87,7 @@ class EventLayer:
 
     def _lay_out(self) -> _MarkerLayout:
         """Where the markers of the events on screen go: one per person, labels kept apart, 3D where there is depth."""
-        marks = person_marks(self._markers)
+        marks = person_marks([e for e in self.recent if e.kind != "fragmentation"])  # fragmentations get no marker
         labels = [label for _, label in marks]
         pts = label_positions(np.array([[e.u, e.v] for e, _ in marks]).reshape(-1, 2), labels, self.camera.width)
         with_depth = np.array([np.isfinite(e.depth) for e, _ in marks], bool)
