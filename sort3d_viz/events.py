@@ -9,6 +9,7 @@ whether the old track was gated out or lost the assignment to another track (bot
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -52,6 +53,11 @@ class Event:
 
     def line(self) -> str:
         """One readable line: frame, kind, who, and why."""
+        return self._line
+
+    @cached_property
+    def _line(self) -> str:
+        """``line``, formatted once (a recording asks for it every frame the event's marker is on screen)."""
         who = f"gt {self.gt_id}"
         if self.kind == "id_switch":
             who += f": track #{self.old_track} -> #{self.track}"

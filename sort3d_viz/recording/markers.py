@@ -14,20 +14,20 @@ def why_markdown(events: list[Event]) -> str:
     if not events:
         return "_No event on screen._"
     lines = ["**Events on screen**, newest first:", ""]
-    lines += [f"- **{e.line().split(': ', 1)[0]}**: {e.line().split(': ', 1)[1]}" for e in sorted(events, key=lambda e: -e.frame)]
+    lines += ["- **{}**: {}".format(*e.line().split(": ", 1)) for e in sorted(events, key=lambda e: -e.frame)]
     return "\n".join(lines)
 
 
 def person_marks(events: list[Event]) -> list[tuple[Event, str]]:
     """One marker per person: named by their most telling event on screen (the order of
     ``layout.MARKER_COLOURS``, newest first among equals), ``+k`` when k other kinds happened too."""
-    order = list(L.MARKER_COLOURS)
+    rank = {kind: k for k, kind in enumerate(L.MARKER_COLOURS)}
     by_gt: dict[int, list[Event]] = {}
     for e in events:
         by_gt.setdefault(e.gt_id, []).append(e)
     marks = []
     for es in by_gt.values():
-        top = min(es, key=lambda e: (order.index(e.kind), -e.frame))
+        top = min(es, key=lambda e: (rank[e.kind], -e.frame))
         more = len({e.kind for e in es}) - 1
         marks.append((top, f"{top.kind.replace('_', ' ')} gt {top.gt_id}" + (f" +{more}" if more else "")))
     return marks
@@ -41,13 +41,15 @@ def label_positions(points: np.ndarray, labels: list[str], image_width: float) -
     char_px, line_px = image_width / 60.0, image_width / 28.0
     out = points.astype(float).copy()
     out[:, 1] -= line_px / 2
+    us, vs = out[:, 0].tolist(), out[:, 1].tolist()  # (Python floats: the loop below is over a few dozen labels)
     placed: list[tuple[float, float, float]] = []  # centre u, v and half width of each label so far
-    for i in np.argsort(-out[:, 1], kind="stable"):  # lowest first; later ones move up past them
-        half = char_px * len(labels[i]) / 2
+    for i in np.argsort(-out[:, 1], kind="stable").tolist():  # lowest first; later ones move up past them
+        half, u_i, v_i = char_px * len(labels[i]) / 2, us[i], vs[i]
         for _ in range(len(placed) + 1):  # each move goes strictly up, past one placed label
-            clash = [v for u, v, h in placed if abs(out[i, 0] - u) < half + h and v - line_px < out[i, 1] - 1e-6 and out[i, 1] < v + line_px]
+            clash = [v for u, v, h in placed if abs(u_i - u) < half + h and v - line_px < v_i - 1e-6 and v_i < v + line_px]
             if not clash:
                 break
-            out[i, 1] = min(clash) - line_px
-        placed.append((out[i, 0], out[i, 1], half))
+            v_i = min(clash) - line_px
+        out[i, 1] = v_i
+        placed.append((u_i, v_i, half))
     return out
