@@ -64,13 +64,13 @@ def _list_array(values: pa.Array, lengths: np.ndarray, arrow_type: pa.DataType) 
     return pa.ListArray.from_arrays(pa.array(offsets), values, type=arrow_type)
 
 
-def _strips_array(chunks: list[Strips]) -> pa.Array:
-    """A batch of frames' strips as Rerun's 2D or 3D line-strip array."""
+def _strips_array(chunks: list[Strips]) -> tuple[pa.Array, int]:
+    """A batch of frames' strips as Rerun's 2D or 3D line-strip array, and the bytes of the strips it came from."""
     dim = chunks[0].points.shape[1]
     arrow_type = (rr.components.LineStrip2DBatch if dim == 2 else rr.components.LineStrip3DBatch)._ARROW_DATATYPE
-    points = on_grid(np.concatenate([c.points for c in chunks])).astype(np.float32).ravel()
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(points, pa.float32()), type=arrow_type.value_type)
-    return _list_array(inner, np.concatenate([c.lengths for c in chunks]), arrow_type)
+    points, lengths = np.concatenate([c.points for c in chunks]), np.concatenate([c.lengths for c in chunks])
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(on_grid(points).astype(np.float32).ravel(), pa.float32()), type=arrow_type.value_type)
+    return _list_array(inner, lengths, arrow_type), points.nbytes + lengths.nbytes
 
 
 def _blobs_array(blobs: list[bytes]) -> pa.Array:
@@ -134,20 +134,26 @@ class ColumnBuffer:
     def _send(self, path: str, e: _Entity, frame_only: bool = False) -> None:
         if not e.frames:
             return
-        if self.before_send is not None:
-            self.before_send(_size(e))
-        cols = {}
+        # The columns, and about how many bytes they carry (what sending them may write): arrays' bytes, label
+        # characters, 8 bytes a number, image blobs as they were counted coming in, 64 bytes a frame.
+        cols, nbytes = {}, e.blob_bytes + 64 * len(e.frames)
         for name, chunks in e.components.items():
             if chunks and isinstance(chunks[0], Strips):
-                cols[name] = _strips_array(chunks)
+                cols[name], n = _strips_array(chunks)
             elif chunks and isinstance(chunks[0], np.ndarray):
                 cols[name] = np.concatenate(chunks)
+                n = cols[name].nbytes
                 if name in GEOMETRY and cols[name].dtype.kind == "f" and cols[name].ndim == 2 and cols[name].shape[1] in (2, 3, 4):
                     cols[name] = on_grid(cols[name])
             else:
                 flat = [v for chunk in chunks for v in chunk]
                 # Byte strings (encoded images) become one binary list array.
-                cols[name] = _blobs_array(flat) if flat and all(isinstance(v, bytes) for v in flat) else flat
+                blobs = bool(flat) and all(isinstance(v, bytes) for v in flat)
+                cols[name] = _blobs_array(flat) if blobs else flat
+                n = 0 if blobs else sum(map(len, flat)) if flat and isinstance(flat[0], str) else 8 * len(flat)
+            nbytes += n
+        if self.before_send is not None:
+            self.before_send(nbytes)  # (may raise: the disk is full, and nothing of these goes out)
         frames = np.array(e.frames)
         indexes = [rr.TimeColumn("frame", sequence=frames)]
         if not frame_only:
@@ -157,24 +163,6 @@ class ColumnBuffer:
             indexes=indexes,
             columns=e.archetype.columns(**cols).partition(e.lengths),
         )
-
-
-def _size(e: _Entity) -> int:
-    """About how many bytes an entity's buffered columns take (what sending them may write). A frame's
-    list holds one kind of value (labels, texts, numbers, image blobs), so its first value says which."""
-    total = e.blob_bytes  # the blobs, counted as they came
-    for chunks in e.components.values():
-        for c in chunks:
-            if isinstance(c, np.ndarray):
-                total += c.nbytes
-            elif isinstance(c, Strips):
-                total += c.points.nbytes + c.lengths.nbytes
-            elif isinstance(c, (list, tuple)) and c:
-                if isinstance(c[0], str):
-                    total += sum(map(len, c))
-                elif not isinstance(c[0], (bytes, bytearray)):
-                    total += 8 * len(c)
-    return total + 64 * len(e.frames)
 
 
 def colours_array(colours: list[tuple[int, int, int]]) -> np.ndarray:
