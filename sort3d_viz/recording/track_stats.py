@@ -17,8 +17,6 @@ from tracker import StepRecord
 from tracker.boxes import image_centres
 from tracker.costs import mahalanobis_logdet
 
-from ..id_lookup import among
-
 #: where the histories live (under the lane's folder in comparison runs): ``track_stats/<id>``
 TRACK_STATS = "track_stats"
 
@@ -62,10 +60,11 @@ class TrackHistories:
         if len(ids):
             if self.metric is None:  # (decided on the first frame with tracks: before it a tracker may say nothing)
                 self.metric = record.predicted_points is not None
-            reported = among(ids, record.output_ids).tolist()
-            rows = self._rows(record)
+            at = _index_of(ids, record.output_ids)  # predicted row -> its reported row (or -1)
+            reported = (at >= 0).tolist()
+            rows = self._rows(record, at)
             histories = [self._open.setdefault(tid, _History()) for tid in ids.tolist()]
-            positions = self._positions(record, self.metric)
+            positions = self._positions(record, self.metric, at)
             if camera_to_world is not None and self.metric:
                 positions = positions @ camera_to_world[:3, :3].T + camera_to_world[:3, 3]
             placed = np.isfinite(positions).all(axis=1)
@@ -97,26 +96,26 @@ class TrackHistories:
         return out
 
     @staticmethod
-    def _positions(record: StepRecord, metric: bool) -> np.ndarray:
-        """Where each predicted track stands after this frame: its reported point (or box centre), else its prediction."""
+    def _positions(record: StepRecord, metric: bool, at: np.ndarray) -> np.ndarray:
+        """Where each predicted track stands after this frame: its reported point (or box centre), else its prediction
+        (``at``: each predicted row's reported row, or -1)."""
         ids = record.predicted_ids
         if metric and record.predicted_points is None:
             return np.full((len(ids), 3), np.nan)
         if metric:
             pos = record.predicted_points.copy()
             if record.output_points is not None and len(record.output_ids):
-                at = _index_of(ids, record.output_ids)
                 pos[at >= 0] = record.output_points[at[at >= 0]]
             return pos
         pos = image_centres(record.predicted_boxes)
         if len(record.output_ids):
-            at = _index_of(ids, record.output_ids)
             pos[at >= 0] = image_centres(record.output_boxes[at[at >= 0]])
         return pos
 
     @staticmethod
-    def _rows(record: StepRecord) -> np.ndarray:
-        """``(N, 7)`` rows: speed (filled in by ``add``), gate d², score, depth, position σ, coasting, manoeuvre probability."""
+    def _rows(record: StepRecord, at: np.ndarray) -> np.ndarray:
+        """``(N, 7)`` rows: speed (filled in by ``add``), gate d², score, depth, position σ, coasting, manoeuvre probability
+        (``at``: each predicted row's reported row, or -1)."""
         ids, n = record.predicted_ids, len(record.predicted_ids)
         rows = np.full((n, len(SERIES_NAMES)), np.nan)
         modes = record.predicted_mode_probabilities
@@ -125,7 +124,6 @@ class TrackHistories:
         matched = _index_of(ids, record.matched_track_ids)  # predicted row -> its match (or -1)
         rows[:, 5] = (matched < 0).astype(float)
         if len(record.output_ids) and len(record.output_scores) == len(record.output_ids):
-            at = _index_of(ids, record.output_ids)
             on = (at >= 0) & (matched >= 0)  # reported and matched: the score of the detection it took
             rows[on, 2] = record.output_scores[at[on]]
         depth = (record.predicted_boxes[:, 2] + record.predicted_boxes[:, 5]) / 2
@@ -140,7 +138,7 @@ class TrackHistories:
         if gates is not None and dets is not None and pred is not None and len(record.matched_track_ids):
             r = np.flatnonzero(matched >= 0)
             d = record.matched_det_indices[matched[r]]
-            G = gates[r][:, [0, 2]][:, :, [0, 2]]  # seen from above: camera X and Z
+            G = gates[np.ix_(r, [0, 2], [0, 2])]  # seen from above: camera X and Z
             delta = (dets[d] - pred[r])[:, [0, 2]]
             good = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(delta).all(axis=1)
             good[good] = np.linalg.det(G[good]) > 0  # (an empty gate has none)

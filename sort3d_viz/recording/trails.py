@@ -28,18 +28,28 @@ def trails(
     order = order[np.argsort(ids[order], kind="stable")]  # stable: each id's points stay oldest first
     ids, feet, centres = ids[order], feet[order], centres[order]
     with_z = np.isfinite(centres).all(axis=1)
-    return group_runs(ids, feet), group_runs(ids[with_z], centres[with_z])
+    tids, kept, lengths = _runs(ids)
+    flat = (tids, Strips(feet[kept], lengths))
+    if with_z.all():  # (every point placed in 3D, the usual case: the same strips)
+        return flat, (list(tids), Strips(centres[kept], lengths))
+    return flat, group_runs(ids[with_z], centres[with_z])
 
 
-def group_runs(ids: np.ndarray, points: np.ndarray) -> tuple[list[int], Strips]:
-    """Runs of equal ids in sorted ``ids`` as strips of their ``points`` (runs of two points or more)."""
+def _runs(ids: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """Runs of equal ids in sorted ``ids`` two points long or more: their ids, which points they hold, their lengths."""
     new_id = np.empty(len(ids), bool)
     new_id[:1] = True
     np.not_equal(ids[1:], ids[:-1], out=new_id[1:])
     starts = np.flatnonzero(new_id)
     counts = np.diff(starts, append=len(ids))
     long_enough = counts >= 2
-    return ids[starts[long_enough]].tolist(), Strips(points[np.repeat(long_enough, counts)], counts[long_enough].astype(np.int32))
+    return ids[starts[long_enough]].tolist(), np.repeat(long_enough, counts), counts[long_enough].astype(np.int32)
+
+
+def group_runs(ids: np.ndarray, points: np.ndarray) -> tuple[list[int], Strips]:
+    """Runs of equal ids in sorted ``ids`` as strips of their ``points`` (runs of two points or more)."""
+    tids, kept, lengths = _runs(ids)
+    return tids, Strips(points[kept], lengths)
 
 
 def rows_of(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
