@@ -15,6 +15,15 @@ def image_centres(boxes: np.ndarray) -> np.ndarray:
     return (b[:, :2] + b[:, 2:]) / 2.0
 
 
+def moved_boxes(boxes: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """Descriptor boxes ``(N, >= 6)`` with their image corners moved by an image motion ``(2, 3)`` (depths stay)."""
+    A, t = motion[:, :2], motion[:, 2]
+    out = boxes.copy()
+    for corner in ([0, 1], [3, 4]):
+        out[:, corner] = boxes[:, corner] @ A.T + t
+    return out
+
+
 def box_to_area_aspect(boxes: np.ndarray) -> np.ndarray:
     """``[x1, y1, x2, y2]`` -> ``[u, v, s, r]`` exactly as SORT's ``convert_bbox_to_z``."""
     w = boxes[:, 2] - boxes[:, 0]

@@ -38,7 +38,7 @@ import numpy as np
 
 from . import costs, pair_kernels, direction
 from .association import Association, Measurement, Predicted, StageMatch, StageSpec, run_cascade
-from .boxes import IMAGE_BOX, image_centres, with_depth
+from .boxes import IMAGE_BOX, image_centres, moved_boxes, with_depth
 from .depth_config import DepthConfig, Position, ReportBox  # noqa: F401  (the tracker's settings live there)
 from .depth_metric import NOMINAL_CAMERA, UNKNOWN_VAR, MetricPlacement, located  # noqa: F401
 from .depth_noise import MotionNoise, diagonal, image_std
@@ -169,6 +169,15 @@ class DepthModel:
 
     def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
         return self.place.compensate(x, P, view)
+
+    def compensate_observations(self, last_dets: np.ndarray, memory: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
+        """Last detections and headings moved by the image motion, as Deep OC-SORT moves its observations."""
+        if view.image_motion is None or not self.config.observations_follow_camera or not len(last_dets):
+            return last_dets, memory
+        memory = memory.copy()
+        if self.config.direction_weight > 0:
+            memory[:, self._history] = direction.moved_history(memory[:, self._history], view.image_motion)
+        return moved_boxes(last_dets, view.image_motion), memory
 
     def camera_depth(self, x: np.ndarray, view: View) -> np.ndarray:
         return self.place.camera_depth(x, view)

@@ -120,6 +120,13 @@ class DepthConfig:
     #: checked with the ``gmc.txt`` of MOT17 and DanceTrack withheld: MOT17-05 (a walking camera) +1.5 HOTA with
     #: YOLOX and +0.2 with FRCNN, the still MOT17 cameras level, DanceTrack val -0.1 with 603 switches against 616
     image_motion_from_tracks: bool = True
+    #: the tracks' last detections and remembered heading move with the image motion too (Deep OC-SORT), not
+    #: only their predictions: the box a recovery looks for, and a heading, in this frame's pixels. Off: measured
+    #: on every group (2026-12-24), MOT17 FRCNN 50.72 -> 50.88 HOTA (MOT17-05, the walking camera, 43.03 -> 45.08,
+    #: 25 -> 21 switches) but DanceTrack val 62.56 -> 62.37 (dancetrack0019, a zooming camera, -1.80) and val half
+    #: 71.19 -> 71.14; MOT15, YOLOX, KITTI and synthetic level. The heading alone moved: FRCNN 50.83, DanceTrack
+    #: 62.33; the boxes alone: FRCNN 50.74, DanceTrack 62.39
+    observations_follow_camera: bool = False
     min_hits: int = 3  #: frames a track must be detected in (birth included) to be confirmed (SORT's; MOT15 switches)
     #: a track found again after missing, in a match another track could have had, is reported once
     #: matched this many frames running (OC-SORT makes every re-found track wait; 1: at once). 2 was set for

@@ -28,6 +28,11 @@ def remembered(history: np.ndarray, last_centres: np.ndarray) -> np.ndarray:
     return np.concatenate([last_centres, history[:, :-2]], axis=1)
 
 
+def moved_history(history: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """The remembered centres ``(n, 2 HISTORY)`` moved by an image motion ``(2, 3)`` (unknown ones stay NaN)."""
+    return (history.reshape(len(history), -1, 2) @ motion[:, :2].T + motion[:, 2]).reshape(history.shape)
+
+
 def _oldest(history: np.ndarray, last_centres: np.ndarray, span: int) -> np.ndarray:
     """Each track's observation ``span`` back (``span`` = 0 is the last), or the oldest it has if fewer."""
     points = np.concatenate([last_centres, history], axis=1).reshape(len(history), HISTORY + 1, 2)

@@ -51,6 +51,9 @@ class FixedNoiseModel:
     def compensate(self, x: np.ndarray, P: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
         return x, P
 
+    def compensate_observations(self, last_dets: np.ndarray, memory: np.ndarray, view: View) -> tuple[np.ndarray, np.ndarray]:
+        return last_dets, memory
+
     def boxes(self, x: np.ndarray, last_dets: np.ndarray, view: View) -> np.ndarray:
         return self.image_boxes(x, last_dets)
 
