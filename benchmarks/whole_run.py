@@ -7,7 +7,7 @@ its depth and image motion, a results file), with a ``RecordingSink`` without fr
 results, without it (the event analysis kept, so the ratio is the recording's own cost), and as the job; the
 three take turns, best of ``--repeats``. Reading the detections is timed (it is part of a run); opening the
 sequence and TrackEval's scoring are not. One core, one BLAS thread.
-Run: python -m benchmarks.whole_run [--tracker depth] [--repeats 2] [FOLDER ...]
+Run: python -m benchmarks.whole_run [--tracker depth] [--repeats 3] [FOLDER ...]
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="*", help="sequence folders or folders of them (default: DanceTrack val, MOT17 train)")
     ap.add_argument("--tracker", default="depth")
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each kind per sequence, the best kept (with two, a ratio moves by about 0.15 on this VM)")
     args = ap.parse_args()
     print(machine_line())
     print(pin_to_one_core())
