@@ -30,8 +30,9 @@ def _accounting(changes: list[dict], kind: str) -> int:
     return sum(1 for c in changes if c["kind"] == kind and c["change"] == "appeared") - sum(1 for c in changes if c["kind"] == kind and c["change"] == "disappeared")
 
 
-def test_diff_of_one_setting_accounts_for_trackevals_change_on_pets09(shared, tmp_path):
-    seq = shared("data", "MOT15", "train", "PETS09-S2L1")
+def test_diff_of_one_setting_accounts_for_trackevals_change_on_eth_sunnyday(shared, tmp_path):
+    # (354 frames: PETS09-S2L1's 795 made this the suite's slowest test)
+    seq = shared("data", "MOT15", "train", "ETH-Sunnyday")
     runs = {}
     for name, extra in (("a", []), ("b", ["--set", "max_age=5"])):
         r = runner.invoke(app, ["run", str(seq), *extra, "-o", str(tmp_path / f"{name}.rrd"), "--results", str(tmp_path / f"{name}.txt"), "--no-images", "--no-depth"])
