@@ -15,12 +15,16 @@ def image_centres(boxes: np.ndarray) -> np.ndarray:
     return (b[:, :2] + b[:, 2:]) / 2.0
 
 
+def moved_points(points: np.ndarray, motion: np.ndarray) -> np.ndarray:
+    """Image points ``(..., 2)`` moved by an image motion ``(2, 3)`` (``[A | t]``: ``A p + t``; NaN stays NaN)."""
+    return points @ motion[:, :2].T + motion[:, 2]
+
+
 def moved_boxes(boxes: np.ndarray, motion: np.ndarray) -> np.ndarray:
     """Descriptor boxes ``(N, >= 6)`` with their image corners moved by an image motion ``(2, 3)`` (depths stay)."""
-    A, t = motion[:, :2], motion[:, 2]
     out = boxes.copy()
     for corner in ([0, 1], [3, 4]):
-        out[:, corner] = boxes[:, corner] @ A.T + t
+        out[:, corner] = moved_points(boxes[:, corner], motion)
     return out
 
 

@@ -174,8 +174,8 @@ class DepthModel:
         """Last detections and headings moved by the image motion, as Deep OC-SORT moves its observations."""
         if view.image_motion is None or not self.config.observations_follow_camera or not len(last_dets):
             return last_dets, memory
-        memory = memory.copy()
-        if self.config.direction_weight > 0:
+        if self.config.direction_weight > 0:  # (the heading's centres; the score kept before them does not move)
+            memory = memory.copy()
             memory[:, self._history] = direction.moved_history(memory[:, self._history], view.image_motion)
         return moved_boxes(last_dets, view.image_motion), memory
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .boxes import moved_points
 from .kernels import LazyKernels, jit, use_reference
 
 HISTORY = 3  #: observations back that a heading spans (OC-SORT's ``delta_t``)
@@ -30,7 +31,7 @@ def remembered(history: np.ndarray, last_centres: np.ndarray) -> np.ndarray:
 
 def moved_history(history: np.ndarray, motion: np.ndarray) -> np.ndarray:
     """The remembered centres ``(n, 2 HISTORY)`` moved by an image motion ``(2, 3)`` (unknown ones stay NaN)."""
-    return (history.reshape(len(history), -1, 2) @ motion[:, :2].T + motion[:, 2]).reshape(history.shape)
+    return moved_points(history.reshape(len(history), -1, 2), motion).reshape(history.shape)
 
 
 def _oldest(history: np.ndarray, last_centres: np.ndarray, span: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .errors import TrackerInputError
-from .boxes import IMAGE_BOX
+from .boxes import IMAGE_BOX, moved_points
 from . import imm, input_check, kalman
 from .lifecycle import Counters, LifecycleConfig
 from .motion import MotionModel
@@ -341,7 +341,7 @@ class Tracker:
         shift = 0.0
         if A is not None:  # how far the fit moves the tracks it was read from, in pixels (its scale included)
             centres = box_centres(pred)
-            shift = float(np.median(np.hypot(*(centres @ A[:, :2].T + A[:, 2] - centres).T)))
+            shift = float(np.median(np.hypot(*(moved_points(centres, A) - centres).T)))
         figures = {"image_shift_from_tracks": shift, "tracks_agreeing_on_shift": float(agreed)}
         return (view if A is None else dataclasses.replace(view, image_motion=A)), figures
 

@@ -31,7 +31,7 @@ def trails(
     tids, kept, lengths = _runs(ids)
     flat = (tids, Strips(feet[kept], lengths))
     if with_z.all():  # (every point placed in 3D, the usual case: the same strips)
-        return flat, (list(tids), Strips(centres[kept], lengths))
+        return flat, (tids, Strips(centres[kept], lengths))
     return flat, group_runs(ids[with_z], centres[with_z])
 
 
